@@ -1,0 +1,249 @@
+"""The interface contract of every component: ports, units and descriptions.
+
+This is the single place where a port is declared. The FMU slaves register
+their variables from it, the build patches ``modelDescription.xml`` from it,
+the master connects outputs to inputs of the same name with it, the README's
+ports table is generated from it and the contract tests check the built FMUs
+against it.
+
+Variability says how a master must sample an output: ``continuous`` outputs
+(plant states, reference and disturbance signals) are values at the end of
+the last communication step; ``discrete`` outputs (controller commands) are
+held constant over the next step (a zero-order hold computed from the inputs
+at the step's start). The master's Gauss-Seidel order is derived from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+Causality = Literal["input", "output", "parameter"]
+Variability = Literal["continuous", "discrete", "fixed", "tunable"]
+PortType = Literal["Real", "Integer", "String"]
+
+
+@dataclass(frozen=True)
+class Port:
+    """One FMI variable of a component."""
+
+    name: str
+    causality: Causality
+    unit: str
+    description: str
+    start: float | int | str | None = None
+    variability: Variability = "continuous"
+    type: PortType = "Real"
+
+
+@dataclass(frozen=True)
+class Component:
+    """A component (one FMU): its name, purpose and ports in registration order."""
+
+    name: str
+    description: str
+    ports: tuple[Port, ...]
+
+    def by_causality(self, causality: Causality) -> tuple[Port, ...]:
+        return tuple(p for p in self.ports if p.causality == causality)
+
+    @property
+    def inputs(self) -> tuple[Port, ...]:
+        return self.by_causality("input")
+
+    @property
+    def outputs(self) -> tuple[Port, ...]:
+        return self.by_causality("output")
+
+    @property
+    def parameters(self) -> tuple[Port, ...]:
+        return self.by_causality("parameter")
+
+    def port(self, name: str) -> Port:
+        for p in self.ports:
+            if p.name == name:
+                return p
+        raise KeyError(f"{self.name} has no port {name!r}")
+
+
+def _signals(causality: Causality, names_units: list[tuple[str, str, str]],
+             variability: Variability = "continuous") -> tuple[Port, ...]:
+    return tuple(Port(n, causality, u, d, 0.0 if causality == "input" else None, variability)
+                 for n, u, d in names_units)
+
+
+def _fixed(name: str, unit: str, description: str, start: float | str,
+           type: PortType = "Real") -> Port:
+    return Port(name, "parameter", unit, description, start, "fixed", type)
+
+
+# Signals -----------------------------------------------------------------
+
+PLANT_STATE = [
+    ("x", "m", "Inertial position x (X1)"),
+    ("y", "m", "Inertial position y (X1)"),
+    ("z", "m", "Inertial position z, up (X1)"),
+    ("vx", "m/s", "Inertial velocity x (X2)"),
+    ("vy", "m/s", "Inertial velocity y (X2)"),
+    ("vz", "m/s", "Inertial velocity z (X2)"),
+    ("ax", "m/s2", "Inertial acceleration x, ideal accelerometer (dX2/dt, eq. 4)"),
+    ("ay", "m/s2", "Inertial acceleration y, ideal accelerometer (dX2/dt, eq. 4)"),
+    ("az", "m/s2", "Inertial acceleration z, ideal accelerometer (dX2/dt, eq. 4)"),
+    ("phi", "rad", "Roll angle (X3)"),
+    ("theta", "rad", "Pitch angle (X3)"),
+    ("psi", "rad", "Yaw angle (X3)"),
+    ("phi_dot", "rad/s", "Roll rate (X4)"),
+    ("theta_dot", "rad/s", "Pitch rate (X4)"),
+    ("psi_dot", "rad/s", "Yaw rate (X4)"),
+    ("phi_ddot", "rad/s2", "Roll acceleration (dX4/dt, eq. 6)"),
+    ("theta_ddot", "rad/s2", "Pitch acceleration (dX4/dt, eq. 6)"),
+    ("psi_ddot", "rad/s2", "Yaw acceleration (dX4/dt, eq. 6)"),
+]
+
+COMMANDS = [
+    ("U1", "N", "Total thrust U1 (eq. 1, 21)"),
+    ("U2_phi", "N", "Roll input u_phi, enters as l*U2_phi (G2, eq. 2)"),
+    ("U2_theta", "N", "Pitch input u_theta, enters as l*U2_theta (G2, eq. 2)"),
+    ("U2_psi", "N.m", "Yaw input u_psi, enters as c*U2_psi (G2, eq. 2)"),
+]
+
+DISTURBANCES = [
+    ("d_x", "N", "External force d_Lambda along x (eq. 1)"),
+    ("d_y", "N", "External force d_Lambda along y (eq. 1)"),
+    ("d_z", "N", "External force d_Lambda along z (eq. 1)"),
+    ("d_phi", "N.m", "External torque d_Gamma about roll (eq. 2)"),
+    ("d_theta", "N.m", "External torque d_Gamma about pitch (eq. 2)"),
+    ("d_psi", "N.m", "External torque d_Gamma about yaw (eq. 2)"),
+]
+
+REFERENCE = [
+    ("xd", "m", "Desired x (X1d, eq. 46)"),
+    ("yd", "m", "Desired y (X1d, eq. 46)"),
+    ("zd", "m", "Desired z (X1d, eq. 46)"),
+    ("psid", "rad", "Desired yaw psi_d (eq. 46)"),
+    ("xd_dot", "m/s", "Desired x velocity"),
+    ("yd_dot", "m/s", "Desired y velocity"),
+    ("zd_dot", "m/s", "Desired z velocity"),
+    ("psid_dot", "rad/s", "Desired yaw rate"),
+    ("xd_ddot", "m/s2", "Desired x acceleration"),
+    ("yd_ddot", "m/s2", "Desired y acceleration"),
+    ("zd_ddot", "m/s2", "Desired z acceleration"),
+    ("psid_ddot", "rad/s2", "Desired yaw acceleration"),
+]
+
+CONTROLLER_DIAGNOSTICS = [
+    ("phi_d", "rad", "Desired roll after the command filter (eq. 19)"),
+    ("theta_d", "rad", "Desired pitch after the command filter (eq. 20)"),
+    ("u1_x", "m/s2", "Outer-loop virtual acceleration u1, x (eq. 7)"),
+    ("u1_y", "m/s2", "Outer-loop virtual acceleration u1, y (eq. 7)"),
+    ("u1_z", "m/s2", "Outer-loop virtual acceleration u1, z (eq. 7)"),
+]
+
+# Parameters ------------------------------------------------------------
+
+NOMINAL_BODY = (
+    _fixed("m", "kg", "Nominal mass m (Table I)", 2.0),
+    _fixed("g", "m/s2", "Gravitational acceleration g (Table I)", 9.81),
+    _fixed("l", "m", "Nominal rotor arm l (Table I)", 0.4),
+    _fixed("c", "1", "Nominal force-to-moment factor c (Table I)", 0.05),
+    _fixed("J1", "kg.m2", "Nominal inertia J1 (Table I)", 0.16),
+    _fixed("J2", "kg.m2", "Nominal inertia J2 (Table I)", 0.16),
+    _fixed("J3", "kg.m2", "Nominal inertia J3 (Table I)", 0.32),
+)
+
+DAMPING = (
+    _fixed("k_x", "N.s/m", "Nominal translational damping k_x (K1, Table I)", 0.01),
+    _fixed("k_y", "N.s/m", "Nominal translational damping k_y (K1, Table I)", 0.01),
+    _fixed("k_z", "N.s/m", "Nominal translational damping k_z (K1, Table I)", 0.01),
+    _fixed("k_phi", "N.m.s", "Nominal rotational damping k_phi (K2, Table I)", 0.012),
+    _fixed("k_theta", "N.m.s", "Nominal rotational damping k_theta (K2, Table I)", 0.012),
+    _fixed("k_psi", "N.m.s", "Nominal rotational damping k_psi (K2, Table I)", 0.012),
+)
+
+PLANT_PARAMETERS = NOMINAL_BODY + DAMPING + (
+    _fixed("unc", "1", "Parametric uncertainty: true m, J, l, c, K1, K2 = nominal*(1+unc) "
+           "(Section V)", 0.0),
+    _fixed("x_0", "m", "Initial x", 0.0),
+    _fixed("y_0", "m", "Initial y", 0.0),
+    _fixed("z_0", "m", "Initial z", 0.0),
+    _fixed("psi_0", "rad", "Initial yaw", 0.0),
+    _fixed("substeps", "1", "RK4 sub-steps per communication step", 1, "Integer"),
+)
+
+# The tuned preset's values are the defaults; gains.PRESETS holds both sets.
+# Kept as literals here so that this contract module imports nothing; a test
+# checks they equal gains.PRESETS["tuned"].
+GAIN_PARAMETERS = (
+    _fixed("k_u1", "1", "Outer-loop gain k_u1 (eq. 16)", 0.01),
+    _fixed("k_s1", "1/s", "Outer-loop gain k_s1 (eq. 16)", 2.0),
+    _fixed("beta1", "m/s3", "Outer-loop gain beta1 (eq. 16)", 0.5),
+    _fixed("alpha1", "1/s", "Outer-loop gain alpha1 (eq. 11)", 5.0),
+    _fixed("alpha2", "1/s", "Outer-loop gain alpha2 (eq. 11)", 2.5),
+    _fixed("k_u2", "1", "Inner-loop gain k_u2 (eq. 31)", 0.01),
+    _fixed("k_s2", "1/s", "Inner-loop gain k_s2 (eq. 31)", 5.0),
+    _fixed("beta2", "rad/s3", "Inner-loop gain beta2 (eq. 31)", 2.0),
+    _fixed("alpha3", "1/s", "Inner-loop gain alpha3 (eq. 22)", 10.0),
+    _fixed("alpha4", "1/s", "Inner-loop gain alpha4 (eq. 22)", 9.0),
+    _fixed("eps", "1", "Width of tanh(s/eps) replacing sgn(s) (Section V)", 1.0),
+    _fixed("omega_f", "rad/s", "Natural frequency of the critically damped command filter "
+           "for phi_d, theta_d", 40.0),
+)
+
+CONTROLLER_PARAMETERS = GAIN_PARAMETERS + NOMINAL_BODY
+
+TRAJECTORY_PARAMETERS = (
+    _fixed("trajectory", "", "Reference: helix (eq. 46), figure8 or hover", "helix", "String"),
+    _fixed("speed", "1", "Time scaling of the reference (the letter's 'varying speeds')", 1.0),
+    _fixed("radius", "m", "Helix radius / figure-eight half width", 4.0),
+    _fixed("climb_rate", "m/s", "Helix climb rate / figure-eight and hover height rate", 1.0),
+    _fixed("x_target", "m", "Hover-to-point target x", 1.0),
+    _fixed("y_target", "m", "Hover-to-point target y", 1.0),
+    _fixed("z_target", "m", "Hover-to-point target z", 1.0),
+)
+
+DISTURBANCE_PARAMETERS = (
+    _fixed("kind", "", "Disturbance: sinusoid (Section V), step or none", "sinusoid", "String"),
+    _fixed("magnitude", "1", "Disturbance magnitude i (Section V), N and N.m", 10.0),
+    _fixed("t_on", "s", "Time the disturbance is switched on (Section V: 25 s)", 25.0),
+)
+
+CONTROLLER_INPUTS = _signals("input", PLANT_STATE) + _signals("input", REFERENCE)
+CONTROLLER_OUTPUTS = (_signals("output", COMMANDS, "discrete")
+                      + _signals("output", CONTROLLER_DIAGNOSTICS, "discrete"))
+
+QUADROTOR_PLANT = Component(
+    "QuadrotorPlant",
+    "Quadrotor rigid body, eq. (1)-(2) of the MRISE letter with corrected G1, "
+    "fixed-step RK4 with inputs held over the step",
+    _signals("input", COMMANDS) + _signals("input", DISTURBANCES)
+    + _signals("output", PLANT_STATE) + PLANT_PARAMETERS,
+)
+
+MRISE_CONTROLLER = Component(
+    "MriseController",
+    "Modified RISE position and attitude controller, eq. (16) and (31)",
+    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + CONTROLLER_PARAMETERS,
+)
+
+RISE_CONTROLLER = Component(
+    "RiseController",
+    "Traditional RISE baseline (Xian et al. 2004) with the same gains as MRISE",
+    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + CONTROLLER_PARAMETERS,
+)
+
+TRAJECTORY_GENERATOR = Component(
+    "TrajectoryGenerator",
+    "Reference trajectory X1d, psi_d and derivatives (eq. 46 and others)",
+    _signals("output", REFERENCE) + TRAJECTORY_PARAMETERS,
+)
+
+DISTURBANCE_GENERATOR = Component(
+    "DisturbanceGenerator",
+    "External force and torque d_Lambda, d_Gamma (Section V)",
+    _signals("output", DISTURBANCES) + DISTURBANCE_PARAMETERS,
+)
+
+COMPONENTS: dict[str, Component] = {
+    c.name: c for c in (QUADROTOR_PLANT, MRISE_CONTROLLER, RISE_CONTROLLER,
+                        TRAJECTORY_GENERATOR, DISTURBANCE_GENERATOR)
+}
