@@ -134,6 +134,8 @@ REFERENCE = [
 CONTROLLER_DIAGNOSTICS = [
     ("phi_d", "rad", "Desired roll after the command filter (eq. 19)"),
     ("theta_d", "rad", "Desired pitch after the command filter (eq. 20)"),
+    ("phi_d_dot", "rad/s", "Desired roll rate from the command filter"),
+    ("theta_d_dot", "rad/s", "Desired pitch rate from the command filter"),
     ("u1_x", "m/s2", "Outer-loop virtual acceleration u1, x (eq. 7)"),
     ("u1_y", "m/s2", "Outer-loop virtual acceleration u1, y (eq. 7)"),
     ("u1_z", "m/s2", "Outer-loop virtual acceleration u1, z (eq. 7)"),
