@@ -1,0 +1,70 @@
+"""Control gains named as in the letter, and the two presets.
+
+``paper`` is exactly Section V's set. ``tuned`` is our set for the same
+scenario (see the README's "Reproducing the paper" and ``mrise gains``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields, replace
+
+from ..errors import ParameterError
+from ..params import require_nonnegative, require_positive
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of eq. (11), (16) (outer loop) and (22), (31) (inner loop).
+
+    ``eps`` is the width of tanh(s/eps), the smooth sgn of Section V (eps = 1
+    reproduces the letter); ``omega_f`` [rad/s] is the natural frequency of
+    the critically damped command filter giving phi_d, theta_d derivatives.
+    """
+
+    k_u1: float = 0.01
+    k_s1: float = 2.0
+    beta1: float = 0.5
+    alpha1: float = 5.0
+    alpha2: float = 2.5
+    k_u2: float = 0.01
+    k_s2: float = 5.0
+    beta2: float = 2.0
+    alpha3: float = 10.0
+    alpha4: float = 9.0
+    eps: float = 1.0
+    omega_f: float = 40.0
+
+    # k_u and beta may be zero (that switches a robust term off); the rest must be > 0.
+    _MAY_BE_ZERO = ("k_u1", "beta1", "k_u2", "beta2")
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check = require_nonnegative if f.name in self._MAY_BE_ZERO else require_positive
+            object.__setattr__(self, f.name, check(f.name, getattr(self, f.name)))
+
+    @classmethod
+    def preset(cls, name: str) -> Gains:
+        try:
+            return PRESETS[name]
+        except KeyError:
+            raise ParameterError("preset", f"must be one of {', '.join(PRESETS)}, "
+                                 f"got {name!r}") from None
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, float], base: Gains | None = None) -> Gains:
+        names = {f.name for f in fields(cls)}
+        unknown = set(values) - names
+        if unknown:
+            raise ParameterError(sorted(unknown)[0], "is not a gain")
+        return replace(base or PRESETS["tuned"], **values)
+
+    def to_mapping(self) -> dict[str, float]:
+        return asdict(self)
+
+
+PAPER = Gains()
+
+TUNED = replace(PAPER)
+
+PRESETS: dict[str, Gains] = {"paper": PAPER, "tuned": TUNED}

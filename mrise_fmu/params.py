@@ -1,0 +1,94 @@
+"""Physical parameters (Table I) and the letter's uncertainty model (Section V)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from .errors import ParameterError
+
+Vec3 = tuple[float, float, float]
+
+
+def require_positive(name: str, value: float) -> float:
+    """Return ``value`` as float, or raise ParameterError unless finite and > 0."""
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
+    return value
+
+
+def require_nonnegative(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value < 0.0:
+        raise ParameterError(name, f"must be a finite number >= 0, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class QuadrotorParams:
+    """Rigid-body parameters of eq. (1)-(2); defaults are Table I's nominal values.
+
+    m [kg], g [m/s2], l [m], c [1], J = diag(J1, J2, J3) [kg m2],
+    K1 = diag(k_x, k_y, k_z) [N s/m], K2 = diag(k_phi, k_theta, k_psi) [N m s].
+    """
+
+    m: float = 2.0
+    g: float = 9.81
+    l: float = 0.4  # noqa: E741 - the letter's symbol
+    c: float = 0.05
+    J: Vec3 = (0.16, 0.16, 0.32)
+    K1: Vec3 = (0.01, 0.01, 0.01)
+    K2: Vec3 = (0.012, 0.012, 0.012)
+
+    def __post_init__(self) -> None:
+        for name in ("m", "g", "l", "c"):
+            object.__setattr__(self, name, require_positive(name, getattr(self, name)))
+        for name, labels in (("J", ("J1", "J2", "J3")), ("K1", ("k_x", "k_y", "k_z")),
+                             ("K2", ("k_phi", "k_theta", "k_psi"))):
+            values = tuple(getattr(self, name))
+            if len(values) != 3:
+                raise ParameterError(name, f"needs 3 values, got {len(values)}")
+            check = require_positive if name == "J" else require_nonnegative
+            object.__setattr__(self, name, tuple(check(lab, v) for lab, v in zip(labels, values)))
+
+    FLAT_NAMES = ("m", "g", "l", "c", "J1", "J2", "J3",
+                  "k_x", "k_y", "k_z", "k_phi", "k_theta", "k_psi")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, float]) -> QuadrotorParams:
+        """Build from the flat FMU parameter names; missing names keep Table I values."""
+        unknown = set(values) - set(cls.FLAT_NAMES)
+        if unknown:
+            raise ParameterError(sorted(unknown)[0], "is not a quadrotor parameter")
+        base = cls().to_mapping()
+        base.update(values)
+        return cls(m=base["m"], g=base["g"], l=base["l"], c=base["c"],
+                   J=(base["J1"], base["J2"], base["J3"]),
+                   K1=(base["k_x"], base["k_y"], base["k_z"]),
+                   K2=(base["k_phi"], base["k_theta"], base["k_psi"]))
+
+    def to_mapping(self) -> dict[str, float]:
+        J1, J2, J3 = self.J
+        kx, ky, kz = self.K1
+        kp, kt, ks = self.K2
+        return {"m": self.m, "g": self.g, "l": self.l, "c": self.c,
+                "J1": J1, "J2": J2, "J3": J3, "k_x": kx, "k_y": ky, "k_z": kz,
+                "k_phi": kp, "k_theta": kt, "k_psi": ks}
+
+    def with_uncertainty(self, unc: float) -> QuadrotorParams:
+        """The true plant of Section V: m, J, l, c, K1, K2 scaled by (1 + unc); g unchanged."""
+        unc = float(unc)
+        if not math.isfinite(unc) or unc <= -1.0:
+            raise ParameterError("unc", f"must be a finite number > -1, got {unc!r}")
+        return self.scaled({name: 1.0 + unc for name in self.FLAT_NAMES if name != "g"})
+
+    def scaled(self, factors: Mapping[str, float]) -> QuadrotorParams:
+        """Scale individual flat parameters, e.g. ``{"m": 1.1, "J1": 0.9}`` (Monte Carlo draws)."""
+        flat = self.to_mapping()
+        for name, factor in factors.items():
+            if name not in flat:
+                raise ParameterError(name, "is not a quadrotor parameter")
+            flat[name] *= float(factor)
+        return QuadrotorParams.from_mapping(flat)
