@@ -1,0 +1,285 @@
+"""Where a sweep's runs execute: in this process, a local process pool, or a Dask cluster.
+
+All executors take a *runner factory*: a picklable, hashable, zero-argument callable (a frozen
+dataclass) that builds a :class:`~harness.sweep.CaseRunner`. Building it is the expensive part
+(extracting and instantiating the FMU set), so every worker process builds it once and reuses
+it for all the cases it gets (the runner resets its FMUs between runs). Every run goes through
+:func:`harness.sweep.run_case`, so a given case gives the same row whichever executor ran it.
+
+Failures never stop a sweep: an exception in a run, a runner that cannot be built, or a worker
+process that dies in native code each become an ``error`` row for the case concerned.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import shutil
+import signal
+import tempfile
+import threading
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+
+from .sweep import Case, CaseRunner, Executor, Row, error_row, run_case
+
+RunnerFactory = Callable[[], CaseRunner]
+
+
+@dataclass(frozen=True)
+class ExecutorSettings:
+    """How to execute a sweep: ``scheduler`` (a Dask address) wins over ``workers``."""
+
+    workers: int | None = None  # None: every core this process may use
+    scheduler: str | None = None
+
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def make_executor(settings: ExecutorSettings, factory: RunnerFactory) -> Executor:
+    if settings.scheduler:
+        return DaskExecutor(factory, settings.scheduler)
+    workers = settings.workers or default_workers()
+    if workers < 1:
+        raise ValueError(f"workers: must be >= 1, got {workers}")
+    return ProcessExecutor(factory, workers)
+
+
+def _setup_message(exc: BaseException) -> str:
+    return f"runner setup failed: {type(exc).__name__}: {exc}"
+
+
+class SerialExecutor:
+    """Runs the cases one after the other in this process (debugging, tests, one core)."""
+
+    def __init__(self, factory: RunnerFactory) -> None:
+        self.factory = factory
+
+    def run(self, cases: Sequence[Case]) -> Iterator[Row]:
+        if not cases:
+            return
+        try:
+            runner = self.factory()
+        except Exception as exc:  # noqa: BLE001 - reported per case, like the other executors
+            for case in cases:
+                yield error_row(case, _setup_message(exc))
+            return
+        for case in cases:
+            yield run_case(runner, case)
+
+
+# Process pool -------------------------------------------------------------------
+# Module-level state of a pool worker process, set once by the initializer.
+_RUNNER: CaseRunner | None = None
+_SETUP_ERROR: str | None = None
+_MARKS: Path | None = None
+
+
+def _mark_path() -> Path | None:
+    return None if _MARKS is None else _MARKS / str(os.getpid())
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    # The pool terminates the surviving workers when one dies: they remove their mark so
+    # that only the worker that really crashed points at its case.
+    path = _mark_path()
+    if path is not None:
+        with contextlib.suppress(OSError):
+            path.unlink()
+    os._exit(0)
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to kill this worker if the sweep process dies (even by SIGKILL), so a killed
+    sweep leaves no orphan simulations behind."""
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+
+
+def _init_worker(factory: RunnerFactory, marks: str) -> None:
+    global _RUNNER, _SETUP_ERROR, _MARKS
+    _die_with_parent()
+    # Ctrl-C reaches the whole process group; the parent alone decides what to stop.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    _MARKS = Path(marks)
+    try:
+        _RUNNER = factory()
+    except Exception as exc:  # noqa: BLE001 - every case of this worker reports it
+        _SETUP_ERROR = _setup_message(exc)
+
+
+def _pool_task(case: Case) -> Row:
+    mark = _mark_path()
+    if mark is not None:
+        mark.write_text(case.case_id)
+    try:
+        if _RUNNER is None:
+            return error_row(case, _SETUP_ERROR or "runner not initialised")
+        return run_case(_RUNNER, case)
+    finally:
+        if mark is not None:
+            with contextlib.suppress(OSError):
+                mark.unlink()
+
+
+CRASH_MESSAGE = ("worker process died while running this case (a crash in native code, "
+                 "out of memory, or killed)")
+
+
+class ProcessExecutor:
+    """A pool of ``workers`` processes, each with its own runner built once.
+
+    Workers are spawned, not forked: a fork would copy whatever FMUs, threads or Dask clients
+    the parent holds. When a worker dies in native code, the case it was running (found from
+    the mark file it writes before each run) is recorded as an error and a fresh pool takes
+    the remaining cases.
+    """
+
+    max_pool_restarts = 20
+
+    def __init__(self, factory: RunnerFactory, workers: int) -> None:
+        self.factory = factory
+        self.workers = workers
+
+    def run(self, cases: Sequence[Case]) -> Iterator[Row]:
+        pending = list(cases)
+        if not pending:
+            return
+        marks = Path(tempfile.mkdtemp(prefix="mrise-sweep-marks-"))
+        try:
+            for _ in range(self.max_pool_restarts + 1):
+                pending, crashed = yield from self._one_pool(pending, marks)
+                for case in crashed:
+                    yield error_row(case, CRASH_MESSAGE)
+                if not pending:
+                    return
+            raise RuntimeError(f"the process pool broke {self.max_pool_restarts} times "
+                               "without a case to blame; giving up")
+        finally:
+            shutil.rmtree(marks, ignore_errors=True)
+
+    def _one_pool(self, cases: list[Case], marks: Path
+                  ) -> Iterator[Row]:  # generator returning (unfinished, crashed)
+        ctx = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(cases)), mp_context=ctx,
+                                   initializer=_init_worker,
+                                   initargs=(self.factory, str(marks)))
+        futures: dict[Future[Row], Case] = {pool.submit(_pool_task, c): c for c in cases}
+        broken = False
+        try:
+            not_done = set(futures)
+            while not_done:
+                done, not_done = wait(not_done, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    try:
+                        row = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        continue
+                    except Exception as exc:  # noqa: BLE001 - e.g. a row that cannot be pickled
+                        row = error_row(futures[fut], f"{type(exc).__name__}: {exc}")
+                    del futures[fut]
+                    yield row
+                if broken:
+                    break
+        finally:
+            _stop(pool)
+        if not broken:
+            return [], []
+        crashed_ids = {p.read_text() for p in marks.iterdir() if p.is_file()}
+        for p in marks.iterdir():
+            p.unlink()
+        unfinished = [c for c in futures.values() if c.case_id not in crashed_ids]
+        crashed = [c for c in futures.values() if c.case_id in crashed_ids]
+        return unfinished, crashed
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Shut the pool down now: cancel queued runs and end the running ones (on Ctrl-C the
+    user wants the prompt back, and an unfinished run is simply redone on resume)."""
+    processes = list(getattr(pool, "_processes", {}) .values())  # no public API before 3.14
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    for p in processes:
+        with contextlib.suppress(Exception):
+            p.join(timeout=10)
+
+
+# Dask --------------------------------------------------------------------------
+# Runners cached per worker thread: a Dask worker process is long-lived and runs many tasks,
+# and one runner must not be used by two threads at once.
+_DASK_LOCAL = threading.local()
+
+
+def _dask_runner(factory: RunnerFactory) -> CaseRunner | str:
+    cache: dict[RunnerFactory, CaseRunner | str] = getattr(_DASK_LOCAL, "runners", None) or {}
+    _DASK_LOCAL.runners = cache
+    if factory not in cache:
+        try:
+            cache[factory] = factory()
+        except Exception as exc:  # noqa: BLE001 - every case on this worker reports it
+            cache[factory] = _setup_message(exc)
+    return cache[factory]
+
+
+def _dask_task(case: Case, factory: RunnerFactory) -> Row:
+    runner = _dask_runner(factory)
+    if isinstance(runner, str):
+        return error_row(case, runner)
+    return run_case(runner, case)
+
+
+class DaskExecutor:
+    """Runs the cases on a dask.distributed cluster at ``address``.
+
+    Workers need this package installed (same version). Start them with ``--nthreads 1``:
+    pythonfmu FMUs hold the GIL, so threads add nothing but memory. A worker that dies is
+    retried by Dask on another one; a case that kills workers repeatedly comes back as
+    ``KilledWorker`` and is recorded as an error.
+    """
+
+    def __init__(self, factory: RunnerFactory, address: str) -> None:
+        self.factory = factory
+        self.address = address
+
+    def run(self, cases: Sequence[Case]) -> Iterator[Row]:
+        if not cases:
+            return
+        from distributed import Client, as_completed
+
+        client = Client(self.address, set_as_default=False)
+        futures = []
+        try:
+            # Keys must be unique per submission: a re-run of a case in another sweep session
+            # must not collide with a result the scheduler still remembers.
+            token = uuid.uuid4().hex[:8]
+            by_key = {f"mrise-run-{c.case_id}-{token}": c for c in cases}
+            futures = client.map(_dask_task, list(by_key.values()), factory=self.factory,
+                                 key=list(by_key), pure=False)
+            for fut in as_completed(futures):
+                case = by_key[fut.key]
+                try:
+                    row = fut.result()
+                except Exception as exc:  # noqa: BLE001 - KilledWorker, lost data, ...
+                    row = error_row(case, f"dask: {type(exc).__name__}: {exc}")
+                yield row
+        finally:
+            with contextlib.suppress(Exception):
+                client.cancel(futures)
+            client.close()

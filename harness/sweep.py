@@ -1,0 +1,354 @@
+"""Batch studies: which cases a sweep runs, what one row holds, and the resumable loop.
+
+A sweep is defined by a :class:`SweepSpec` (everything that changes results: lists of
+controllers, uncertainties and disturbance magnitudes, horizon, step, preset, Monte Carlo
+size and seed, scenario). How it is executed (processes, Dask, number of workers) is not part
+of it, so a sweep started on a laptop can be finished on a cluster.
+
+Each :class:`Case` has a stable id derived from its defining inputs only. Resuming a sweep
+skips the ids already in ``runs.csv``; ``sweep.json`` guards against resuming with other
+arguments. See :mod:`harness.runs_table` for the crash-safety of the files and
+:mod:`harness.executors` for where the runs execute.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from mrise_fmu.interface import DAMPING, NOMINAL_BODY
+
+from .runs_table import (
+    RUNS_FILE,
+    Row,
+    RunsTable,
+    check_or_write_manifest,
+    exclusive,
+)
+
+CONTROLLERS = ("mrise", "rise")
+PRESETS = ("tuned", "paper")
+# The letter's Section V grid; rounded so that ids and CSV cells read 0.15, not 0.15000000000000002.
+LETTER_UNC = tuple(round(0.05 * k, 2) for k in range(7))
+LETTER_MAGNITUDES = tuple(float(i) for i in range(1, 11))
+# unc = 0 would give N identical Monte Carlo runs, so Monte Carlo defaults to the non-zero levels.
+LETTER_MC_UNC = LETTER_UNC[1:]
+
+# Plant parameters perturbed by Monte Carlo (all of Section V's uncertain ones, g excluded),
+# with the contract's nominal values.
+NOMINAL_PLANT: dict[str, float] = {
+    p.name: float(p.start) for p in NOMINAL_BODY + DAMPING if p.name != "g"
+}
+MC_PARAMETERS = tuple(NOMINAL_PLANT)
+
+STATUSES = ("ok", "diverged", "error")
+
+
+class SpecError(ValueError):
+    """A sweep argument is invalid; the message names it."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The experiment each run repeats (the letter's Section V by default)."""
+
+    trajectory: str = "helix"
+    speed: float = 1.0
+    t_on: float = 25.0
+    disturbance: str = "sinusoid"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """Everything that defines a sweep's cases and results (recorded in ``sweep.json``).
+
+    ``monte_carlo = 0`` is the full-factorial grid controllers x unc x magnitudes; ``N > 0``
+    runs, for every controller, unc level and magnitude, N plants whose parameters are drawn
+    independently and uniformly in nominal*(1 +/- unc).
+    """
+
+    controllers: tuple[str, ...] = CONTROLLERS
+    unc: tuple[float, ...] = LETTER_UNC
+    magnitudes: tuple[float, ...] = LETTER_MAGNITUDES
+    stop_time: float = 50.0
+    step: float = 0.001
+    preset: str = "tuned"
+    monte_carlo: int = 0
+    seed: int = 0
+    scenario: Scenario = field(default_factory=Scenario)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "controllers", tuple(self.controllers))
+        object.__setattr__(self, "unc", tuple(float(u) for u in self.unc))
+        object.__setattr__(self, "magnitudes", tuple(float(i) for i in self.magnitudes))
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise :class:`SpecError` naming the first bad argument."""
+        if not self.controllers:
+            raise SpecError("controllers: at least one is needed")
+        for c in self.controllers:
+            if c not in CONTROLLERS:
+                raise SpecError(f"controllers: unknown controller {c!r} "
+                                f"(choose from {', '.join(CONTROLLERS)})")
+        _check_list("unc", self.unc, lambda u: 0.0 <= u < 1.0, "in [0, 1)")
+        _check_list("magnitude", self.magnitudes, lambda i: i >= 0.0, ">= 0")
+        if self.preset not in PRESETS:
+            raise SpecError(f"preset: unknown preset {self.preset!r} "
+                            f"(choose from {', '.join(PRESETS)})")
+        if not (math.isfinite(self.step) and self.step > 0):
+            raise SpecError(f"step: must be a finite number > 0, got {self.step!r}")
+        if not (math.isfinite(self.stop_time) and self.stop_time > 0):
+            raise SpecError(f"stop-time: must be a finite number > 0, got {self.stop_time!r}")
+        n = self.stop_time / self.step
+        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+            raise SpecError(f"step: {self.step!r} s does not divide the horizon "
+                            f"{self.stop_time!r} s into whole steps")
+        if self.monte_carlo < 0:
+            raise SpecError(f"monte-carlo: must be >= 0, got {self.monte_carlo}")
+        if not math.isfinite(self.scenario.t_on) or self.scenario.t_on < 0:
+            raise SpecError(f"t-on: must be a finite number >= 0, got {self.scenario.t_on!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        if not self.monte_carlo:
+            del d["seed"]  # the seed changes nothing on a grid; do not let it block a resume
+        return d
+
+
+def _check_list(name: str, values: Sequence[float], ok: Callable[[float], bool],
+                rule: str) -> None:
+    if not values:
+        raise SpecError(f"{name}: the list is empty")
+    for v in values:
+        if not (math.isfinite(v) and ok(v)):
+            raise SpecError(f"{name}: {v!r} is not allowed (must be finite and {rule})")
+    if len(set(values)) != len(values):
+        raise SpecError(f"{name}: the list has duplicates: {list(values)}")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One co-simulation of a sweep: its defining inputs and nothing else.
+
+    On a grid the true plant is nominal*(1+unc). For a Monte Carlo draw ``plant`` holds the
+    drawn true parameters, set on the plant with unc = 0; the controller always keeps the
+    nominal values.
+    """
+
+    controller: str
+    unc: float
+    magnitude: float
+    preset: str
+    stop_time: float
+    step: float
+    scenario: Scenario = field(default_factory=Scenario)
+    draw: int | None = None
+    plant: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def plant_unc(self) -> float:
+        """The ``unc`` parameter to set on the plant FMU."""
+        return 0.0 if self.plant else self.unc
+
+    def inputs(self) -> dict[str, Any]:
+        """The defining inputs as flat row columns (the drawn plant values included)."""
+        row: dict[str, Any] = {
+            "controller": self.controller, "preset": self.preset, "unc": self.unc,
+            "magnitude": self.magnitude, "draw": self.draw, "stop_time": self.stop_time,
+            "step": self.step, **{k: v for k, v in asdict(self.scenario).items()},
+        }
+        row.update({f"plant_{k}": v for k, v in self.plant})
+        return row
+
+    @property
+    def case_id(self) -> str:
+        """Readable prefix + hash of the defining inputs: equal inputs give equal ids across
+        processes, machines and restarts (json.dumps writes floats with their exact repr)."""
+        digest = hashlib.sha256(
+            json.dumps(self.inputs(), sort_keys=True).encode()).hexdigest()[:10]
+        draw = "" if self.draw is None else f"-d{self.draw}"
+        return f"{self.controller}-u{self.unc:g}-i{self.magnitude:g}{draw}-{digest}"
+
+
+def draw_plant(seed: int, draw: int, unc: float) -> tuple[tuple[str, float], ...]:
+    """Monte Carlo draw ``draw``: each parameter uniform in nominal*(1 +/- unc), independently.
+
+    The stream depends on (seed, draw) only, so draw k is the same whatever N is, and the
+    normalised draws are shared by every unc level, magnitude and controller (common random
+    numbers: MRISE and RISE face the same plants, which makes their difference less noisy).
+    """
+    rng = np.random.default_rng([seed, draw])
+    factors = rng.uniform(-1.0, 1.0, size=len(MC_PARAMETERS))
+    return tuple((name, float(NOMINAL_PLANT[name] * (1.0 + unc * f)))
+                 for name, f in zip(MC_PARAMETERS, factors))
+
+
+def make_cases(spec: SweepSpec) -> list[Case]:
+    """All cases of a sweep in a fixed order (unc, magnitude, draw, controller)."""
+    cases = []
+    draws: Iterable[int | None] = range(spec.monte_carlo) if spec.monte_carlo else [None]
+    for unc in spec.unc:
+        for magnitude in spec.magnitudes:
+            for draw in draws:
+                plant = () if draw is None else draw_plant(spec.seed, draw, unc)
+                for controller in spec.controllers:
+                    cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
+                                      spec.step, spec.scenario, draw, plant))
+    return cases
+
+
+# One run -> one row ---------------------------------------------------------------
+
+
+@dataclass
+class Outcome:
+    """What a case runner reports; the master's RunResult has the same fields."""
+
+    status: str
+    diverged_at: float | None = None
+    message: str = ""
+    metrics: Mapping[str, Any] = field(default_factory=dict)
+
+
+class CaseRunner(Protocol):
+    """Runs one case (reusing whatever it has loaded) and reports its outcome."""
+
+    def __call__(self, case: Case) -> Outcome: ...
+
+
+def flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"rms": {"X1": 1.0}}`` -> ``{"rms.X1": 1.0}``; sequences are indexed ``name.0``."""
+    flat: dict[str, Any] = {}
+    for key, value in metrics.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + "."))
+        elif isinstance(value, (list, tuple, np.ndarray)):
+            flat.update(flatten({str(i): v for i, v in enumerate(value)}, name + "."))
+        elif isinstance(value, np.generic):
+            flat[name] = value.item()
+        else:
+            flat[name] = value
+    return flat
+
+
+# Columns the master's metrics duplicate from the run's outcome.
+_OUTCOME_KEYS = ("status", "diverged_at", "message", "wall_time_s")
+
+
+def make_row(case: Case, outcome: Any, wall_time_s: float) -> Row:
+    """The table row of one finished run: id, inputs, outcome, flattened metrics, wall time."""
+    status = getattr(outcome, "status", "error")
+    if status not in STATUSES:
+        status, message = "error", f"runner returned unknown status {status!r}"
+    else:
+        message = getattr(outcome, "message", "") or ""
+    diverged_at = getattr(outcome, "diverged_at", None)
+    metrics = {k: v for k, v in flatten(getattr(outcome, "metrics", None) or {}).items()
+               if k not in _OUTCOME_KEYS}
+    return {"case_id": case.case_id, **case.inputs(), "status": status,
+            "diverged_at": None if diverged_at is None else float(diverged_at),
+            "message": message, **metrics, "wall_time_s": round(wall_time_s, 3)}
+
+
+def error_row(case: Case, message: str, wall_time_s: float = 0.0) -> Row:
+    return make_row(case, Outcome("error", message=message), wall_time_s)
+
+
+def run_case(runner: CaseRunner, case: Case) -> Row:
+    """Run one case; any exception becomes an ``error`` row so the sweep goes on."""
+    t0 = time.perf_counter()
+    try:
+        outcome = runner(case)
+    except Exception as exc:  # noqa: BLE001 - a failing run must not stop the sweep
+        return error_row(case, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    return make_row(case, outcome, time.perf_counter() - t0)
+
+
+# The loop ---------------------------------------------------------------------
+
+
+class Executor(Protocol):
+    """Runs cases somewhere and yields their rows as they finish (any order)."""
+
+    def run(self, cases: Sequence[Case]) -> Iterator[Row]: ...
+
+
+@dataclass
+class SweepSummary:
+    """What a sweep call did."""
+
+    out_dir: Path
+    total: int
+    skipped: int
+    ran: int
+    counts: dict[str, int]
+    wall_time_s: float
+
+    @property
+    def complete(self) -> bool:
+        return self.skipped + self.ran == self.total
+
+
+def run_sweep(spec: SweepSpec, out_dir: Path | str, executor: Executor,
+              progress: bool = True) -> SweepSummary:
+    """Run (or resume) a sweep into ``out_dir``; rows are stored as they finish.
+
+    When every case has a row, the table is rewritten in case order, so a finished table
+    does not depend on the executor or on interruptions (except for ``wall_time_s``).
+    """
+    out_dir = Path(out_dir)
+    cases = make_cases(spec)
+    t0 = time.perf_counter()
+    with exclusive(out_dir):
+        check_or_write_manifest(out_dir, spec.to_dict(), len(cases))
+        table = RunsTable(out_dir / RUNS_FILE)
+        done = table.case_ids()
+        todo = [c for c in cases if c.case_id not in done]
+        counts = dict.fromkeys(STATUSES, 0)
+        for r in table.rows:
+            counts[r.get("status", "error")] = counts.get(r.get("status", "error"), 0) + 1
+        ran = 0
+        with _progress(len(cases), len(cases) - len(todo), counts, progress) as bar:
+            rows = executor.run(todo)
+            with contextlib.closing(rows) if hasattr(rows, "close") else contextlib.nullcontext():
+                for row in rows:
+                    table.append(row)
+                    ran += 1
+                    counts[row["status"]] = counts.get(row["status"], 0) + 1
+                    bar(counts)
+        if len(table.case_ids() & {c.case_id for c in cases}) == len(cases):
+            table.reorder([c.case_id for c in cases])
+    return SweepSummary(out_dir, len(cases), len(cases) - len(todo), ran, counts,
+                        time.perf_counter() - t0)
+
+
+@contextlib.contextmanager
+def _progress(total: int, initial: int, counts: Mapping[str, int],
+              enabled: bool) -> Iterator[Callable[[Mapping[str, int]], None]]:
+    """A tqdm bar (done/total, ETA) with the failures as postfix; a no-op when disabled."""
+    if not enabled:
+        yield lambda _counts: None
+        return
+    from tqdm import tqdm
+
+    def postfix(c: Mapping[str, int]) -> str:
+        return f"diverged={c.get('diverged', 0)} errors={c.get('error', 0)}"
+
+    with tqdm(total=total, initial=initial, unit="run", desc="sweep", file=sys.stderr,
+              dynamic_ncols=True, smoothing=0.05, postfix=postfix(counts)) as bar:
+        def update(c: Mapping[str, int]) -> None:
+            bar.set_postfix_str(postfix(c), refresh=False)
+            bar.update(1)
+        yield update
