@@ -12,6 +12,7 @@ import sys
 
 COMMAND_MODULES = (
     "harness.gains_report",
+    "harness.sweep_cli",
 )
 
 

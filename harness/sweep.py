@@ -26,7 +26,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
+from mrise_fmu.references import TRAJECTORIES
 
 from .runs_table import (
     RUNS_FILE,
@@ -38,6 +40,9 @@ from .runs_table import (
 
 CONTROLLERS = ("mrise", "rise")
 PRESETS = ("tuned", "paper")
+# fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
+# same sampled-data semantics, no FMI (fast, and a cross-check of the FMU path).
+ENGINES = ("fmu", "core")
 # The letter's Section V grid; rounded so that ids and CSV cells read 0.15, not 0.15000000000000002.
 LETTER_UNC = tuple(round(0.05 * k, 2) for k in range(7))
 LETTER_MAGNITUDES = tuple(float(i) for i in range(1, 11))
@@ -86,6 +91,7 @@ class SweepSpec:
     monte_carlo: int = 0
     seed: int = 0
     scenario: Scenario = field(default_factory=Scenario)
+    engine: str = "fmu"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controllers", tuple(self.controllers))
@@ -116,8 +122,17 @@ class SweepSpec:
                             f"{self.stop_time!r} s into whole steps")
         if self.monte_carlo < 0:
             raise SpecError(f"monte-carlo: must be >= 0, got {self.monte_carlo}")
-        if not math.isfinite(self.scenario.t_on) or self.scenario.t_on < 0:
-            raise SpecError(f"t-on: must be a finite number >= 0, got {self.scenario.t_on!r}")
+        sc = self.scenario
+        if not math.isfinite(sc.t_on) or sc.t_on < 0:
+            raise SpecError(f"t-on: must be a finite number >= 0, got {sc.t_on!r}")
+        if not math.isfinite(sc.speed) or sc.speed <= 0:
+            raise SpecError(f"speed: must be a finite number > 0, got {sc.speed!r}")
+        for name, value, allowed in (("engine", self.engine, ENGINES),
+                                     ("trajectory", sc.trajectory, TRAJECTORIES),
+                                     ("disturbance", sc.disturbance, DISTURBANCES)):
+            if value not in allowed:
+                raise SpecError(f"{name}: unknown {name} {value!r} "
+                                f"(choose from {', '.join(allowed)})")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -255,8 +270,9 @@ def make_row(case: Case, outcome: Any, wall_time_s: float) -> Row:
     else:
         message = getattr(outcome, "message", "") or ""
     diverged_at = getattr(outcome, "diverged_at", None)
+    # None (an empty window, e.g. a run shorter than t_on) is left out: an empty cell says it.
     metrics = {k: v for k, v in flatten(getattr(outcome, "metrics", None) or {}).items()
-               if k not in _OUTCOME_KEYS}
+               if k not in _OUTCOME_KEYS and v is not None}
     return {"case_id": case.case_id, **case.inputs(), "status": status,
             "diverged_at": None if diverged_at is None else float(diverged_at),
             "message": message, **metrics, "wall_time_s": round(wall_time_s, 3)}

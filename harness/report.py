@@ -1,0 +1,193 @@
+"""``mrise report DIR``: one self-contained HTML page of a sweep (figures embedded as PNG).
+
+The page needs no Python and no network to read: styles are inline and figures are base64
+``data:`` URIs. It reads ``runs.csv`` and ``sweep.json`` only.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from matplotlib.figure import Figure
+
+from .runs_table import Row, read_manifest, read_runs
+from .sweep_plots import fig4, heatmaps, monte_carlo_spread
+from .sweep_stats import (
+    GROUP_LABELS,
+    GROUPS,
+    WINDOWS,
+    compare,
+    controllers_of,
+    fig4_data,
+    has_window,
+    label,
+    status_counts,
+)
+
+REPORT_FILE = "report.html"
+MAX_LISTED_FAILURES = 200
+
+CSS = """
+body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
+color:#222;line-height:1.45}
+table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.9em}
+th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}
+th{background:#f2f2f2}td.l,th.l{text-align:left}
+img{max-width:100%;border:1px solid #eee}
+.note{color:#555;font-size:.9em}.better{background:#e3f0ff}.worse{background:#fde8e8}
+"""
+
+
+def _png(fig: Figure) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _cell(value: Any, fmt: str = ".4g") -> str:
+    if isinstance(value, float):
+        return "&ndash;" if not math.isfinite(value) else format(value, fmt)
+    return html.escape("" if value is None else str(value))
+
+
+def _table(header: Sequence[str], rows: Iterable[Sequence[Any]], left: int = 1,
+           classes: Iterable[Sequence[str]] | None = None) -> str:
+    head = "".join(f'<th class="{"l" if k < left else ""}">{html.escape(h)}</th>'
+                   for k, h in enumerate(header))
+    body = []
+    cls_rows = iter(classes) if classes is not None else None
+    for row in rows:
+        cls = next(cls_rows) if cls_rows is not None else [""] * len(row)
+        body.append("<tr>" + "".join(
+            f'<td class="{"l " if k < left else ""}{c}">{_cell(v)}</td>'
+            for k, (v, c) in enumerate(zip(row, cls))) + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def _figure(title: str, fig: Figure, caption: str) -> str:
+    return (f"<h3>{html.escape(title)}</h3><img alt=\"{html.escape(title)}\" src=\"{_png(fig)}\">"
+            f"<p class=\"note\">{html.escape(caption)}</p>")
+
+
+def _arguments(manifest: dict[str, Any]) -> str:
+    spec = dict(manifest.get("spec", {}))
+    scenario = spec.pop("scenario", {})
+    items = [(k, ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in val)
+              if isinstance(val, list) else val) for k, val in spec.items()]
+    items += [(f"scenario.{k}", v) for k, v in scenario.items()]
+    return _table(["argument", "value"], items, left=2)
+
+
+def _status(rows: Sequence[Row]) -> str:
+    counts = status_counts(rows, ("controller", "unc"))
+    body = [(label(c), u, n.ok, n.diverged, n.error)
+            for (c, u), n in sorted(counts.items(), key=lambda kv: (kv[0][0], kv[0][1]))]
+    return _table(["controller", "unc", "ok", "diverged", "error"], body, left=1)
+
+
+def _fig4_table(rows: Sequence[Row], window: str) -> str:
+    data = fig4_data(rows, window)
+    header = ["unc", "paired cells"] + [f"{label(c)} {g}" for g in GROUPS
+                                        for c in data.controllers]
+    body, classes = [], []
+    for k, u in enumerate(data.unc):
+        vals: list[Any] = [u, int(data.n[k])]
+        cls = ["", ""]
+        for g in GROUPS:
+            group_vals = [data.mean[c][g][k] for c in data.controllers]
+            best = min((v for v in group_vals if math.isfinite(v)), default=None)
+            for v in group_vals:
+                vals.append(float(v))
+                cls.append("better" if len(group_vals) > 1 and v == best else "")
+        body.append(vals)
+        classes.append(cls)
+    return _table(header, body, left=0, classes=classes)
+
+
+def _comparison(rows: Sequence[Row], window: str) -> str:
+    comps = compare(rows, window)
+    if not comps:
+        return ""
+    body = [(GROUP_LABELS[c.group], c.cells,
+             f"{c.mrise_better} ({100 * c.mrise_better / c.cells:.0f} %)",
+             c.median_ratio, c.best_ratio, c.worst_ratio) for c in comps]
+    return (f"<h3>MRISE against RISE, {html.escape(WINDOWS[window])}</h3>"
+            + _table(["state group", "paired cells", "MRISE lower", "median MRISE/RISE",
+                      "best", "worst"], body)
+            + '<p class="note">Ratio of the RMS errors of the two controllers on the same '
+              "(unc, i, draw) cell; below 1 means MRISE tracks better.</p>")
+
+
+def _failures(rows: Sequence[Row]) -> str:
+    bad = [r for r in rows if r["status"] != "ok"]
+    if not bad:
+        return "<p>Every run finished with status ok.</p>"
+    shown = bad[:MAX_LISTED_FAILURES]
+    more = (f"<p class=\"note\">{len(bad) - len(shown)} more are in runs.csv.</p>"
+            if len(bad) > len(shown) else "")
+    return _table(["case", "status", "diverged at [s]", "message"],
+                  [(r["case_id"], r["status"], r.get("diverged_at"), r.get("message"))
+                   for r in shown], left=4) + more
+
+
+def build_report(out_dir: Path) -> str:
+    """The HTML text of the report of the sweep in ``out_dir``."""
+    manifest = read_manifest(out_dir)
+    rows = read_runs(out_dir)
+    expected = manifest.get("cases", len(rows))
+    wall = sum(float(r.get("wall_time_s") or 0.0) for r in rows)
+    total = status_counts(rows).get((), None)
+    mc = bool(manifest.get("spec", {}).get("monte_carlo"))
+    parts = [f"<h1>Sweep report: {html.escape(out_dir.name or str(out_dir))}</h1>",
+             f"<p>{len(rows)} of {expected} runs done"
+             + (" (incomplete: run the same <code>mrise sweep</code> command to finish)"
+                if len(rows) < expected else "")
+             + (f": {total.ok} ok, {total.diverged} diverged, {total.error} errors"
+                if total else "")
+             + f"; {wall / 3600:.2f} CPU-hours of simulation ({wall / max(1, len(rows)):.2f} s "
+               "per run).</p>",
+             '<p class="note">MRISE reads the plant\'s true linear and angular accelerations '
+             "(an ideal accelerometer / angular-acceleration sensor); the RISE baseline "
+             "does not need them. RMS values are per state group (units differ), over the "
+             "window named with each figure. Means are over the (unc, i, draw) cells where "
+             "every controller finished ok.</p>",
+             "<h2>Arguments</h2>", _arguments(manifest), "<h2>Runs</h2>", _status(rows)]
+    if rows and any(r["status"] == "ok" for r in rows):
+        parts.append("<h2>Mean RMS error per uncertainty level (Fig. 4)</h2>")
+        for window in WINDOWS:
+            if not has_window(rows, window):
+                continue
+            parts.append(_figure(f"Fig. 4, {WINDOWS[window]}", fig4(rows, window),
+                                 "Grouped bars: mean RMS error per state group and "
+                                 "uncertainty level; the lower the better."))
+            parts.append(_fig4_table(rows, window))
+            if len(controllers_of(rows)) == 2:
+                parts.append(_comparison(rows, window))
+        window = ("rms_after_disturbance" if has_window(rows, "rms_after_disturbance")
+                  else "rms")
+        parts.append("<h2>Over uncertainty and disturbance magnitude</h2>")
+        parts.append(_figure(f"RMS error {WINDOWS[window]} over (unc, i)",
+                             heatmaps(rows, window),
+                             "Each cell is one run (the mean over draws for Monte Carlo); "
+                             "grey 'div' cells did not finish ok."))
+        if mc:
+            parts.append(_figure("Monte Carlo spread", monte_carlo_spread(rows, "rms"),
+                                 "Distribution of the RMS error over the drawn plants."))
+    parts += ["<h2>Runs that were not ok</h2>", _failures(rows)]
+    return ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>mrise sweep report</title><style>{CSS}</style></head><body>"
+            + "\n".join(parts) + "</body></html>\n")
+
+
+def write_report(out_dir: Path | str, path: Path | str | None = None) -> Path:
+    """Write the report (default ``DIR/report.html``) and return its path."""
+    out_dir = Path(out_dir)
+    target = Path(path) if path is not None else out_dir / REPORT_FILE
+    target.write_text(build_report(out_dir), encoding="utf-8")
+    return target

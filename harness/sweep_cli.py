@@ -1,0 +1,174 @@
+"""``mrise sweep`` and ``mrise report``: thin command-line front ends of the sweep modules."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from .executors import ExecutorSettings, make_executor
+from .runs_table import SweepDirError
+from .sweep import (
+    CONTROLLERS,
+    DISTURBANCES,
+    ENGINES,
+    LETTER_MAGNITUDES,
+    LETTER_MC_UNC,
+    LETTER_UNC,
+    PRESETS,
+    TRAJECTORIES,
+    Scenario,
+    SpecError,
+    SweepSpec,
+    run_sweep,
+)
+
+
+def parse_floats(text: str) -> tuple[float, ...]:
+    """``"0,0.1,0.2"`` or an inclusive range ``"0:0.3:0.05"`` (start:stop:step)."""
+    text = text.strip()
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if not (step > 0 and stop >= start and all(map(math.isfinite, parts))):
+                raise ValueError
+            n = math.floor((stop - start) / step + 1e-9)
+            # Rounded so that 0.1 + 2*0.05 reads (and hashes) as 0.2, like a typed value.
+            return tuple(round(start + k * step, 12) for k in range(n + 1))
+        values = tuple(float(p) for p in text.split(",") if p.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of numbers or a start:stop:step range"
+        ) from None
+    if not values:
+        raise argparse.ArgumentTypeError("the list is empty")
+    return values
+
+
+def parse_names(text: str) -> tuple[str, ...]:
+    return tuple(p.strip().lower() for p in text.split(",") if p.strip())
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``sweep`` and ``report`` to the ``mrise`` command."""
+    p = subparsers.add_parser(
+        "sweep", help="run the uncertainty x disturbance grid or a Monte Carlo study",
+        description="Run many co-simulations into DIR/runs.csv, one row per run as runs "
+        "finish. Interrupt at any time; the same command resumes. Lists are comma-separated "
+        "or start:stop:step; an omitted list is the letter's (Section V).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--controllers", type=parse_names, default=CONTROLLERS,
+                   help=f"comma-separated, from {', '.join(CONTROLLERS)}")
+    p.add_argument("--unc", type=parse_floats, default=None,
+                   help=f"parametric uncertainty levels (default {LETTER_UNC}; Monte Carlo: "
+                   f"{LETTER_MC_UNC}, the +/- spread of each drawn parameter)")
+    p.add_argument("--magnitude", type=parse_floats, default=LETTER_MAGNITUDES,
+                   help="disturbance magnitudes i")
+    p.add_argument("--stop-time", type=float, default=50.0, help="horizon [s]")
+    p.add_argument("--step", type=float, default=0.001, help="communication step [s]")
+    p.add_argument("--preset", choices=PRESETS, default="tuned", help="controller gains")
+    p.add_argument("--t-on", type=float, default=25.0, help="disturbance switch-on time [s]")
+    p.add_argument("--trajectory", choices=TRAJECTORIES, default="helix")
+    p.add_argument("--speed", type=float, default=1.0, help="reference time scaling")
+    p.add_argument("--disturbance", choices=DISTURBANCES, default="sinusoid")
+    p.add_argument("--monte-carlo", type=positive_int, default=0, metavar="N",
+                   help="N random plants per (controller, unc, i) instead of nominal*(1+unc)")
+    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
+    p.add_argument("--engine", choices=ENGINES, default="fmu",
+                   help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help="worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on this dask.distributed scheduler (e.g. tcp://host:8786)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+    r = subparsers.add_parser(
+        "report", help="write DIR/report.html from a sweep's runs.csv",
+        description="Write one self-contained HTML page (figures embedded) with the sweep's "
+        "tables and figures, readable without Python.")
+    r.add_argument("dir", type=Path, metavar="DIR", help="a directory written by mrise sweep")
+    r.add_argument("--out", type=Path, default=None, metavar="FILE",
+                   help="HTML file (default DIR/report.html)")
+    r.set_defaults(func=cmd_report)
+
+
+def spec_from_args(args: argparse.Namespace) -> SweepSpec:
+    unc = args.unc if args.unc is not None else (
+        LETTER_MC_UNC if args.monte_carlo else LETTER_UNC)
+    return SweepSpec(
+        controllers=args.controllers, unc=unc, magnitudes=args.magnitude,
+        stop_time=args.stop_time, step=args.step, preset=args.preset,
+        monte_carlo=args.monte_carlo, seed=args.seed, engine=args.engine,
+        scenario=Scenario(trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
+                          disturbance=args.disturbance))
+
+
+def runner_factory(spec: SweepSpec) -> Callable[[], object]:
+    if spec.engine == "core":
+        from .sweep_runners import CoreRunnerFactory
+
+        return CoreRunnerFactory()
+    from .sweep_runners import FmuRunnerFactory
+
+    return FmuRunnerFactory.prepare()
+
+
+def _sigterm_as_interrupt(signum: int, frame: object) -> None:
+    # `kill PID` then stops the sweep like Ctrl-C: workers are ended, finished rows are kept.
+    raise KeyboardInterrupt
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    try:
+        spec = spec_from_args(args)
+    except SpecError as exc:
+        print(f"mrise sweep: error: {exc}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+    try:
+        executor = make_executor(ExecutorSettings(args.workers, args.scheduler),
+                                 runner_factory(spec))
+        summary = run_sweep(spec, args.out, executor, progress=not args.no_progress)
+    except SweepDirError as exc:
+        print(f"mrise sweep: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mrise sweep: interrupted; the finished runs are in {args.out / 'runs.csv'}; "
+              "run the same command again to resume", file=sys.stderr)
+        return 130
+    c = summary.counts
+    print(f"{summary.ran} runs in {summary.wall_time_s:.1f} s ({summary.skipped} already "
+          f"done); {c.get('ok', 0)} ok, {c.get('diverged', 0)} diverged, "
+          f"{c.get('error', 0)} errors; table: {args.out / 'runs.csv'}")
+    print(f"report: mrise report {args.out}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    try:
+        path = write_report(args.dir, args.out)
+    except (SweepDirError, FileNotFoundError) as exc:
+        print(f"mrise report: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"report: {path}")
+    return 0

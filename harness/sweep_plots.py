@@ -1,0 +1,144 @@
+"""Figures of a sweep: the letter's Fig. 4 and heat maps over (unc, i). They read rows only.
+
+Each function returns a matplotlib Figure built without pyplot (no backend or display
+needed, nothing kept in pyplot's figure registry); the caller saves or embeds it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.colors import LogNorm
+from matplotlib.figure import Figure
+
+from .runs_table import Row
+from .sweep_stats import (
+    GROUP_LABELS,
+    GROUPS,
+    WINDOWS,
+    fig4_data,
+    grid_data,
+    label,
+)
+
+COLORS = {"mrise": "#1f77b4", "rise": "#d62728"}
+
+
+def fig4(rows: Sequence[Row], window: str = "rms") -> Figure:
+    """Fig. 4: mean RMS error of X1..X4 per uncertainty level, controllers as grouped bars.
+
+    One panel per state group, since their units differ. Bars are paired means (see
+    :mod:`harness.sweep_stats`); the number of runs that were not ok is written on top.
+    """
+    data = fig4_data(rows, window)
+    fig = Figure(figsize=(10, 6.5), layout="constrained")
+    axes = fig.subplots(2, 2)
+    x = np.arange(len(data.unc))
+    width = 0.8 / max(1, len(data.controllers))
+    for ax, g in zip(axes.flat, GROUPS):
+        for k, c in enumerate(data.controllers):
+            offset = (k - (len(data.controllers) - 1) / 2) * width
+            heights = data.mean[c][g]
+            ax.bar(x + offset, np.nan_to_num(heights), width, label=label(c),
+                   color=COLORS.get(c))
+            for xi, h, nf in zip(x + offset, heights, data.failed[c]):
+                if nf:
+                    y = 0 if not np.isfinite(h) else h
+                    ax.annotate(f"{nf}\u2717", (xi, y), ha="center", va="bottom", fontsize=7,
+                                color=COLORS.get(c, "k"))
+        ax.set_xticks(x, [f"{u:g}" for u in data.unc])
+        ax.set_xlabel("uncertainty unc")
+        ax.set_ylabel(f"mean RMS {GROUP_LABELS[g]}")
+        ax.grid(axis="y", alpha=0.3)
+    axes.flat[0].legend()
+    fig.suptitle(f"Mean RMS error, {WINDOWS[window]} (Fig. 4 of the letter); "
+                 "\u2717 = runs not ok, left out of the means")
+    return fig
+
+
+def _annotate(ax, im, values: np.ndarray, fmt: str) -> None:
+    for (i, j), v in np.ndenumerate(values):
+        if not np.isfinite(v):
+            ax.text(j, i, "div", ha="center", va="center", fontsize=6, color="0.3")
+            continue
+        # Light text on dark cells, dark text on light ones.
+        r, g, b, _ = im.cmap(im.norm(v))
+        dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5
+        ax.text(j, i, format(v, fmt), ha="center", va="center", fontsize=6,
+                color="w" if dark else "k")
+
+
+def heatmaps(rows: Sequence[Row], window: str = "rms_after_disturbance") -> Figure:
+    """RMS over (unc, i) for each controller and, with two controllers, their ratio.
+
+    Rows of panels are X1..X4; runs that were not ok are blank ("div"). Colours are
+    logarithmic; the ratio map is centred on 1 (blue: the first controller is better).
+    """
+    first = grid_data(rows, f"{window}.X1")
+    controllers = list(first.values)
+    ratio = len(controllers) == 2
+    ncols = len(controllers) + int(ratio)
+    fig = Figure(figsize=(4.2 * ncols, 2.9 * len(GROUPS)), layout="constrained")
+    axes = fig.subplots(len(GROUPS), ncols, squeeze=False)
+    for row_axes, g in zip(axes, GROUPS):
+        grid = grid_data(rows, f"{window}.{g}")
+        finite = np.concatenate([v[np.isfinite(v)] for v in grid.values.values()])
+        positive = finite[finite > 0]
+        norm = (LogNorm(positive.min(), positive.max())
+                if positive.size and positive.max() > positive.min() else None)
+        panels = [(label(c), grid.values[c], "viridis", norm, ".3g") for c in controllers]
+        if ratio:
+            a, b = controllers
+            with np.errstate(invalid="ignore", divide="ignore"):
+                r = grid.values[a] / grid.values[b]
+            finite_r = r[np.isfinite(r) & (r > 0)]
+            span = max(1.05, float(np.max(np.maximum(finite_r, 1 / finite_r)))
+                       if finite_r.size else 2.0)
+            panels.append((f"{label(a)} / {label(b)}", r, "RdBu_r",
+                           LogNorm(1 / span, span), ".2f"))
+        for ax, (title, values, cmap, nrm, fmt) in zip(row_axes, panels):
+            im = ax.imshow(np.ma.masked_invalid(values), origin="lower", aspect="auto",
+                           cmap=cmap, norm=nrm)
+            ax.set_facecolor("0.85")
+            _annotate(ax, im, values, fmt)
+            ax.set_xticks(range(len(grid.magnitude)), [f"{i:g}" for i in grid.magnitude])
+            ax.set_yticks(range(len(grid.unc)), [f"{u:g}" for u in grid.unc])
+            ax.set_xlabel("disturbance magnitude i")
+            ax.set_ylabel("unc")
+            ax.set_title(f"{title}: {GROUP_LABELS[g]}", fontsize=9)
+            fig.colorbar(im, ax=ax, shrink=0.85)
+    fig.suptitle(f"RMS error {WINDOWS[window]}, over (unc, i)")
+    return fig
+
+
+def monte_carlo_spread(rows: Sequence[Row], window: str = "rms") -> Figure:
+    """Box plots over the Monte Carlo draws of RMS X1..X4 per unc level and controller."""
+    uncs = sorted({float(r["unc"]) for r in rows})
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    fig = Figure(figsize=(10, 6.5), layout="constrained")
+    axes = fig.subplots(2, 2)
+    width = 0.8 / max(1, len(controllers))
+    for ax, g in zip(axes.flat, GROUPS):
+        for k, c in enumerate(controllers):
+            data = [[r[f"{window}.{g}"] for r in rows if r["controller"] == c
+                     and float(r["unc"]) == u and r["status"] == "ok"
+                     and isinstance(r.get(f"{window}.{g}"), float)] for u in uncs]
+            pos = np.arange(len(uncs)) + (k - (len(controllers) - 1) / 2) * width
+            keep = [n for n, d in enumerate(data) if d]
+            if not keep:
+                continue
+            bp = ax.boxplot([data[n] for n in keep], positions=pos[keep], widths=width * 0.9,
+                            patch_artist=True, manage_ticks=False, showfliers=True)
+            for patch in bp["boxes"]:
+                patch.set_facecolor(COLORS.get(c, "0.7"))
+                patch.set_alpha(0.6)
+            ax.plot([], [], color=COLORS.get(c, "0.7"), lw=6, alpha=0.6, label=label(c))
+        ax.set_xticks(range(len(uncs)), [f"\u00b1{u:g}" for u in uncs])
+        ax.set_xlabel("parameter spread")
+        ax.set_ylabel(f"RMS {GROUP_LABELS[g]}")
+        ax.grid(axis="y", alpha=0.3)
+    axes.flat[0].legend()
+    fig.suptitle(f"Monte Carlo: RMS error {WINDOWS[window]} over the drawn plants "
+                 "(all disturbance magnitudes)")
+    return fig
