@@ -177,12 +177,12 @@ PLANT_PARAMETERS = NOMINAL_BODY + DAMPING + (
 # checks they equal gains.PRESETS["tuned"].
 GAIN_PARAMETERS = (
     _fixed("k_u1", "1", "Outer-loop gain k_u1 (eq. 16)", 0.01),
-    _fixed("k_s1", "1/s", "Outer-loop gain k_s1 (eq. 16)", 2.0),
+    _fixed("k_s1", "1/s", "Outer-loop gain k_s1 (eq. 16)", 5.0),
     _fixed("beta1", "m/s3", "Outer-loop gain beta1 (eq. 16)", 0.5),
     _fixed("alpha1", "1/s", "Outer-loop gain alpha1 (eq. 11)", 5.0),
     _fixed("alpha2", "1/s", "Outer-loop gain alpha2 (eq. 11)", 2.5),
     _fixed("k_u2", "1", "Inner-loop gain k_u2 (eq. 31)", 0.01),
-    _fixed("k_s2", "1/s", "Inner-loop gain k_s2 (eq. 31)", 5.0),
+    _fixed("k_s2", "1/s", "Inner-loop gain k_s2 (eq. 31)", 50.0),
     _fixed("beta2", "rad/s3", "Inner-loop gain beta2 (eq. 31)", 2.0),
     _fixed("alpha3", "1/s", "Inner-loop gain alpha3 (eq. 22)", 10.0),
     _fixed("alpha4", "1/s", "Inner-loop gain alpha4 (eq. 22)", 9.0),

@@ -29,15 +29,15 @@ class Helix:
     def evaluate(self, t: float) -> Sample:
         w, R, vz = self.speed, self.radius, self.climb_rate
         s, c = math.sin(w * t), math.cos(w * t)
-        return (R * s, R * c, vz * t, s,
-                R * w * c, -R * w * s, vz, w * c,
+        return (R * s, R * c, vz * w * t, s,
+                R * w * c, -R * w * s, vz * w, w * c,
                 -R * w * w * s, -R * w * w * c, 0.0, -w * w * s)
 
 
 @dataclass(frozen=True)
 class FigureEight:
-    """Lemniscate of Gerono in the horizontal plane, climbing at ``climb_rate``
-    for 2 s then holding height; yaw held at zero."""
+    """Lemniscate of Gerono in the horizontal plane; the height rises smoothly to
+    2 * climb_rate in 2/speed s and is then held; yaw held at zero."""
 
     speed: float = 1.0
     radius: float = 4.0
@@ -47,10 +47,10 @@ class FigureEight:
         w, R = self.speed, self.radius
         s, c = math.sin(w * t), math.cos(w * t)
         s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
-        z, vz = _smooth_climb(t, self.climb_rate, 2.0)
+        z, (vz, az) = _smooth_climb(w * t, self.climb_rate, 2.0)
         return (R * s, 0.5 * R * s2, z, 0.0,
-                R * w * c, R * w * c2, vz[0], 0.0,
-                -R * w * w * s, -2.0 * R * w * w * s2, vz[1], 0.0)
+                R * w * c, R * w * c2, w * vz, 0.0,
+                -R * w * w * s, -2.0 * R * w * w * s2, w * w * az, 0.0)
 
 
 @dataclass(frozen=True)

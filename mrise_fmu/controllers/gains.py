@@ -65,6 +65,10 @@ class Gains:
 
 PAPER = Gains()
 
-TUNED = replace(PAPER)
+# Only the two k_s change; chosen by pole placement (``mrise gains``: both loops
+# damped >= 0.3, the inner loop's slowest pole several times faster than the
+# outer loop's) and confirmed over the letter's whole grid by
+# scripts/check_preset.py (140 of 140 runs track, MRISE and RISE alike).
+TUNED = replace(PAPER, k_s1=5.0, k_s2=50.0)
 
 PRESETS: dict[str, Gains] = {"paper": PAPER, "tuned": TUNED}
