@@ -54,7 +54,7 @@ def test_position_error_gives_corrective_command(kind, axis, sign_of_fix):
     elif sign_of_fix == "phi+":  # positive roll accelerates towards -y (G1_y = -s(phi))
         assert phi_d > 0
     else:
-        assert U1 < P.m * P.g
+        assert P.m * P.g > U1
 
 
 @pytest.mark.parametrize("kind", ["mrise", "rise"])

@@ -69,16 +69,16 @@ def test_uncertainty_scales_exactly_the_documented_parameters():
     assert true.m == pytest.approx(2.6)
     assert true.l == pytest.approx(0.52)
     assert true.c == pytest.approx(0.065)
-    assert true.J == pytest.approx((0.208, 0.208, 0.416))
-    assert true.K1 == pytest.approx((0.013,) * 3)
-    assert true.K2 == pytest.approx((0.0156,) * 3)
+    assert pytest.approx((0.208, 0.208, 0.416)) == true.J
+    assert pytest.approx((0.013,) * 3) == true.K1
+    assert pytest.approx((0.0156,) * 3) == true.K2
     assert true.g == P.g
 
 
 def test_monte_carlo_scaling_touches_only_named_parameters():
     true = P.scaled({"m": 1.1, "J2": 0.9})
     assert true.m == pytest.approx(2.2)
-    assert true.J == pytest.approx((0.16, 0.144, 0.32))
+    assert pytest.approx((0.16, 0.144, 0.32)) == true.J
     assert (true.l, true.c, true.K1, true.K2) == (P.l, P.c, P.K1, P.K2)
 
 
