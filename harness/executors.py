@@ -272,7 +272,7 @@ class DaskExecutor:
             by_key = {f"mrise-run-{c.case_id}-{token}": c for c in cases}
             futures = client.map(_dask_task, list(by_key.values()), factory=self.factory,
                                  key=list(by_key), pure=False)
-            for fut in as_completed(futures):
+            for fut in as_completed(futures, loop=client.loop):
                 case = by_key[fut.key]
                 try:
                     row = fut.result()
