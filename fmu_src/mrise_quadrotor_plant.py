@@ -1,0 +1,30 @@
+"""QuadrotorPlant FMU: eq. (1)-(2) of the MRISE letter, RK4 with inputs held over the step.
+
+Parameters are the nominal Table I values; the true plant is nominal*(1+unc).
+After do_step(t, h) the outputs are the state at t + h.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mrise_slave_base import CoreSlave
+
+from mrise_fmu.dynamics import QuadrotorDynamics
+from mrise_fmu.params import QuadrotorParams
+
+
+class QuadrotorPlant(CoreSlave):
+    component_name = "QuadrotorPlant"
+
+    def build_core(self, p: dict[str, Any]) -> QuadrotorDynamics:
+        nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES})
+        return QuadrotorDynamics(nominal.with_uncertainty(p["unc"]), substeps=p["substeps"],
+                                 initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
+
+    def initial_outputs(self) -> tuple[float, ...]:
+        return self._core.outputs()
+
+    def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
+        self._core.step(h, inputs[:4], inputs[4:])  # (U1, U2_*), (d_*) in contract order
+        return self._core.outputs()

@@ -1,0 +1,224 @@
+"""The one FMI adapter shared by the five slaves: ports from the contract, core in, core out.
+
+A slave subclass names its component (``component_name``, a key of
+``interface.COMPONENTS``) and writes three small methods:
+
+- ``build_core(p)``: the core object from the parameter values ``p`` (a dict);
+  called in exit_initialization_mode, so parameters set in initialisation apply;
+- ``initial_outputs()``: the outputs at the start time;
+- ``step_core(t, h, inputs)``: advance the core over [t, t+h] with the inputs
+  (values at t, contract order) and return the outputs (contract order).
+
+Everything FMI-specific lives here once: registration, error reporting, FMU
+state. In a built FMU this module and ``mrise_fmu`` are bundled under names
+unique to that FMU (see harness/build.py), so five FMUs in one process never
+share or shadow each other's code.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
+
+from mrise_fmu import __version__, interface
+from mrise_fmu.controllers import Gains, make_controller
+from mrise_fmu.errors import DomainError, ParameterError
+from mrise_fmu.params import QuadrotorParams
+
+_VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "String": String}
+_CASTS = {"Real": float, "Integer": int, "String": str}
+
+# pythonfmu 0.7.0's C++ wrapper releases the slave's log queue one time too many
+# when a Python callback raises (handle_py_exception, then again when the
+# instance is freed). Holding one extra reference per failed instance keeps the
+# list alive instead of leaving a dangling pointer behind; it is a few bytes
+# per failed initialisation.
+_RAISED_LOG_QUEUES: list[list] = []
+
+
+class CoreSlave(Fmi2Slave):
+    """Base class of the mrise slaves; not an FMU by itself."""
+
+    component_name: ClassVar[str] = ""
+    author = "mrise-fmu"
+    license = "MIT"
+    version = __version__
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        component = interface.COMPONENTS[self.component_name]
+        self.description = component.description
+        self._ports = component.ports
+        self._inputs = tuple(p.name for p in component.inputs)
+        self._outputs = tuple(p.name for p in component.outputs)
+        self._values: dict[str, float | int | str] = {}
+        for port in component.ports:
+            self._values[port.name] = _CASTS[port.type](port.start if port.start is not None
+                                                        else 0)
+            self.register_variable(self._variable(port))
+        self._core: Any = None
+        self._start_time = 0.0
+        self._initialized = False
+        self._failure: str | None = None  # why the instance cannot step any more
+
+    # -- registration --------------------------------------------------------
+
+    def _variable(self, port: interface.Port) -> Real | Integer | String:
+        name, cast = port.name, _CASTS[port.type]
+        values = self._values
+
+        def setter(value: Any) -> None:
+            if self._initialized and port.causality == "parameter":
+                # A fixed parameter is frozen after initialisation (FMI 2.0, 2.2.7);
+                # the core was built with the old value, so keep reporting that one.
+                self.log(f"parameter {name!r} is fixed after initialisation; "
+                         f"{value!r} ignored", Fmi2Status.error)
+                return
+            values[name] = cast(value)
+
+        kwargs: dict[str, Any] = {
+            "causality": getattr(Fmi2Causality, port.causality),
+            "variability": getattr(Fmi2Variability, port.variability),
+            "description": port.description,
+            "getter": lambda: values[name],
+            "setter": setter,
+        }
+        if port.causality == "parameter":
+            kwargs["initial"] = Fmi2Initial.exact
+        elif port.causality == "output":
+            kwargs["initial"] = Fmi2Initial.calculated
+        return _VARIABLE_TYPES[port.type](name, **kwargs)
+
+    def parameters(self) -> dict[str, float | int | str]:
+        """Current parameter values by name."""
+        return {p.name: self._values[p.name] for p in self._ports if p.causality == "parameter"}
+
+    # -- to be provided by each slave ---------------------------------------
+
+    def build_core(self, p: dict[str, Any]) -> Any:
+        raise NotImplementedError
+
+    def initial_outputs(self) -> tuple[float, ...]:
+        raise NotImplementedError
+
+    def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
+        raise NotImplementedError
+
+    # -- FMI life cycle -----------------------------------------------------
+
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        self._start_time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self._core = self.build_core(self.parameters())
+            outputs = self.initial_outputs()
+        except Exception as exc:  # noqa: BLE001 - every failure must reach the importer's log
+            reason = str(exc) if isinstance(exc, ParameterError) else repr(exc)
+            message = f"{self.component_name}: initialisation failed: {reason}"
+            self.log(message, Fmi2Status.error)
+            # Raising is the only way pythonfmu lets this call return a failure
+            # status (it reports fmi2Fatal); see _RAISED_LOG_QUEUES.
+            _RAISED_LOG_QUEUES.append(self.log_queue)
+            raise RuntimeError(message) from None
+        self._write(outputs)
+        self._initialized = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """One communication step; False (fmi2Discard) with a logged reason on failure.
+
+        Returning False rather than raising keeps the instance alive and its
+        state untouched, so a master can report, restore a saved state, or stop.
+        """
+        if self._failure is not None:
+            self.log(self._failure, Fmi2Status.error)
+            return False
+        if not self._initialized:
+            self.log(f"{self.component_name}: doStep before initialisation", Fmi2Status.error)
+            return False
+        values = self._values
+        inputs = [values[name] for name in self._inputs]
+        if not all(map(math.isfinite, inputs)):
+            bad = next(n for n, v in zip(self._inputs, inputs) if not math.isfinite(v))
+            self.log(f"{self.component_name}: input {bad!r} is not finite ({values[bad]!r}) "
+                     f"at t = {current_time:.6g} s; step refused", Fmi2Status.error)
+            return False
+        try:
+            outputs = self.step_core(current_time, step_size, inputs)
+        except DomainError as exc:
+            self._failure = f"{self.component_name}: stopped: {exc}"
+            self.log(self._failure, Fmi2Status.error)
+            return False
+        except Exception as exc:  # noqa: BLE001 - raising would report fmi2Fatal and free the slave
+            self._failure = f"{self.component_name}: stopped at t = {current_time:.6g} s: {exc!r}"
+            self.log(self._failure, Fmi2Status.error)
+            return False
+        self._write(outputs)
+        return True
+
+    def _write(self, outputs: tuple[float, ...]) -> None:
+        values = self._values
+        for name, value in zip(self._outputs, outputs, strict=True):
+            values[name] = float(value)
+
+    # -- FMU state ------------------------------------------------------------
+
+    def core_state(self) -> list[float]:
+        """The core's hidden state (empty for stateless cores)."""
+        get = getattr(self._core, "get_state", None)
+        return list(get()) if get is not None else []
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        """Every variable plus the core's hidden state; plain JSON types, copied."""
+        return {
+            "values": dict(self._values),
+            "core": self.core_state() if self._core is not None else None,
+            "start_time": self._start_time,
+            "initialized": self._initialized,
+            "failure": self._failure,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        self._values.update(state["values"])
+        self._start_time = state["start_time"]
+        self._initialized = state["initialized"]
+        self._failure = state["failure"]
+        if state["core"] is None:
+            self._core = None
+            return
+        # Rebuild from the saved parameters: the state may come from another
+        # instance (deserialised), and the core's constants derive from them.
+        self._core = self.build_core(self.parameters())
+        if state["core"]:
+            self._core.set_state(state["core"])
+
+
+class ControllerSlave(CoreSlave):
+    """Both controllers: gains and nominal body parameters in, (commands, diagnostics) out.
+
+    The outputs are discrete: do_step(t, h) reads the plant outputs and the
+    reference at t and sets the command held over [t, t+h]. Before the first
+    step they hold the core's hover command.
+    """
+
+    law: ClassVar[str] = ""
+    _GAIN_NAMES: ClassVar[tuple[str, ...]] = tuple(p.name for p in interface.GAIN_PARAMETERS)
+    _N_MEASUREMENT: ClassVar[int] = len(interface.PLANT_STATE)
+
+    def build_core(self, p: dict[str, Any]) -> Any:
+        gains = Gains.from_mapping({k: p[k] for k in self._GAIN_NAMES})
+        # The controller's nominal model has no damping terms: they keep Table I values.
+        nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES
+                                                if k in p})
+        return make_controller(self.law, gains, nominal)
+
+    def initial_outputs(self) -> tuple[float, ...]:
+        return self._core.initial_output()
+
+    def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
+        n = self._N_MEASUREMENT
+        return self._core.update(t, h, inputs[:n], inputs[n:])

@@ -1,0 +1,192 @@
+"""``mrise build``: the five FMUs from fmu_src/, with the core bundled inside each.
+
+Module names in one process. Every pythonfmu FMU in a process runs in the
+same interpreter and imports its code by module name, so two FMUs bundling a
+package of the same name share whichever copy was imported first: in a Python
+host that may even be the host's own ``mrise_fmu``, not the one the FMU was
+built from, and once the FMU that provided it is freed and its folder
+deleted, a later import from that package fails. So the build renames what it
+bundles, per FMU: for the script ``mrise_quadrotor_plant.py`` the core goes in
+as ``mrise_quadrotor_plant_core`` and the slave base as
+``mrise_quadrotor_plant_base``, with the import statements rewritten. No two
+FMUs share a module, and no FMU can pick up the host's ``mrise_fmu``.
+
+``mrise env`` prints the environment a non-Python host needs to load them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import re
+import shutil
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+
+from mrise_fmu import interface
+
+from .model_description import CAPABILITIES, patch_model_description
+
+ROOT = Path(__file__).resolve().parent.parent
+FMU_SRC = ROOT / "fmu_src"
+CORE_PACKAGE = ROOT / "mrise_fmu"
+BASE_MODULE = "mrise_slave_base"
+DEFAULT_OUT = Path("build") / "fmus"
+
+# One registry drives the build, ensure_fmus and the contract tests.
+FMU_SCRIPTS: dict[str, str] = {
+    "QuadrotorPlant": "mrise_quadrotor_plant.py",
+    "MriseController": "mrise_mrise_controller.py",
+    "RiseController": "mrise_rise_controller.py",
+    "TrajectoryGenerator": "mrise_trajectory_generator.py",
+    "DisturbanceGenerator": "mrise_disturbance_generator.py",
+}
+
+
+def source_files() -> list[Path]:
+    """Everything a built FMU is made from (the staleness key of harness.fmus)."""
+    files = sorted(FMU_SRC.glob("*.py")) + sorted(CORE_PACKAGE.rglob("*.py"))
+    here = Path(__file__).resolve().parent
+    return files + [here / "build.py", here / "model_description.py"]
+
+
+def bundle_names(script: str) -> dict[str, str]:
+    """Dev-tree module name -> name inside the FMU of ``script``."""
+    stem = Path(script).stem
+    return {"mrise_fmu": f"{stem}_core", BASE_MODULE: f"{stem}_base"}
+
+
+def rewrite_imports(source: str, names: dict[str, str]) -> str:
+    """Rename the top-level packages of import statements (``from a.b import`` / ``import a``)."""
+    alternatives = "|".join(re.escape(n) for n in names)
+    pattern = re.compile(rf"^(\s*(?:from|import)\s+)({alternatives})\b", re.MULTILINE)
+    return pattern.sub(lambda m: m.group(1) + names[m.group(2)], source)
+
+
+def check_no_dev_imports(path: Path, names: dict[str, str]) -> None:
+    """Fail if a bundled file still imports a dev-tree name (also ``importlib`` strings)."""
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree):
+        modules: list[str] = []
+        if isinstance(node, ast.Import):
+            modules = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            modules = [node.module]
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            modules = [node.value] if re.fullmatch(r"[\w.]+", node.value) else []
+        for module in modules:
+            if module.split(".")[0] in names:
+                raise RuntimeError(f"{path}: still refers to {module!r} after renaming; "
+                                   "use relative imports inside mrise_fmu")
+
+
+def stage(name: str, stage_dir: Path) -> tuple[Path, list[Path]]:
+    """Write the FMU's script, renamed base and renamed core into ``stage_dir``."""
+    script = FMU_SCRIPTS[name]
+    names = bundle_names(script)
+    staged_script = stage_dir / script
+    staged_base = stage_dir / f"{names[BASE_MODULE]}.py"
+    staged_core = stage_dir / names["mrise_fmu"]
+    staged_script.write_text(rewrite_imports((FMU_SRC / script).read_text(), names))
+    staged_base.write_text(rewrite_imports((FMU_SRC / f"{BASE_MODULE}.py").read_text(), names))
+    shutil.copytree(CORE_PACKAGE, staged_core,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    for path in [staged_script, staged_base, *staged_core.rglob("*.py")]:
+        path.write_text(rewrite_imports(path.read_text(), names))
+        check_no_dev_imports(path, names)
+    return staged_script, [staged_base, staged_core]
+
+
+def build_fmu(name: str, out_dir: Path) -> Path:
+    """Build ``out_dir/<name>.fmu`` and patch its modelDescription.xml from the contract."""
+    from pythonfmu import FmuBuilder
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{name}.fmu"
+    with tempfile.TemporaryDirectory(prefix=f"mrise_stage_{name}_") as tmp:
+        script, project_files = stage(name, Path(tmp))
+        options = {k: v == "true" for k, v in CAPABILITIES.items()}
+        built = Path(FmuBuilder.build_FMU(script, dest=Path(tmp) / "out",
+                                          project_files=project_files, **options))
+        if built.stem != name:
+            raise RuntimeError(f"{script} built {built.name}, expected {name}.fmu")
+        _rewrite_zip(built, target, interface.COMPONENTS[name])
+    return target
+
+
+def _rewrite_zip(source: Path, target: Path, component: interface.Component) -> None:
+    partial = target.with_suffix(".fmu.part")
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(partial, "w",
+                                                         zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = patch_model_description(data, component)
+            zout.writestr(item.filename, data)
+    partial.replace(target)  # readers never see a half-written FMU
+
+
+def build_all(out_dir: Path, names: list[str] | None = None) -> dict[str, Path]:
+    return {name: build_fmu(name, out_dir) for name in (names or list(FMU_SCRIPTS))}
+
+
+# -- mrise env ------------------------------------------------------------------
+
+def host_environment() -> dict[str, str]:
+    """Environment for a non-Python host (e.g. ecos) to run these FMUs with this Python.
+
+    pythonfmu's binary does not link libpython: it must be preloaded. The
+    embedded interpreter then needs its home (the standard library) and a
+    path to numpy, which a host executable cannot derive from its own path.
+    """
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
+    candidates = [libdir / str(sysconfig.get_config_var(v) or "")
+                  for v in ("INSTSONAME", "LDLIBRARY")]
+    libpython = next((p for p in candidates if p.suffix != "" and ".so" in p.name
+                      and p.exists()), None)
+    if libpython is None:
+        raise RuntimeError(f"no shared libpython in {libdir}: this Python was built without "
+                           "--enable-shared, so no host can load it")
+    import numpy
+
+    home = sys.base_prefix if sys.base_prefix == sys.base_exec_prefix else \
+        f"{sys.base_prefix}:{sys.base_exec_prefix}"
+    return {"LD_PRELOAD": str(libpython), "PYTHONHOME": home,
+            "PYTHONPATH": str(Path(numpy.__file__).resolve().parent.parent)}
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    for name, path in build_all(Path(args.out), args.only or None).items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def _cmd_env(args: argparse.Namespace) -> int:
+    for key, value in host_environment().items():
+        print(f"export {key}={value}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("build", help="build the five FMUs into build/fmus/")
+    p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default %(default)s)")
+    p.add_argument("--only", nargs="*", choices=list(FMU_SCRIPTS), help="build only these")
+    p.set_defaults(func=_cmd_build)
+    p = subparsers.add_parser("env", help="print the environment lines a non-Python host "
+                                          "(ecos, a C++ master) needs to run the FMUs")
+    p.set_defaults(func=_cmd_env)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m harness.build``: the build alone, without the CLI's other modules."""
+    parser = argparse.ArgumentParser(prog="python -m harness.build")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
