@@ -159,8 +159,13 @@ def host_environment() -> dict[str, str]:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    for name, path in build_all(Path(args.out), args.only or None).items():
+    from .fmus import write_stamp
+
+    out_dir = Path(args.out)
+    for name, path in build_all(out_dir, args.only or None).items():
         print(f"{name}: {path}")
+    if not args.only:
+        write_stamp(out_dir)  # ensure_fmus reuses this build
     return 0
 
 

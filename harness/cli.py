@@ -13,6 +13,7 @@ import sys
 COMMAND_MODULES = (
     "harness.gains_report",
     "harness.sweep_cli",
+    "harness.build",
 )
 
 

@@ -1,0 +1,62 @@
+"""Built FMUs on demand: ``ensure_fmus(out_dir)`` builds only what is missing or stale.
+
+The staleness key is a hash of everything an FMU is made from (fmu_src/,
+mrise_fmu/, the build and the XML patch, the pythonfmu version), written to
+``out_dir/BUILD-HASH``. Tests and the master call this and reuse one build.
+
+The build runs in a child process: the builder imports the slave scripts,
+and a process that later loads the FMUs must not already hold modules of
+those names from the build's temporary folder.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import subprocess
+import sys
+from pathlib import Path
+
+from .build import DEFAULT_OUT, FMU_SCRIPTS, ROOT, source_files
+
+STAMP = "BUILD-HASH"
+
+
+def sources_hash() -> str:
+    """Hash of the FMU sources (paths relative to the repository, and contents)."""
+    from pythonfmu import __version__ as pythonfmu_version
+
+    digest = hashlib.sha256(f"pythonfmu {pythonfmu_version}\n".encode())
+    for path in source_files():
+        digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def fmu_paths(out_dir: Path) -> dict[str, Path]:
+    return {name: out_dir / f"{name}.fmu" for name in FMU_SCRIPTS}
+
+
+def is_current(out_dir: Path) -> bool:
+    stamp = out_dir / STAMP
+    return (stamp.exists() and stamp.read_text().strip() == sources_hash()
+            and all(p.exists() for p in fmu_paths(out_dir).values()))
+
+
+def ensure_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
+    """Paths of the five FMUs in ``out_dir``, (re)building them first if needed."""
+    out_dir = Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    # One builder at a time (parallel test sessions, a master and a sweep).
+    with open(out_dir / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not is_current(out_dir):
+            (out_dir / STAMP).unlink(missing_ok=True)
+            # The child writes the stamp (see harness.build._cmd_build).
+            subprocess.run([sys.executable, "-m", "harness.build", "build", "--out",
+                            str(out_dir)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    return fmu_paths(out_dir)
+
+
+def write_stamp(out_dir: Path) -> None:
+    """Record that ``out_dir`` holds a complete build of the current sources."""
+    (Path(out_dir) / STAMP).write_text(sources_hash() + "\n")
