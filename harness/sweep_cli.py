@@ -155,7 +155,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               "run the same command again to resume", file=sys.stderr)
         return 130
     c = summary.counts
-    print(f"{summary.ran} runs in {summary.wall_time_s:.1f} s ({summary.skipped} already "
+    runs = "run" if summary.ran == 1 else "runs"
+    print(f"{summary.ran} {runs} in {summary.wall_time_s:.1f} s ({summary.skipped} already "
           f"done); {c.get('ok', 0)} ok, {c.get('diverged', 0)} diverged, "
           f"{c.get('error', 0)} errors; table: {args.out / 'runs.csv'}")
     print(f"report: mrise report {args.out}")
