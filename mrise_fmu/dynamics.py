@@ -81,26 +81,28 @@ class QuadrotorDynamics:
         self.accel = [0.0] * 6
         self.time = 0.0
 
-    def _accelerations(self, s: Sequence[float], U: Sequence[float],
-                       d: Sequence[float]) -> tuple[float, ...]:
+    def _accelerations(self, vx: float, vy: float, vz: float, phi: float, theta: float,
+                       psi: float, p: float, q: float, r: float, U: Sequence[float],
+                       d: Sequence[float]) -> tuple[float, float, float, float, float, float]:
+        """Linear and angular accelerations of eq. (1)-(2) (``derivatives``, pre-divided)."""
         inv_m, kx, ky, kz, g = self._lin
         kphi, ktheta, kpsi, lJ1, lJ2, cJ3, iJ1, iJ2, iJ3 = self._ang
         U1 = U[0]
-        phi, theta, psi = s[6], s[7], s[8]
         cphi, sphi = math.cos(phi), math.sin(phi)
         cth, sth = math.cos(theta), math.sin(theta)
         cpsi, spsi = math.cos(psi), math.sin(psi)
         return (
-            -kx * s[3] + ((cpsi * sth * cphi + spsi * sphi) * U1 + d[0]) * inv_m,
-            -ky * s[4] + ((spsi * sth * cphi - cpsi * sphi) * U1 + d[1]) * inv_m,
-            -kz * s[5] + (cth * cphi * U1 + d[2]) * inv_m - g,
-            -kphi * s[9] + lJ1 * U[1] + d[3] * iJ1,
-            -ktheta * s[10] + lJ2 * U[2] + d[4] * iJ2,
-            -kpsi * s[11] + cJ3 * U[3] + d[5] * iJ3,
+            -kx * vx + ((cpsi * sth * cphi + spsi * sphi) * U1 + d[0]) * inv_m,
+            -ky * vy + ((spsi * sth * cphi - cpsi * sphi) * U1 + d[1]) * inv_m,
+            -kz * vz + (cth * cphi * U1 + d[2]) * inv_m - g,
+            -kphi * p + lJ1 * U[1] + d[3] * iJ1,
+            -ktheta * q + lJ2 * U[2] + d[4] * iJ2,
+            -kpsi * r + cJ3 * U[3] + d[5] * iJ3,
         )
 
     def _rhs(self, s: Sequence[float], U: Sequence[float], d: Sequence[float]) -> list[float]:
-        a = self._accelerations(s, U, d)
+        """d(state)/dt as a list (used by tests; ``step`` unrolls it)."""
+        a = self._accelerations(s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], U, d)
         return [s[3], s[4], s[5], a[0], a[1], a[2], s[9], s[10], s[11], a[3], a[4], a[5]]
 
     def step(self, h: float, commands: Sequence[float], disturbance: Sequence[float]) -> None:
@@ -109,23 +111,46 @@ class QuadrotorDynamics:
 
         Raises DomainError when the state becomes non-finite or |phi|, |theta| reach pi/2.
         """
+        # RK4 unrolled on scalars: the kinematic half of the state (positions,
+        # angles) has the velocities as derivatives, so only the accelerations
+        # are evaluated per stage. This is the co-simulation's hot path.
+        acc, U, d = self._accelerations, commands, disturbance
         hs = h / self.substeps
-        s = self.state
-        rhs = self._rhs
+        h2, h6 = 0.5 * hs, hs / 6.0
+        x, y, z, vx, vy, vz, phi, th, psi, p, q, r = self.state
         for _ in range(self.substeps):
-            k1 = rhs(s, commands, disturbance)
-            k2 = rhs([si + 0.5 * hs * ki for si, ki in zip(s, k1)], commands, disturbance)
-            k3 = rhs([si + 0.5 * hs * ki for si, ki in zip(s, k2)], commands, disturbance)
-            k4 = rhs([si + hs * ki for si, ki in zip(s, k3)], commands, disturbance)
-            s = [si + hs / 6.0 * (a + 2.0 * b + 2.0 * c + e)
-                 for si, a, b, c, e in zip(s, k1, k2, k3, k4)]
+            a1 = acc(vx, vy, vz, phi, th, psi, p, q, r, U, d)
+            vx2, vy2, vz2 = vx + h2 * a1[0], vy + h2 * a1[1], vz + h2 * a1[2]
+            p2, q2, r2 = p + h2 * a1[3], q + h2 * a1[4], r + h2 * a1[5]
+            a2 = acc(vx2, vy2, vz2, phi + h2 * p, th + h2 * q, psi + h2 * r, p2, q2, r2, U, d)
+            vx3, vy3, vz3 = vx + h2 * a2[0], vy + h2 * a2[1], vz + h2 * a2[2]
+            p3, q3, r3 = p + h2 * a2[3], q + h2 * a2[4], r + h2 * a2[5]
+            a3 = acc(vx3, vy3, vz3, phi + h2 * p2, th + h2 * q2, psi + h2 * r2, p3, q3, r3, U, d)
+            vx4, vy4, vz4 = vx + hs * a3[0], vy + hs * a3[1], vz + hs * a3[2]
+            p4, q4, r4 = p + hs * a3[3], q + hs * a3[4], r + hs * a3[5]
+            a4 = acc(vx4, vy4, vz4, phi + hs * p3, th + hs * q3, psi + hs * r3, p4, q4, r4, U, d)
+            x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
+            y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
+            z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
+            phi += h6 * (p + 2.0 * (p2 + p3) + p4)
+            th += h6 * (q + 2.0 * (q2 + q3) + q4)
+            psi += h6 * (r + 2.0 * (r2 + r3) + r4)
+            vx += h6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
+            vy += h6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
+            vz += h6 * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2])
+            p += h6 * (a1[3] + 2.0 * (a2[3] + a3[3]) + a4[3])
+            q += h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4])
+            r += h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
+        s = [x, y, z, vx, vy, vz, phi, th, psi, p, q, r]
         self.time += h
         self.check_domain(s)
         self.state = s
-        self.accel = list(self._accelerations(s, commands, disturbance))
+        self.accel = list(acc(vx, vy, vz, phi, th, psi, p, q, r, U, d))
 
     def check_domain(self, s: Sequence[float]) -> None:
-        if not all(math.isfinite(v) for v in s):
+        # One sum instead of twelve tests: any NaN or inf makes it non-finite (and a
+        # finite state so large that it overflows has diverged as well).
+        if not math.isfinite(sum(s)):
             raise DomainError("plant state is not finite (diverged)", self.time)
         if abs(s[6]) >= HALF_PI or abs(s[7]) >= HALF_PI:
             raise DomainError(f"roll or pitch reached pi/2 (phi={s[6]:.4g}, theta={s[7]:.4g} rad):"
