@@ -1,0 +1,83 @@
+"""External input signals for any FMU input, interpolated as fmpy does.
+
+Signals follow fmpy's convention: a structured numpy array whose first field
+is ``time`` and whose other fields are named after the FMU's inputs, or a CSV
+file with a header row and a ``time`` column. Interpolation is fmpy's own
+(`fmpy.simulation.Input`): continuous Real inputs are linear in time between
+samples, held constant before the first and after the last sample, and a
+repeated time stamp is a step. The master applies them at the start of every
+communication step, so over [t_n, t_n+1] the FMU sees u(t_n) held, the same
+zero-order hold as the in-process loop uses for the disturbance.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+from fmpy.fmi2 import FMU2Slave
+from fmpy.model_description import ScalarVariable
+from fmpy.simulation import Input
+
+from harness.system import InputSpec
+
+
+def read_csv(path: Path) -> np.ndarray:
+    """A CSV with a header into a structured float array with 'time' first."""
+    try:
+        data = np.genfromtxt(path, delimiter=",", names=True, dtype=np.float64,
+                             deletechars="", autostrip=True, invalid_raise=True)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"input {path}: cannot read CSV: {exc}") from exc
+    data = np.atleast_1d(data)
+    if data.dtype.names is None:
+        raise ValueError(f"input {path}: no header row")
+    if "time" not in data.dtype.names:
+        raise ValueError(f"input {path}: no 'time' column (columns: {list(data.dtype.names)})")
+    names = ["time"] + [n for n in data.dtype.names if n != "time"]
+    return np.asarray(data[names].copy())
+
+
+def load_signals(spec: InputSpec) -> np.ndarray:
+    """The validated signals of `spec`: time first, only the selected columns, all finite.
+
+    Raises ValueError naming the file and the offending column or row.
+    """
+    raw = read_csv(spec.file) if spec.file is not None else np.asarray(spec.signals)
+    label = spec.label
+    if raw.dtype.names is None or raw.dtype.names[0] != "time":
+        raise ValueError(f"input {label}: must be a structured array with 'time' first")
+    if raw.size == 0:
+        raise ValueError(f"input {label}: has no rows")
+    available = raw.dtype.names[1:]
+    columns = available if spec.columns is None else spec.columns
+    missing = [c for c in columns if c not in available]
+    if missing:
+        raise ValueError(f"input {label}: missing input signal column(s) {missing} "
+                         f"(columns: {list(available)})")
+    names = ["time", *columns]
+    out = np.empty(raw.shape[0], dtype=[(n, np.float64) for n in names])
+    for n in names:
+        out[n] = raw[n]
+        bad = np.flatnonzero(~np.isfinite(out[n]))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"input {label}: non-finite value {out[n][i]} in column {n!r} "
+                             f"at row {i + 1} (time {out['time'][i]})")
+    if np.any(np.diff(out["time"]) < 0):
+        i = int(np.flatnonzero(np.diff(out["time"]) < 0)[0])
+        raise ValueError(f"input {label}: time decreases after row {i + 1}")
+    return out
+
+
+def make_input(fmu: FMU2Slave, variables: dict[str, ScalarVariable],
+               signals: np.ndarray) -> Input:
+    """fmpy's Input for the columns of `signals`, restricted to those inputs.
+
+    fmpy's Input walks the whole model description and warns about every input
+    without a column; giving it only the fed variables keeps it quiet, since
+    the other inputs are connected to FMUs.
+    """
+    fed = [variables[n] for n in signals.dtype.names[1:]]
+    return Input(fmu, SimpleNamespace(modelVariables=fed), signals)

@@ -1,0 +1,392 @@
+"""Fixed-step co-simulation master on fmpy's FMU2Slave: Gauss-Seidel and Jacobi.
+
+The stepping loop (`Master._loop`) is the whole algorithm. At t_n = t0 + n*h
+(never t += h, so the grid does not drift):
+
+- Gauss-Seidel, in the order of `harness.wiring` (consumers of continuous
+  outputs before their producers, producers of discrete outputs before their
+  consumers): each FMU gathers its inputs from the current outputs, gets its
+  external signals at t_n, steps [t_n, t_n+1] and publishes its outputs.
+  With the letter's system this is controller, plant, disturbance, reference:
+  the controller reads the plant and reference at t_n and its fresh command is
+  held by the plant over the step, which is the in-process loop of
+  `mrise_fmu.simulate` (docs/CORE-API.md, "Sampled-data semantics").
+- Jacobi: every FMU reads the outputs at t_n, then all step (a one-step delay
+  on every coupling, including controller -> plant).
+
+Speed: value references are resolved and ctypes buffers allocated once; all
+outputs live in one float64 vector that each FMU's fmi2GetReal writes into
+directly, and each FMU's inputs are gathered from it with one `np.take`.
+
+Failures: an FMU whose doStep fails stops the run cleanly, and what was
+recorded is kept. If its logged message says the state left the domain or
+diverged, the status is "diverged" (time from the message, else the end of the
+failed step); otherwise "error". Non-finite outputs are divergence too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+import re
+import shutil
+import time as wallclock
+from ctypes import POINTER, byref, c_double, c_uint32
+from dataclasses import dataclass, field
+
+import numpy as np
+from fmpy import calloc, extract, free
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2True,
+)
+from fmpy.logging import addLoggerProxy
+from fmpy.simulation import Input
+
+from harness.inputs import make_input
+from harness.recorder import Recorder
+from harness.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
+from harness.wiring import FmuInfo, Wiring
+
+_DIVERGED = re.compile(r"domain|diverg", re.IGNORECASE)
+_TIME_IN_MESSAGE = re.compile(r"\bt\s*=\s*([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)")
+_FAILED = 1  # statuses above fmi2Warning mean the call failed
+_FATAL = 4
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    """One message an FMU logged through the fmi2CallbackLogger."""
+
+    instance: str
+    status: int
+    category: str
+    message: str
+
+
+@dataclass
+class MasterResult:
+    """What a run produced: its status and the recorded table (time first)."""
+
+    status: str  # "ok" | "diverged" | "error"
+    table: np.ndarray
+    diverged_at: float | None = None
+    message: str = ""
+    failed_fmu: str | None = None
+    steps: int = 0
+    log: list[LogMessage] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+
+class StepFailedError(Exception):
+    """An FMU call failed, or outputs became non-finite, during the run."""
+
+    def __init__(self, fmu: str, time: float, reason: str, non_finite: bool = False):
+        super().__init__(f"{fmu} at t = {time:g} s: {reason}")
+        self.fmu, self.time, self.reason, self.non_finite = fmu, time, reason, non_finite
+
+
+class _Slave:
+    """One FMU instance with its value references and buffers, resolved once."""
+
+    def __init__(self, info: FmuInfo, unzipdir: str, callbacks: fmi2CallbackFunctions,
+                 signals: np.ndarray, offset: int, sources: list[int], inputs: list[str]):
+        md = info.description
+        self.name, self.info = info.name, info
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=info.name)
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        # pythonfmu 0.7.0 answers a Python exception with fmi2Fatal after releasing
+        # the slave's Python objects without forgetting them: a later reset() or
+        # freeInstance() releases them again and corrupts the heap. A fatal
+        # instance is therefore never called again (it leaks) and is replaced.
+        self.dead = False
+        self.fresh = True  # instantiated, never initialised: no reset() needed
+        self.outputs = [v.name for v in md.modelVariables
+                        if v.causality == "output" and v.type == "Real"]
+        self.offset = offset
+        self.out_vrs = _vrs(info, self.outputs)
+        self.out_ptr = ctypes.cast(signals.ctypes.data + 8 * offset, POINTER(c_double))
+        self.inputs = inputs
+        self.in_vrs = _vrs(info, inputs)
+        self.in_src = np.asarray(sources, dtype=np.intp)
+        self.in_buf = np.zeros(len(inputs))
+        self.in_ptr = self.in_buf.ctypes.data_as(POINTER(c_double))
+        self.signals = signals
+        self.external: Input | None = None
+        f = self.fmu._functions  # raw ctypes functions: no per-call Python wrapper
+        self._c = self.fmu.component
+        self._do_step, self._get, self._set = f["fmi2DoStep"], f["fmi2GetReal"], f["fmi2SetReal"]
+
+    def set_inputs(self, t: float) -> None:
+        if self.inputs:
+            np.take(self.signals, self.in_src, out=self.in_buf)
+            if self._set(self._c, self.in_vrs, len(self.in_vrs), self.in_ptr) > _FAILED:
+                raise StepFailedError(self.name, t, "fmi2SetReal on the inputs failed")
+        if self.external is not None:
+            self.external.apply(t)
+
+    def do_step(self, t: float, h: float) -> None:
+        status = self._do_step(self._c, t, h, fmi2True)
+        if status > _FAILED:
+            self.dead = status >= _FATAL
+            raise StepFailedError(self.name, t, "fmi2DoStep failed")
+
+    def get_outputs(self, t: float) -> None:
+        if self.outputs and self._get(self._c, self.out_vrs, len(self.out_vrs),
+                                      self.out_ptr) > _FAILED:
+            raise StepFailedError(self.name, t, "fmi2GetReal on the outputs failed")
+
+    def attach_external(self, signals: np.ndarray | None) -> None:
+        """Feed some inputs from `signals` (fmpy's Input), or none."""
+        self.external = None if signals is None else make_input(
+            self.fmu, self.info.variables, signals)
+        self._external_at: dict[str, tuple[ctypes.Array, int]] = {}
+        if self.external is not None:
+            by_vr = {v.valueReference: v.name for v in self.info.variables.values()
+                     if v.causality == "input"}
+            for group in (*self.external.continuous, *self.external.discrete):
+                for j, vr in enumerate(group.vrs):
+                    self._external_at[by_vr[vr]] = (group.values, j)
+
+    def external_value(self, name: str) -> float:
+        """The value of an externally fed input as last applied."""
+        values, j = self._external_at[name]
+        return values[j]
+
+    def initialize(self, spec: FmuSpec, overrides: dict[str, Scalar], t0: float) -> None:
+        self.fmu.setupExperiment(startTime=t0)
+        self.fmu.enterInitializationMode()
+        for name, value in {**spec.start, **spec.parameters, **overrides}.items():
+            _set_value(self.fmu, self.info.variables[name], value)
+
+
+def _vrs(info: FmuInfo, names: list[str]) -> ctypes.Array:
+    refs = [info.variables[n].valueReference for n in names]
+    return (c_uint32 * len(refs))(*refs)
+
+
+def _set_value(fmu: FMU2Slave, v, value: Scalar) -> None:
+    setter = {"Real": fmu.setReal, "Integer": fmu.setInteger,
+              "Boolean": fmu.setBoolean, "String": fmu.setString}[v.type]
+    setter([v.valueReference], [value])
+
+
+class Master:
+    """Instantiates the FMUs of a Wiring once; `run()` as many times as needed (reset between).
+
+    Use as a context manager, or call `close()`, to free the instances and the
+    extracted FMU directories.
+    """
+
+    def __init__(self, wiring: Wiring, progress: bool = False):
+        self.wiring, self.progress = wiring, progress
+        self.log: list[LogMessage] = []
+        self._callbacks = self._make_callbacks()
+        self.index: dict[tuple[str, str], int] = {}  # (fmu, output) -> position in signals
+        offsets = {}
+        for info in wiring.fmus:
+            offsets[info.name] = len(self.index)
+            for v in info.description.modelVariables:
+                if v.causality == "output" and v.type == "Real":
+                    self.index[(info.name, v.name)] = len(self.index)
+        self.signals = np.zeros(len(self.index))
+        source = {(c.dst_fmu, c.dst_var): self.index[(c.src_fmu, c.src_var)]
+                  for c in wiring.connections}
+        self._unzipdirs: dict[str, str] = {}
+        self.slaves: dict[str, _Slave] = {}
+        for info in wiring.fmus:
+            key = str(info.path)
+            if key not in self._unzipdirs:  # one extraction per FMU file
+                self._unzipdirs[key] = extract(key)
+            inputs = [v.name for v in info.description.modelVariables
+                      if v.causality == "input" and (info.name, v.name) in source]
+            self.slaves[info.name] = _Slave(info, self._unzipdirs[key], self._callbacks,
+                                            self.signals, offsets[info.name],
+                                            [source[(info.name, n)] for n in inputs], inputs)
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        def logger(env, instance, status, category, message) -> None:
+            self.log.append(LogMessage(_text(instance), int(status), _text(category),
+                                       _text(message)))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)  # fmpy's, typed
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(cb))  # formats the variadic message on the C side
+        self._logger_ref = logger  # the C side keeps only a pointer: keep it alive
+        return cb
+
+    # Running ------------------------------------------------------------
+
+    def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
+            experiment: Experiment | None = None) -> MasterResult:
+        """Initialise every FMU (after reset() if it ran before) and step to the stop time.
+
+        `overrides` ``{fmu: {parameter: value}}`` are set on top of the system's
+        parameters; `experiment` replaces the system's time grid for this run.
+        """
+        exp = self.wiring.system.experiment if experiment is None else experiment
+        problems = exp.problems()
+        if problems:
+            raise SystemDescriptionError(problems)
+        self.log.clear()
+        t_wall = wallclock.perf_counter()
+        self.signals[:] = 0.0
+        self._replace_dead()
+        try:
+            self._initialize(overrides or {}, exp)
+        except (FMICallException, StepFailedError) as exc:
+            return self._failure(exc, Recorder(self, exp), exp.start, t_wall, initializing=True)
+        recorder = Recorder(self, exp)
+        try:
+            steps = self._loop(exp, recorder)
+        except StepFailedError as exc:
+            return self._failure(exc, recorder, exc.time, t_wall)
+        for s in self.slaves.values():
+            s.fmu.terminate()
+        return MasterResult("ok", recorder.table(), steps=steps, log=list(self.log),
+                            wall_time_s=wallclock.perf_counter() - t_wall)
+
+    def _replace_dead(self) -> None:
+        for name, s in list(self.slaves.items()):
+            if s.dead:
+                self.slaves[name] = _Slave(s.info, s.fmu.unzipDirectory, self._callbacks,
+                                           self.signals, s.offset, list(s.in_src), s.inputs)
+
+    def _initialize(self, overrides: dict[str, dict[str, Scalar]], exp: Experiment) -> None:
+        specs = {f.name: f for f in self.wiring.system.fmus}
+        for name, s in self.slaves.items():
+            if not s.fresh:
+                s.fmu.reset()
+            s.fresh = False
+            s.initialize(specs[name], overrides.get(name, {}), exp.start)
+        for name in self.wiring.order:  # propagate outputs to inputs, in order
+            s = self.slaves[name]
+            s.attach_external(next((e.signals for e in self.wiring.externals if e.fmu == name),
+                                   None))
+            s.set_inputs(exp.start)
+            s.get_outputs(exp.start)
+        for s in self.slaves.values():
+            s.fmu.exitInitializationMode()
+        for s in self.slaves.values():
+            s.get_outputs(exp.start)
+        if not math.isfinite(np.add.reduce(self.signals)):
+            self._raise_non_finite(exp.start, "after initialisation")
+
+    def _loop(self, exp: Experiment, rec: Recorder) -> int:
+        t0, h, n_steps, every = exp.start, exp.step, exp.n_steps, exp.steps_per_output
+        ordered = [self.slaves[n] for n in self.wiring.order]
+        jacobi = exp.algorithm == "jacobi"
+        bar = _progress(n_steps) if self.progress else None
+        try:
+            self._steps(t0, h, n_steps, every, ordered, jacobi, rec, bar)
+        finally:
+            if bar is not None:
+                bar.close()
+        t_end = t0 + n_steps * h
+        rec.sample_continuous(t_end)
+        for s in ordered:  # external signals at t_N, for the record only
+            if s.external is not None:
+                s.external.apply(t_end)
+        rec.sample_discrete()
+        return n_steps
+
+    def _steps(self, t0: float, h: float, n_steps: int, every: int, ordered: list[_Slave],
+               jacobi: bool, rec: Recorder, bar) -> None:
+        """The stepping loop: t_n = t0 + n*h; sample, exchange, step, check."""
+        signals, isfinite, total = self.signals, math.isfinite, np.add.reduce
+        for n in range(n_steps):
+            t = t0 + n * h
+            record = n % every == 0
+            if record:
+                rec.sample_continuous(t)
+            if jacobi:
+                for s in ordered:
+                    s.set_inputs(t)
+                for s in ordered:
+                    s.do_step(t, h)
+                for s in ordered:
+                    s.get_outputs(t)
+            else:
+                for s in ordered:
+                    s.set_inputs(t)
+                    s.do_step(t, h)
+                    s.get_outputs(t)
+            if not isfinite(total(signals)):  # one sum catches any NaN or inf
+                self._raise_non_finite(t0 + (n + 1) * h, "diverged")
+            if record:
+                rec.sample_discrete()
+            rec.steps_done = n + 1
+            if bar is not None and n % 1000 == 999:
+                bar.update(1000)
+
+    # Failures -----------------------------------------------------------
+
+    def _raise_non_finite(self, t: float, what: str) -> None:
+        bad = [(f, v) for (f, v), i in self.index.items() if not math.isfinite(self.signals[i])]
+        names = ", ".join(f"{f}.{v}" for f, v in bad[:6]) + (" ..." if len(bad) > 6 else "")
+        raise StepFailedError(bad[0][0], t, f"non-finite output(s) {names}: {what}",
+                              non_finite=True)
+
+    def _failure(self, exc: Exception, rec: Recorder, t: float, t_wall: float,
+                 initializing: bool = False) -> MasterResult:
+        """Classify a failure: "diverged" (with a time) or "error"; keep the recorded rows."""
+        fmu = getattr(exc, "fmu", None)
+        if not initializing and not getattr(exc, "non_finite", False):
+            # The row of the failed step has valid inputs at t_n: keep it.
+            rec.complete_row()
+        if isinstance(exc, StepFailedError) and exc.non_finite:
+            text, when = exc.reason, t  # t is the end of the step that produced it
+        else:
+            logged = [m.message if fmu else f"{m.instance}: {m.message}" for m in self.log
+                      if m.status > _FAILED and (fmu is None or m.instance == fmu)]
+            text = "; ".join(logged) or str(exc)
+            match = _TIME_IN_MESSAGE.search(text)
+            when = float(match.group(1)) if match else t + self.wiring.system.experiment.step
+        diverged = not initializing and bool(_DIVERGED.search(text))
+        where = "initialisation" if initializing else f"the step from t = {t:g} s"
+        return MasterResult("diverged" if diverged else "error", rec.table(),
+                            when if diverged else None,
+                            f"{fmu or 'an FMU'} failed in {where}: {text}", fmu,
+                            rec.steps_done, list(self.log), wallclock.perf_counter() - t_wall)
+
+    def close(self) -> None:
+        """Free the instances (not the fatal ones, see _Slave) and the extracted files."""
+        for s in self.slaves.values():
+            if s.dead:
+                continue
+            # Do not dlclose the library, as fmpy's freeInstance does: the shared
+            # interpreter still holds objects whose code lives in it.
+            with contextlib.suppress(Exception):
+                s.fmu.fmi2FreeInstance(s.fmu.component)
+        self.slaves.clear()
+        for d in self._unzipdirs.values():
+            shutil.rmtree(d, ignore_errors=True)
+        self._unzipdirs.clear()
+
+    def __enter__(self) -> Master:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _text(value: bytes | str | None) -> str:
+    if value is None:
+        return ""
+    return value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
+
+
+def _progress(total: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", unit_scale=True, leave=False)

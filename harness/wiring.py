@@ -1,0 +1,271 @@
+"""Check a System against its FMUs' model descriptions and resolve who feeds whom.
+
+`resolve(system)` reads every modelDescription.xml once, checks parameters,
+start values, connections (explicit and by port name), external inputs and
+the time grid, and returns a `Wiring`: every Real input with exactly one
+source, and the Gauss-Seidel order. All problems are collected and raised
+together as one `SystemDescriptionError`, each naming the offending item, so
+a bad system file fails before any FMU is instantiated.
+
+Gauss-Seidel order (the sampled-data semantics of docs/CORE-API.md): for a
+connection P.y -> C.u, a ``continuous`` output y is the value at the end of
+P's last step, so C must read it *before* P steps (C steps first); a
+``discrete`` output is a zero-order hold computed at the step start, so C must
+read it *after* P stepped (P steps first).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import read_model_description
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from harness.inputs import load_signals
+from harness.system import Connection, System, SystemDescriptionError
+from mrise_fmu.interface import COMPONENTS
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_FMU_DIR = PROJECT_ROOT / "build" / "fmus"
+
+_PY_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
+
+
+@dataclass(frozen=True)
+class FmuInfo:
+    """One FMU of a resolved system: where it is and what it declares."""
+
+    name: str
+    path: Path
+    description: ModelDescription
+    variables: dict[str, ScalarVariable]
+
+
+@dataclass(frozen=True)
+class ExternalInput:
+    """Validated external signals for some Real inputs of one FMU."""
+
+    fmu: str
+    signals: np.ndarray  # structured, 'time' first, one column per input
+    label: str
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """A system whose every input has one source, ready for the master."""
+
+    system: System
+    fmus: tuple[FmuInfo, ...]
+    connections: tuple[Connection, ...]
+    externals: tuple[ExternalInput, ...]
+    order: tuple[str, ...]  # Gauss-Seidel stepping order (all FMUs)
+
+    def fmu(self, name: str) -> FmuInfo:
+        return next(f for f in self.fmus if f.name == name)
+
+
+def unit_of(v: ScalarVariable) -> str | None:
+    if v.unit:
+        return v.unit
+    return v.declaredType.unit if v.declaredType is not None else None
+
+
+def default_locator(fmu_dir: Path | None = None) -> Callable[[str, Path], Path]:
+    """Component names map to ``fmu_dir/<Name>.fmu``; anything else is a path."""
+    directory = DEFAULT_FMU_DIR if fmu_dir is None else Path(fmu_dir)
+
+    def locate(source: str, base_dir: Path) -> Path:
+        if source in COMPONENTS:
+            return directory / f"{source}.fmu"
+        p = Path(source)
+        return p if p.is_absolute() else base_dir / p
+
+    return locate
+
+
+def resolve(system: System, locate: Callable[[str, Path], Path] | None = None) -> Wiring:
+    """Validate `system` against its FMUs and return the Wiring; raise on any problem."""
+    locate = default_locator() if locate is None else locate
+    problems = system.problems()
+    if problems:
+        raise SystemDescriptionError(problems)
+
+    fmus: list[FmuInfo] = []
+    for spec in system.fmus:
+        path = locate(spec.source, system.base_dir)
+        if not path.is_file():
+            hint = " (run `mrise build`)" if spec.source in COMPONENTS else ""
+            problems.append(f"FMU {spec.name!r}: {path} does not exist{hint}")
+            continue
+        try:
+            md = read_model_description(str(path), validate=False)
+        except Exception as exc:  # noqa: BLE001 - any unreadable FMU is one problem
+            problems.append(f"FMU {spec.name!r}: cannot read {path}: {exc}")
+            continue
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            problems.append(f"FMU {spec.name!r}: {path} is not an FMI 2.0 co-simulation FMU")
+            continue
+        fmus.append(FmuInfo(spec.name, path, md, {v.name: v for v in md.modelVariables}))
+    if problems:
+        raise SystemDescriptionError(problems)
+
+    by_name = {f.name: f for f in fmus}
+    for spec in system.fmus:
+        problems += _value_problems(spec.name, by_name[spec.name], spec.parameters, "parameter")
+        problems += _value_problems(spec.name, by_name[spec.name], spec.start, "start")
+
+    externals, fed_externally = _externals(system, by_name, problems)
+    connections = _connections(system, fmus, fed_externally, problems)
+    if problems:
+        raise SystemDescriptionError(problems)
+    order = _order(system, by_name, connections)
+    return Wiring(system, tuple(fmus), tuple(connections), tuple(externals), order)
+
+
+def _value_problems(fmu: str, info: FmuInfo, values: dict, kind: str) -> list[str]:
+    out = []
+    for name, value in values.items():
+        v = info.variables.get(name)
+        if v is None:
+            out.append(f"FMU {fmu!r}: unknown {kind} {name!r}")
+            continue
+        if kind == "parameter" and v.causality != "parameter":
+            out.append(f"FMU {fmu!r}: {name!r} is not a parameter (causality {v.causality})")
+        if v.variability == "constant" or v.causality in ("independent",):
+            out.append(f"FMU {fmu!r}: {name!r} cannot be set (variability {v.variability})")
+        allowed = _PY_TYPES.get(v.type, ())
+        # bool is an int in Python; refuse it for numbers, and numbers for Boolean.
+        if not isinstance(value, allowed) or (v.type != "Boolean" and isinstance(value, bool)):
+            out.append(f"FMU {fmu!r}: {kind} {name!r} = {value!r} does not fit type {v.type}")
+    return out
+
+
+def _externals(system: System, by_name: dict[str, FmuInfo],
+               problems: list[str]) -> tuple[list[ExternalInput], set[tuple[str, str]]]:
+    externals, fed = [], set()
+    for spec in system.inputs:
+        info = by_name[spec.fmu]
+        try:
+            signals = load_signals(spec)
+        except ValueError as exc:
+            problems.append(str(exc))
+            continue
+        for col in signals.dtype.names[1:]:
+            v = info.variables.get(col)
+            if v is None or v.causality != "input":
+                problems.append(f"input {spec.label}: column {col!r} is not an input of "
+                                f"FMU {spec.fmu!r}")
+            elif v.type != "Real":
+                problems.append(f"input {spec.label}: {spec.fmu}.{col} is {v.type}; "
+                                f"only Real inputs take external signals")
+            elif (spec.fmu, col) in fed:
+                problems.append(f"input {spec.fmu}.{col} is fed by more than one input file")
+            else:
+                fed.add((spec.fmu, col))
+        externals.append(ExternalInput(spec.fmu, signals, spec.label))
+    return externals, fed
+
+
+def _connections(system: System, fmus: list[FmuInfo], fed: set[tuple[str, str]],
+                 problems: list[str]) -> list[Connection]:
+    by_name = {f.name: f for f in fmus}
+    explicit: dict[tuple[str, str], Connection] = {}
+    for c in system.connections:
+        src = by_name[c.src_fmu].variables.get(c.src_var)
+        dst = by_name[c.dst_fmu].variables.get(c.dst_var)
+        if src is None:
+            problems.append(f"connection {c}: FMU {c.src_fmu!r} has no variable {c.src_var!r}")
+        if dst is None:
+            problems.append(f"connection {c}: FMU {c.dst_fmu!r} has no variable {c.dst_var!r}")
+        if src is None or dst is None:
+            continue
+        key = (c.dst_fmu, c.dst_var)
+        if key in explicit or key in fed:
+            problems.append(f"connection {c}: input {c.dst_fmu}.{c.dst_var} already has a source")
+            continue
+        explicit[key] = c
+
+    outputs: dict[str, list[str]] = {}
+    for f in fmus:
+        for v in f.variables.values():
+            if v.causality == "output":
+                outputs.setdefault(v.name, []).append(f.name)
+
+    unconnected = set(system.unconnected)
+    result: list[Connection] = []
+    for f in fmus:
+        for v in f.variables.values():
+            if v.causality != "input":
+                continue
+            key = (f.name, v.name)
+            if key in fed or f"{f.name}.{v.name}" in unconnected:
+                continue
+            if key in explicit:
+                result.append(explicit[key])
+                continue
+            producers = [p for p in outputs.get(v.name, []) if p != f.name]
+            if not producers:
+                problems.append(f"input {f.name}.{v.name} has no source: no other FMU has an "
+                                f"output {v.name!r}; connect it, feed it from an input file or "
+                                f"list it under 'unconnected'")
+            elif len(producers) > 1:
+                problems.append(f"input {f.name}.{v.name} is ambiguous: outputs of the same name "
+                                f"in {producers}; add an explicit connection")
+            else:
+                result.append(Connection(producers[0], v.name, f.name, v.name))
+
+    for c in result:
+        problems += _compatibility(c, by_name[c.src_fmu].variables[c.src_var],
+                                   by_name[c.dst_fmu].variables[c.dst_var])
+    return result
+
+
+def _compatibility(c: Connection, src: ScalarVariable, dst: ScalarVariable) -> list[str]:
+    out = []
+    if src.causality != "output":
+        out.append(f"connection {c}: {c.src_fmu}.{c.src_var} is not an output "
+                   f"(causality {src.causality})")
+    if dst.causality != "input":
+        out.append(f"connection {c}: {c.dst_fmu}.{c.dst_var} is not an input "
+                   f"(causality {dst.causality})")
+    if c.src_fmu == c.dst_fmu:
+        out.append(f"connection {c}: connects an FMU to itself")
+    if src.type != dst.type:
+        out.append(f"connection {c}: type mismatch ({src.type} -> {dst.type})")
+    elif src.type != "Real":
+        out.append(f"connection {c}: only Real connections are supported (got {src.type})")
+    su, du = unit_of(src), unit_of(dst)
+    if su and du and su != du:
+        out.append(f"connection {c}: unit mismatch ({su!r} -> {du!r})")
+    return out
+
+
+def _order(system: System, by_name: dict[str, FmuInfo],
+           connections: list[Connection]) -> tuple[str, ...]:
+    names = [f.name for f in system.fmus]
+    if system.experiment.order is not None:
+        return tuple(system.experiment.order)
+    before: dict[str, set[str]] = {n: set() for n in names}  # before[a]: who must step before a
+    for c in connections:
+        variability = by_name[c.src_fmu].variables[c.src_var].variability or "continuous"
+        if variability == "continuous":
+            before[c.src_fmu].add(c.dst_fmu)  # consumer first: it reads y(t_n)
+        else:
+            before[c.dst_fmu].add(c.src_fmu)  # producer first: a fresh zero-order hold
+    order: list[str] = []
+    remaining = list(names)
+    while remaining:
+        # Ties broken by the order of the system file, so the order is reproducible.
+        ready = [n for n in remaining if before[n] <= set(order)]
+        if not ready:
+            if system.experiment.algorithm == "jacobi":
+                return tuple(names)  # Jacobi needs no order
+            raise SystemDescriptionError([
+                f"the connections imply a cyclic Gauss-Seidel order among {remaining}; "
+                f"use algorithm = \"jacobi\" or give an explicit experiment.order"])
+        order.append(ready[0])
+        remaining.remove(ready[0])
+    return tuple(order)

@@ -1,0 +1,129 @@
+"""The master on tiny FMUs: stepping semantics, time grid, inputs, failures, reuse."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harness.master import Master
+from harness.system import Experiment, FmuSpec, InputSpec, System
+from harness.wiring import resolve
+
+
+def loop_system(fmus, algorithm="gauss-seidel", k=2.0, x0=1.0, stop=1.0, step=0.01,
+                output_interval=None, **gain_params) -> System:
+    return System(
+        fmus=(FmuSpec("integrator", str(fmus["TestIntegrator"]), {"x0": x0}),
+              FmuSpec("gain", str(fmus["TestGain"]), {"k": k, **gain_params})),
+        experiment=Experiment(0.0, stop, step, output_interval, algorithm),
+        unconnected=("integrator.w",))
+
+
+def run(system: System, **kw):
+    with Master(resolve(system)) as m:
+        return m.run(**kw)
+
+
+def test_gauss_seidel_order_follows_variability(small_fmus):
+    # x is continuous: the gain reads x(t_n) before the integrator steps;
+    # u is discrete: the integrator gets the fresh u(t_n). Both say gain first.
+    assert resolve(loop_system(small_fmus)).order == ("gain", "integrator")
+
+
+def test_gauss_seidel_is_the_sampled_data_loop(small_fmus):
+    k, h, x0 = 2.0, 0.01, 1.0
+    res = run(loop_system(small_fmus, k=k, step=h, x0=x0))
+    assert res.status == "ok" and res.steps == 100
+    n = np.arange(101)
+    expected_x = x0 * (1 - k * h) ** n  # x_{n+1} = x_n + h * (-k x_n)
+    np.testing.assert_allclose(res.table["x"], expected_x, rtol=1e-13)
+    # The row for t_n holds the command computed at t_n, held over [t_n, t_n+1].
+    np.testing.assert_allclose(res.table["u"][:-1], -k * expected_x[:-1], rtol=1e-13)
+
+
+def test_jacobi_delays_every_coupling_by_one_step(small_fmus):
+    k, h, x0 = 2.0, 0.01, 1.0
+    res = run(loop_system(small_fmus, algorithm="jacobi", k=k, step=h, x0=x0))
+    x, u_out = [x0], 0.0  # u before the gain's first step is its start value
+    for _ in range(100):
+        u_in, u_out = u_out, -k * x[-1]  # both read the outputs at t_n
+        x.append(x[-1] + h * u_in)
+    np.testing.assert_allclose(res.table["x"], x, rtol=1e-13)
+
+
+def test_time_grid_does_not_drift_and_output_interval(small_fmus):
+    system = loop_system(small_fmus, stop=10.0, step=0.001, output_interval=0.1)
+    system = system.with_experiment(start=0.3, stop=10.3)
+    res = run(system)
+    assert res.table.dtype.names[0] == "time"
+    np.testing.assert_array_equal(res.table["time"], 0.3 + np.arange(101) * 100 * 0.001)
+
+
+def test_external_signals_interpolated_and_recorded(small_fmus):
+    t = np.array([0.0, 1.0])
+    signals = np.array(list(zip(t, 2 * t, strict=True)), dtype=[("time", float), ("w", float)])
+    system = System((FmuSpec("integrator", str(small_fmus["TestIntegrator"])),),
+                    Experiment(0.0, 1.0, 0.1), inputs=(InputSpec("integrator", signals=signals),),
+                    unconnected=("integrator.u",))
+    res = run(system)
+    grid = np.arange(11) * 0.1
+    np.testing.assert_allclose(res.table["w"], 2 * grid, atol=1e-15)  # linear, as fmpy
+    # w(t_n) held over each step: x_N = h * sum(w(t_n)), n < N
+    assert res.table["x"][-1] == pytest.approx(0.1 * np.sum(2 * grid[:-1]), rel=1e-12)
+
+
+def test_parameters_of_every_type(small_fmus):
+    system = loop_system(small_fmus, label="renamed")
+    system = system.replace_fmu("integrator", parameters={"x0": 1.0, "substeps": 4})
+    res = run(system)
+    assert res.status == "ok"
+    # Euler with 4 sub-steps and u held is the same as one step: x is unchanged.
+    assert res.table["x"][-1] == pytest.approx(0.98 ** 100, rel=1e-12)
+
+
+def test_domain_failure_is_divergence_with_time_and_kept_rows(small_fmus):
+    # Unstable loop, x_n = 1.1^n, first exceeds the limit 5 at n = 17: the FMU
+    # fails that step with a logged "left the domain" message.
+    system = loop_system(small_fmus, k=-10.0, stop=2.0).replace_fmu(
+        "integrator", parameters={"x0": 1.0, "limit": 5.0})
+    res = run(system)
+    assert res.status == "diverged" and res.failed_fmu == "integrator"
+    assert res.diverged_at == pytest.approx(0.17)
+    assert "domain" in res.message
+    # Rows up to the start of the failed step are kept: x_16 = 1.1^16 at t = 0.16.
+    assert len(res.table) == 17 and np.isfinite(res.table["x"]).all()
+    assert res.table["time"][-1] == pytest.approx(0.16)
+    assert res.table["x"][-1] == pytest.approx(1.1 ** 16)
+
+
+def test_fmu_exception_is_an_error_not_divergence(small_fmus):
+    res = run(loop_system(small_fmus, fail_at=0.5))
+    assert res.status == "error" and res.diverged_at is None
+    assert res.failed_fmu == "gain" and "gain hardware failure" in res.message
+    assert res.table["time"][-1] == pytest.approx(0.5)
+
+
+def test_non_finite_output_is_divergence(small_fmus):
+    res = run(loop_system(small_fmus, nan_at=0.3))
+    assert res.status == "diverged"
+    assert res.diverged_at == pytest.approx(0.31)
+    assert "gain.u" in res.message
+    assert np.isfinite(res.table["u"]).all() and res.table["time"][-1] == pytest.approx(0.29)
+
+
+def test_reuse_with_reset_gives_fresh_results(small_fmus):
+    system = loop_system(small_fmus)
+    with Master(resolve(system)) as m:
+        first = m.run()
+        failed = m.run(overrides={"gain": {"fail_at": 0.2}})
+        other = m.run(overrides={"gain": {"k": 3.0}})
+        again = m.run()
+    assert failed.status == "error"
+    np.testing.assert_array_equal(first.table, again.table)
+    assert other.table["x"][-1] == pytest.approx(0.97 ** 100, rel=1e-12)
+
+
+def test_non_finite_after_initialisation_is_an_error(small_fmus):
+    res = run(loop_system(small_fmus, x0=float("nan")))
+    assert res.status == "error" and "integrator.x" in res.message
+    assert len(res.table) == 0
