@@ -15,6 +15,7 @@ A system is plain data (frozen dataclasses) loaded from a TOML file::
     source = "QuadrotorPlant"      # a component of mrise_fmu.interface.COMPONENTS or a path
     parameters = { unc = 0.2 }
     start = { }                    # start values of other variables (e.g. inputs)
+    unconnected = []               # inputs that keep their start value
 
     [[connection]]                 # optional: explicit connections
     from = "a.y"                   # replace the by-name default for input "b.u"
@@ -24,8 +25,6 @@ A system is plain data (frozen dataclasses) loaded from a TOML file::
     fmu = "plant"
     file = "disturbance.csv"       # relative to the TOML file
     columns = ["d_x", "d_y"]       # optional: default = every column but time
-
-    unconnected = ["b.v"]          # optional: inputs that keep their start value
 
 By default every input of every FMU is connected to the output of the same
 name of exactly one other FMU. An explicit connection or an external input
@@ -246,7 +245,7 @@ def load_system(path: str | Path) -> System:
 
 _TOP_KEYS = {"experiment", "fmu", "connection", "input", "unconnected"}
 _EXPERIMENT_KEYS = {"start", "stop", "step", "output_interval", "algorithm", "order"}
-_FMU_KEYS = {"name", "source", "parameters", "start"}
+_FMU_KEYS = {"name", "source", "parameters", "start", "unconnected"}
 _CONNECTION_KEYS = {"from", "to"}
 _INPUT_KEYS = {"fmu", "file", "columns"}
 
@@ -268,7 +267,7 @@ def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "syst
         exp_fields["order"] = tuple(exp_fields["order"])
     experiment = Experiment(**exp_fields)
 
-    fmus = []
+    fmus, unconnected = [], list(data.get("unconnected", ()))
     for i, f in enumerate(data.get("fmu", [])):
         unknown_keys(f"[[fmu]] #{i + 1}", f, _FMU_KEYS)
         if "name" not in f or "source" not in f:
@@ -276,6 +275,7 @@ def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "syst
             continue
         fmus.append(FmuSpec(f["name"], f["source"], dict(f.get("parameters", {})),
                             dict(f.get("start", {}))))
+        unconnected += [f"{f['name']}.{v}" for v in f.get("unconnected", ())]
 
     connections = []
     for i, c in enumerate(data.get("connection", [])):
@@ -300,7 +300,7 @@ def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "syst
     if problems:
         raise SystemDescriptionError(problems)
     return System(tuple(fmus), experiment, tuple(connections), tuple(inputs),
-                  tuple(data.get("unconnected", ())), base_dir)
+                  tuple(unconnected), base_dir)
 
 
 def _split(ref: str) -> tuple[str, str]:

@@ -217,7 +217,8 @@ def _connections(system: System, fmus: list[FmuInfo], fed: set[tuple[str, str]],
             else:
                 result.append(Connection(producers[0], v.name, f.name, v.name))
 
-    for c in result:
+    # An explicit connection to a non-input was not picked up above: check it too.
+    for c in [c for c in explicit.values() if c not in result] + result:
         problems += _compatibility(c, by_name[c.src_fmu].variables[c.src_var],
                                    by_name[c.dst_fmu].variables[c.dst_var])
     return result
