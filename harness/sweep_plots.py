@@ -11,6 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 from .runs_table import Row
 from .sweep_stats import (
@@ -51,10 +52,16 @@ def fig4(rows: Sequence[Row], window: str = "rms") -> Figure:
         ax.set_xlabel("uncertainty unc")
         ax.set_ylabel(f"mean RMS {GROUP_LABELS[g]}")
         ax.grid(axis="y", alpha=0.3)
-    axes.flat[0].legend()
+    _legend(fig, axes.flat[0])
     fig.suptitle(f"Mean RMS error, {WINDOWS[window]} (Fig. 4 of the letter); "
                  "\u2717 = runs not ok, left out of the means")
     return fig
+
+
+def _legend(fig: Figure, ax) -> None:
+    # Below the panels, so that it never hides a bar.
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=max(1, len(labels)))
 
 
 def _annotate(ax, im, values: np.ndarray, fmt: str) -> None:
@@ -107,7 +114,10 @@ def heatmaps(rows: Sequence[Row], window: str = "rms_after_disturbance") -> Figu
             ax.set_xlabel("disturbance magnitude i")
             ax.set_ylabel("unc")
             ax.set_title(f"{title}: {GROUP_LABELS[g]}", fontsize=9)
-            fig.colorbar(im, ax=ax, shrink=0.85)
+            bar = fig.colorbar(im, ax=ax, shrink=0.85)
+            # Plain numbers on the (log) colour bars: 0.95, not 9.5 x 10^-1.
+            for axis_fmt in (bar.ax.yaxis.set_major_formatter, bar.ax.yaxis.set_minor_formatter):
+                axis_fmt(FuncFormatter(lambda v, _pos: f"{v:.3g}"))
     fig.suptitle(f"RMS error {WINDOWS[window]}, over (unc, i)")
     return fig
 
@@ -138,7 +148,7 @@ def monte_carlo_spread(rows: Sequence[Row], window: str = "rms") -> Figure:
         ax.set_xlabel("parameter spread")
         ax.set_ylabel(f"RMS {GROUP_LABELS[g]}")
         ax.grid(axis="y", alpha=0.3)
-    axes.flat[0].legend()
+    _legend(fig, axes.flat[0])
     fig.suptitle(f"Monte Carlo: RMS error {WINDOWS[window]} over the drawn plants "
                  "(all disturbance magnitudes)")
     return fig
