@@ -32,6 +32,7 @@ import math
 import re
 import shutil
 import time as wallclock
+from collections.abc import Callable
 from ctypes import POINTER, byref, c_double, c_uint32
 from dataclasses import dataclass, field
 
@@ -87,9 +88,10 @@ class MasterResult:
 class StepFailedError(Exception):
     """An FMU call failed, or outputs became non-finite, during the run."""
 
-    def __init__(self, fmu: str, time: float, reason: str, non_finite: bool = False):
+    def __init__(self, fmu: str, time: float, reason: str, detected: bool = False):
         super().__init__(f"{fmu} at t = {time:g} s: {reason}")
-        self.fmu, self.time, self.reason, self.non_finite = fmu, time, reason, non_finite
+        # detected: found by the master (non-finite output, a check), not an FMU call
+        self.fmu, self.time, self.reason, self.detected = fmu, time, reason, detected
 
 
 class _Slave:
@@ -148,24 +150,21 @@ class _Slave:
         """Feed some inputs from `signals` (fmpy's Input), or none."""
         self.external = None if signals is None else make_input(
             self.fmu, self.info.variables, signals)
-        self._external_at: dict[str, tuple[ctypes.Array, int]] = {}
-        if self.external is not None:
-            by_vr = {v.valueReference: v.name for v in self.info.variables.values()
-                     if v.causality == "input"}
-            for group in (*self.external.continuous, *self.external.discrete):
-                for j, vr in enumerate(group.vrs):
-                    self._external_at[by_vr[vr]] = (group.values, j)
-
-    def external_value(self, name: str) -> float:
-        """The value of an externally fed input as last applied."""
-        values, j = self._external_at[name]
-        return values[j]
 
     def initialize(self, spec: FmuSpec, overrides: dict[str, Scalar], t0: float) -> None:
-        self.fmu.setupExperiment(startTime=t0)
-        self.fmu.enterInitializationMode()
+        """setupExperiment, enterInitializationMode, then start values and parameters."""
+        self.call(self.fmu.setupExperiment, startTime=t0)
+        self.call(self.fmu.enterInitializationMode)
         for name, value in {**spec.start, **spec.parameters, **overrides}.items():
-            _set_value(self.fmu, self.info.variables[name], value)
+            self.call(_set_value, self.fmu, self.info.variables[name], value)
+
+    def call(self, function, *args, **kwargs):
+        """An fmpy wrapper call outside the hot loop; a failure names this FMU."""
+        try:
+            return function(*args, **kwargs)
+        except FMICallException as exc:
+            self.dead = exc.status >= _FATAL
+            raise StepFailedError(self.name, math.nan, str(exc)) from exc
 
 
 def _vrs(info: FmuInfo, names: list[str]) -> ctypes.Array:
@@ -228,11 +227,15 @@ class Master:
     # Running ------------------------------------------------------------
 
     def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
-            experiment: Experiment | None = None) -> MasterResult:
+            experiment: Experiment | None = None,
+            check: Callable[[np.ndarray], str | None] | None = None) -> MasterResult:
         """Initialise every FMU (after reset() if it ran before) and step to the stop time.
 
         `overrides` ``{fmu: {parameter: value}}`` are set on top of the system's
-        parameters; `experiment` replaces the system's time grid for this run.
+        parameters; `experiment` replaces the system's time grid for this run;
+        `check(signals)` is called after every step with the output vector
+        (positions in `self.index`) and returns a message to stop the run as
+        diverged, or None.
         """
         exp = self.wiring.system.experiment if experiment is None else experiment
         problems = exp.problems()
@@ -242,18 +245,18 @@ class Master:
         t_wall = wallclock.perf_counter()
         self.signals[:] = 0.0
         self._replace_dead()
-        try:
-            self._initialize(overrides or {}, exp)
-        except (FMICallException, StepFailedError) as exc:
-            return self._failure(exc, Recorder(self, exp), exp.start, t_wall, initializing=True)
         recorder = Recorder(self, exp)
         try:
-            steps = self._loop(exp, recorder)
+            self._initialize(overrides or {}, exp)
+        except StepFailedError as exc:
+            return self._failure(exc, recorder, exp.start, t_wall, initializing=True)
+        try:
+            self._loop(exp, recorder, check)
         except StepFailedError as exc:
             return self._failure(exc, recorder, exc.time, t_wall)
         for s in self.slaves.values():
-            s.fmu.terminate()
-        return MasterResult("ok", recorder.table(), steps=steps, log=list(self.log),
+            s.call(s.fmu.terminate)
+        return MasterResult("ok", recorder.table(), steps=exp.n_steps, log=list(self.log),
                             wall_time_s=wallclock.perf_counter() - t_wall)
 
     def _replace_dead(self) -> None:
@@ -263,71 +266,62 @@ class Master:
                                            self.signals, s.offset, list(s.in_src), s.inputs)
 
     def _initialize(self, overrides: dict[str, dict[str, Scalar]], exp: Experiment) -> None:
+        """Enter initialisation, set values, propagate outputs to inputs in order, exit."""
         specs = {f.name: f for f in self.wiring.system.fmus}
         for name, s in self.slaves.items():
             if not s.fresh:
-                s.fmu.reset()
+                s.call(s.fmu.reset)
             s.fresh = False
             s.initialize(specs[name], overrides.get(name, {}), exp.start)
-        for name in self.wiring.order:  # propagate outputs to inputs, in order
+        for name in self.wiring.order:
             s = self.slaves[name]
             s.attach_external(next((e.signals for e in self.wiring.externals if e.fmu == name),
                                    None))
             s.set_inputs(exp.start)
             s.get_outputs(exp.start)
         for s in self.slaves.values():
-            s.fmu.exitInitializationMode()
+            s.call(s.fmu.exitInitializationMode)
         for s in self.slaves.values():
             s.get_outputs(exp.start)
         if not math.isfinite(np.add.reduce(self.signals)):
             self._raise_non_finite(exp.start, "after initialisation")
 
-    def _loop(self, exp: Experiment, rec: Recorder) -> int:
+    def _loop(self, exp: Experiment, rec: Recorder,
+              check: Callable[[np.ndarray], str | None] | None) -> None:
+        """The stepping loop: t_n = t0 + n*h; record, exchange and step, check."""
         t0, h, n_steps, every = exp.start, exp.step, exp.n_steps, exp.steps_per_output
         ordered = [self.slaves[n] for n in self.wiring.order]
         jacobi = exp.algorithm == "jacobi"
+        signals, isfinite, total = self.signals, math.isfinite, np.add.reduce
         bar = _progress(n_steps) if self.progress else None
         try:
-            self._steps(t0, h, n_steps, every, ordered, jacobi, rec, bar)
+            for n in range(n_steps):
+                t = t0 + n * h
+                if n % every == 0:
+                    rec.sample(t)
+                if jacobi:  # everyone reads the outputs at t_n, then everyone steps
+                    for s in ordered:
+                        s.set_inputs(t)
+                    for s in ordered:
+                        s.do_step(t, h)
+                    for s in ordered:
+                        s.get_outputs(t)
+                else:  # in order: each FMU sees what the earlier ones just produced
+                    for s in ordered:
+                        s.set_inputs(t)
+                        s.do_step(t, h)
+                        s.get_outputs(t)
+                rec.steps_done = n + 1
+                if not isfinite(total(signals)):  # one sum catches any NaN or inf
+                    self._raise_non_finite(t0 + (n + 1) * h, "diverged")
+                if check is not None and (reason := check(signals)) is not None:
+                    raise StepFailedError("check", t0 + (n + 1) * h, reason, detected=True)
+                if bar is not None and n % 1000 == 999:
+                    bar.update(1000)
         finally:
             if bar is not None:
                 bar.close()
-        t_end = t0 + n_steps * h
-        rec.sample_continuous(t_end)
-        for s in ordered:  # external signals at t_N, for the record only
-            if s.external is not None:
-                s.external.apply(t_end)
-        rec.sample_discrete()
-        return n_steps
-
-    def _steps(self, t0: float, h: float, n_steps: int, every: int, ordered: list[_Slave],
-               jacobi: bool, rec: Recorder, bar) -> None:
-        """The stepping loop: t_n = t0 + n*h; sample, exchange, step, check."""
-        signals, isfinite, total = self.signals, math.isfinite, np.add.reduce
-        for n in range(n_steps):
-            t = t0 + n * h
-            record = n % every == 0
-            if record:
-                rec.sample_continuous(t)
-            if jacobi:
-                for s in ordered:
-                    s.set_inputs(t)
-                for s in ordered:
-                    s.do_step(t, h)
-                for s in ordered:
-                    s.get_outputs(t)
-            else:
-                for s in ordered:
-                    s.set_inputs(t)
-                    s.do_step(t, h)
-                    s.get_outputs(t)
-            if not isfinite(total(signals)):  # one sum catches any NaN or inf
-                self._raise_non_finite(t0 + (n + 1) * h, "diverged")
-            if record:
-                rec.sample_discrete()
-            rec.steps_done = n + 1
-            if bar is not None and n % 1000 == 999:
-                bar.update(1000)
+        rec.sample(t0 + n_steps * h)
 
     # Failures -----------------------------------------------------------
 
@@ -335,29 +329,26 @@ class Master:
         bad = [(f, v) for (f, v), i in self.index.items() if not math.isfinite(self.signals[i])]
         names = ", ".join(f"{f}.{v}" for f, v in bad[:6]) + (" ..." if len(bad) > 6 else "")
         raise StepFailedError(bad[0][0], t, f"non-finite output(s) {names}: {what}",
-                              non_finite=True)
+                              detected=True)
 
-    def _failure(self, exc: Exception, rec: Recorder, t: float, t_wall: float,
+    def _failure(self, exc: StepFailedError, rec: Recorder, t: float, t_wall: float,
                  initializing: bool = False) -> MasterResult:
-        """Classify a failure: "diverged" (with a time) or "error"; keep the recorded rows."""
-        fmu = getattr(exc, "fmu", None)
-        if not initializing and not getattr(exc, "non_finite", False):
-            # The row of the failed step has valid inputs at t_n: keep it.
-            rec.complete_row()
-        if isinstance(exc, StepFailedError) and exc.non_finite:
-            text, when = exc.reason, t  # t is the end of the step that produced it
-        else:
-            logged = [m.message if fmu else f"{m.instance}: {m.message}" for m in self.log
-                      if m.status > _FAILED and (fmu is None or m.instance == fmu)]
-            text = "; ".join(logged) or str(exc)
+        """Classify a failure as "diverged" (with a time) or "error"; keep the recorded rows."""
+        if exc.detected:  # found by the master at the end of the step ending at t
+            text, when = exc.reason, t
+        else:  # an FMU call failed: its logged messages say why
+            logged = [m.message for m in self.log if m.status > _FAILED and m.instance == exc.fmu]
+            text = "; ".join(logged) or exc.reason
             match = _TIME_IN_MESSAGE.search(text)
             when = float(match.group(1)) if match else t + self.wiring.system.experiment.step
-        diverged = not initializing and bool(_DIVERGED.search(text))
+        diverged = not initializing and (exc.fmu == "check" or bool(_DIVERGED.search(text)))
         where = "initialisation" if initializing else f"the step from t = {t:g} s"
+        if exc.detected and not initializing:
+            where = f"t = {t:g} s"
         return MasterResult("diverged" if diverged else "error", rec.table(),
-                            when if diverged else None,
-                            f"{fmu or 'an FMU'} failed in {where}: {text}", fmu,
-                            rec.steps_done, list(self.log), wallclock.perf_counter() - t_wall)
+                            when if diverged else None, f"{exc.fmu} failed in {where}: {text}",
+                            exc.fmu, rec.steps_done, list(self.log),
+                            wallclock.perf_counter() - t_wall)
 
     def close(self) -> None:
         """Free the instances (not the fatal ones, see _Slave) and the extracted files."""

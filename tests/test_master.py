@@ -37,8 +37,10 @@ def test_gauss_seidel_is_the_sampled_data_loop(small_fmus):
     n = np.arange(101)
     expected_x = x0 * (1 - k * h) ** n  # x_{n+1} = x_n + h * (-k x_n)
     np.testing.assert_allclose(res.table["x"], expected_x, rtol=1e-13)
-    # The row for t_n holds the command computed at t_n, held over [t_n, t_n+1].
-    np.testing.assert_allclose(res.table["u"][:-1], -k * expected_x[:-1], rtol=1e-13)
+    # The row for t_n holds what is exchanged at t_n: the command held over
+    # [t_n-1, t_n] (the gain's start value 0 in the first row), as in the core.
+    assert res.table["u"][0] == 0.0
+    np.testing.assert_allclose(res.table["u"][1:], -k * expected_x[:-1], rtol=1e-13)
 
 
 def test_jacobi_delays_every_coupling_by_one_step(small_fmus):
@@ -108,7 +110,17 @@ def test_non_finite_output_is_divergence(small_fmus):
     assert res.status == "diverged"
     assert res.diverged_at == pytest.approx(0.31)
     assert "gain.u" in res.message
-    assert np.isfinite(res.table["u"]).all() and res.table["time"][-1] == pytest.approx(0.29)
+    assert np.isfinite(res.table["u"]).all() and res.table["time"][-1] == pytest.approx(0.3)
+
+
+def test_a_check_stops_the_run_as_diverged(small_fmus):
+    system = loop_system(small_fmus, k=-10.0, stop=2.0)
+    with Master(resolve(system)) as m:
+        i = m.index[("integrator", "x")]
+        res = m.run(check=lambda s: "x above 2 (diverged)" if s[i] > 2.0 else None)
+    # 1.1^n > 2 first at n = 8
+    assert res.status == "diverged" and res.diverged_at == pytest.approx(0.08)
+    assert res.table["time"][-1] == pytest.approx(0.07)
 
 
 def test_reuse_with_reset_gives_fresh_results(small_fmus):
