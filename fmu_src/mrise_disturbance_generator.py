@@ -8,9 +8,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from mrise_slave_base import CoreSlave
+from mrise_slave_base import CoreSlave, pin_module_globals
 
 from mrise_fmu.disturbances import make_disturbance
+
+pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
 class DisturbanceGenerator(CoreSlave):

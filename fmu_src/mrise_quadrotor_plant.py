@@ -8,10 +8,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from mrise_slave_base import CoreSlave
+from mrise_slave_base import CoreSlave, pin_module_globals
 
 from mrise_fmu.dynamics import QuadrotorDynamics
 from mrise_fmu.params import QuadrotorParams
+
+pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
 class QuadrotorPlant(CoreSlave):
@@ -19,8 +21,10 @@ class QuadrotorPlant(CoreSlave):
 
     def build_core(self, p: dict[str, Any]) -> QuadrotorDynamics:
         nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES})
-        return QuadrotorDynamics(nominal.with_uncertainty(p["unc"]), substeps=p["substeps"],
-                                 initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
+        plant = QuadrotorDynamics(nominal.with_uncertainty(p["unc"]), substeps=p["substeps"],
+                                  initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
+        plant.time = self._start_time  # so that a DomainError reports the simulation time
+        return plant
 
     def initial_outputs(self) -> tuple[float, ...]:
         return self._core.outputs()

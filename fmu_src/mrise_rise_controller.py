@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from mrise_slave_base import ControllerSlave
+from mrise_slave_base import ControllerSlave, pin_module_globals
+
+pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
 class RiseController(ControllerSlave):

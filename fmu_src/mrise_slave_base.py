@@ -38,6 +38,19 @@ _CASTS = {"Real": float, "Integer": int, "String": str}
 # per failed initialisation.
 _RAISED_LOG_QUEUES: list[list] = []
 
+# pythonfmu 0.7.0's instantiation (findClass) re-runs the slave script in the
+# script module's namespace and then releases that namespace, a borrowed
+# reference, once per fmi2Instantiate. Unbalanced, the module's dict is freed
+# after a few instances ("module has no attribute ..." or a crash). Each slave
+# script calls pin_module_globals(globals()) at its top level, which runs at
+# every instantiation too and adds the reference that is taken away.
+_PINNED_NAMESPACES: list[dict] = []
+
+
+def pin_module_globals(namespace: dict) -> None:
+    """Hold one reference to a slave script's namespace per run of the script."""
+    _PINNED_NAMESPACES.append(namespace)
+
 
 class CoreSlave(Fmi2Slave):
     """Base class of the mrise slaves; not an FMU by itself."""

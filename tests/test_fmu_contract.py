@@ -1,0 +1,499 @@
+"""Contract tests of the five built FMUs, parametrised over one registry (harness.build)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+from fmu_fixtures import NAMES, WITH_INPUTS, FMICallException, Fmu, built_fmus, unpacked
+
+from harness.build import FMU_SCRIPTS, ROOT, host_environment
+from harness.model_description import (
+    CAPABILITIES,
+    DEFAULT_EXPERIMENT,
+    initial_dependencies,
+    initial_of,
+    ports_table,
+)
+from mrise_fmu import interface
+from mrise_fmu.controllers import Gains, make_controller
+from mrise_fmu.disturbances import make_disturbance
+from mrise_fmu.dynamics import QuadrotorDynamics
+from mrise_fmu.params import QuadrotorParams
+from mrise_fmu.references import make_reference
+from mrise_fmu.simulate import Scenario, simulate
+
+__all__ = ["built_fmus", "unpacked"]  # fixtures used by name below
+
+H = DEFAULT_EXPERIMENT["stepSize"]
+
+# A parameter set that differs from the defaults, and one invalid parameter, per FMU.
+VARIANT = {
+    "QuadrotorPlant": {"unc": 0.2, "y_0": 1.0},
+    "MriseController": {"k_s1": 3.0, "m": 2.2},
+    "RiseController": {"k_s1": 3.0, "m": 2.2},
+    "TrajectoryGenerator": {"speed": 2.0, "trajectory": "figure8"},
+    "DisturbanceGenerator": {"t_on": 0.0, "magnitude": 3.0},
+}
+BAD_PARAMETER = {
+    "QuadrotorPlant": ("J2", -0.16),
+    "MriseController": ("alpha3", 0.0),
+    "RiseController": ("eps", -1.0),
+    "TrajectoryGenerator": ("trajectory", "spiral"),
+    "DisturbanceGenerator": ("magnitude", float("nan")),
+}
+
+
+def recorded_loop(n: int, h: float = H) -> np.ndarray:
+    """A core closed-loop record (the letter's scenario), the controllers' input sequence."""
+    return simulate(Scenario(stop_time=n * h, step=h, t_on=0.0, magnitude=3.0)).table
+
+
+def input_sequence(name: str, n: int) -> list[list[float]]:
+    """Non-trivial inputs for n steps, in contract order."""
+    component = interface.COMPONENTS[name]
+    if not component.inputs:
+        return [[] for _ in range(n)]
+    if name == "QuadrotorPlant":
+        return [[2.0 * 9.81 * (1.1 + 0.1 * math.sin(3 * k * H)), 0.02 * math.sin(5 * k * H),
+                 0.02 * math.cos(4 * k * H), 0.05, 0.1 * math.sin(k * H), 0.1, -0.1,
+                 0.01, 0.0, -0.01 * math.cos(k * H)] for k in range(n)]
+    table = recorded_loop(n)
+    names = [p.name for p in component.inputs]
+    return [[float(row[c]) for c in names] for row in table[:n]]
+
+
+def times(steps: list[float], t0: float = 0.0) -> list[float]:
+    """Communication points for a list of step sizes, t_k = t0 + sum of the first k steps."""
+    return list(np.concatenate([[t0], t0 + np.cumsum(steps)])[:-1])
+
+
+def run(fmu: Fmu, name: str, steps: list[float], t0: float = 0.0, offset: int = 0):
+    """Step ``fmu`` with the input sequence; return the outputs after each step."""
+    inputs = input_sequence(name, offset + len(steps))[offset:]
+    out = []
+    for t, h, u in zip(times(steps, t0), steps, inputs):
+        if u:
+            fmu.set_inputs(u)
+        fmu.step(t, h)
+        out.append(fmu.outputs())
+    return np.array(out)
+
+
+def core_run(name: str, params: dict, steps: list[float], t0: float = 0.0) -> np.ndarray:
+    """The same experiment on the core objects directly (no FMI)."""
+    p = {q.name: q.start for q in interface.COMPONENTS[name].parameters} | params
+    inputs = input_sequence(name, len(steps))
+    out = []
+    if name == "QuadrotorPlant":
+        nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES})
+        plant = QuadrotorDynamics(nominal.with_uncertainty(p["unc"]), p["substeps"],
+                                  (p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
+        for h, u in zip(steps, inputs):
+            plant.step(h, u[:4], u[4:])
+            out.append(plant.outputs())
+    elif name in ("MriseController", "RiseController"):
+        gains = Gains.from_mapping({g.name: p[g.name] for g in interface.GAIN_PARAMETERS})
+        nominal = QuadrotorParams.from_mapping({b.name: p[b.name]
+                                                for b in interface.NOMINAL_BODY})
+        ctrl = make_controller("mrise" if name == "MriseController" else "rise", gains, nominal)
+        for t, h, u in zip(times(steps, t0), steps, inputs):
+            out.append(ctrl.update(t, h, u[:18], u[18:]))
+    else:
+        if name == "TrajectoryGenerator":
+            core = make_reference(p["trajectory"], p["speed"], p["radius"], p["climb_rate"],
+                                  (p["x_target"], p["y_target"], p["z_target"]))
+        else:
+            core = make_disturbance(p["kind"], p["magnitude"], p["t_on"])
+        out = [core.evaluate(t + h) for t, h in zip(times(steps, t0), steps)]
+    return np.array(out)
+
+
+@pytest.fixture
+def new(unpacked):
+    """Factory of FMU instances; frees whatever the test left alive."""
+    made: list[Fmu] = []
+
+    def make(name: str, instance_name: str = "instance") -> Fmu:
+        folder, md = unpacked[name]
+        made.append(Fmu(folder, md, instance_name))
+        return made[-1]
+
+    yield make
+    for fmu in made:
+        fmu.free()
+
+
+# -- the description ------------------------------------------------------------
+
+def test_registry_covers_the_contract():
+    assert list(FMU_SCRIPTS) == list(interface.COMPONENTS)
+    assert len({Path(s).stem for s in FMU_SCRIPTS.values()}) == len(FMU_SCRIPTS)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_validate_fmu_reports_no_problem(built_fmus, name):
+    assert validate_fmu(str(built_fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_model_description_matches_the_contract(unpacked, name):
+    md = unpacked[name][1]
+    component = interface.COMPONENTS[name]
+    assert md.modelName == name and md.description == component.description
+    assert [v.name for v in md.modelVariables] == [p.name for p in component.ports]
+    units = {u.name for u in md.unitDefinitions}
+    xml = ET.parse(unpacked[name][0] / "modelDescription.xml")
+    raw_initial = {v.get("name"): v.get("initial") for v in xml.iter("ScalarVariable")}
+    for v, port in zip(md.modelVariables, component.ports):
+        assert (v.type, v.causality, v.variability, v.description) == \
+            (port.type, port.causality, port.variability, port.description), port.name
+        # fmpy fills in FMI defaults; the contract is about what the file says.
+        assert raw_initial[port.name] == initial_of(port), port.name
+        if port.type == "Real":
+            assert v.unit == port.unit and port.unit in units, port.name
+        if port.causality in ("parameter", "input"):
+            cast = {"Real": float, "Integer": int, "String": str}[port.type]
+            assert cast(v.start) == port.start, port.name
+    index = {v: i for i, v in enumerate(md.modelVariables)}
+    assert [u.variable.name for u in md.outputs] == [p.name for p in component.outputs]
+    assert all(u.dependencies == [] for u in md.outputs)
+    expected = initial_dependencies(component)
+    for u in md.initialUnknowns:
+        names = [d.name for d in sorted(u.dependencies, key=index.get)]
+        assert names == sorted(expected[u.variable.name], key=lambda n: [
+            p.name for p in component.ports].index(n))
+    experiment = md.defaultExperiment
+    assert (experiment.startTime, experiment.stopTime, experiment.stepSize) == \
+        tuple(str(DEFAULT_EXPERIMENT[k]) for k in ("startTime", "stopTime", "stepSize"))
+    cs = md.coSimulation
+    for flag, value in CAPABILITIES.items():
+        assert getattr(cs, flag) is (value == "true"), flag
+
+
+# -- life cycle ------------------------------------------------------------------
+
+def _rss_kib() -> int:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_200_life_cycles_in_one_process_do_not_grow_memory(unpacked, name):
+    folder, md = unpacked[name]
+    steps = [H] * 5
+    inputs = input_sequence(name, 5)
+    rss = []
+    for cycle in range(200):
+        fmu = Fmu(folder, md, f"cycle{cycle}")
+        fmu.initialize()
+        for t, h, u in zip(times(steps), steps, inputs):
+            if u:
+                fmu.set_inputs(u)
+            fmu.step(t, h)
+        fmu.fmu.terminate()
+        fmu.free()
+        if cycle in (49, 199):
+            rss.append(_rss_kib())
+    # pythonfmu 0.7.0 itself keeps ~10 KiB per instantiation (it re-runs the
+    # script and grows sys.path); a leaked slave with its core would be far more.
+    assert rss[1] - rss[0] < 150 * 25, f"RSS grew {rss[1] - rss[0]} KiB over 150 cycles"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_two_instances_in_one_process_are_independent(new, name):
+    steps = [H] * 20
+    solo_a, solo_b = new(name, "solo_a"), new(name, "solo_b")
+    solo_a.initialize()
+    solo_b.initialize(VARIANT[name])
+    expect_a, expect_b = run(solo_a, name, steps), run(solo_b, name, steps, offset=7)
+    a, b = new(name, "a"), new(name, "b")
+    a.initialize()
+    b.initialize(VARIANT[name])
+    inputs_a = input_sequence(name, 20)
+    inputs_b = input_sequence(name, 27)[7:]
+    got_a, got_b = [], []
+    for t, h, ua, ub in zip(times(steps), steps, inputs_a, inputs_b):  # interleaved
+        if ua:
+            a.set_inputs(ua)
+            b.set_inputs(ub)
+        a.step(t, h)
+        b.step(t, h)
+        got_a.append(a.outputs())
+        got_b.append(b.outputs())
+    assert np.array_equal(got_a, expect_a) and np.array_equal(got_b, expect_b)
+    assert not np.array_equal(expect_a, expect_b)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_reset_then_rerun_is_bit_identical(new, name):
+    steps = [H] * 15
+    fmu = new(name)
+    fmu.initialize(VARIANT[name])
+    first = run(fmu, name, steps)
+    fmu.fmu.reset()
+    fmu.initialize(VARIANT[name])
+    assert np.array_equal(run(fmu, name, steps), first)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_state_get_set_and_serialize_continue_bit_identically(new, name):
+    steps = [H] * 10
+    fmu = new(name)
+    fmu.initialize(VARIANT[name])
+    run(fmu, name, steps)
+    state = fmu.fmu.getFMUstate()
+    serialized = fmu.fmu.serializeFMUstate(state)
+    t_mid = sum(steps)
+    reference = run(fmu, name, steps, t0=t_mid, offset=10)
+
+    fmu.fmu.setFMUstate(state)
+    assert np.array_equal(run(fmu, name, steps, t0=t_mid, offset=10), reference)
+    fmu.fmu.freeFMUstate(state)
+
+    other = new(name, "restored")
+    other.initialize()  # defaults: the deserialised state brings the parameters back
+    restored = other.fmu.deSerializeFMUstate(serialized)
+    other.fmu.setFMUstate(restored)
+    assert np.array_equal(run(other, name, steps, t0=t_mid, offset=10), reference)
+    other.fmu.freeFMUstate(restored)
+    json.loads(bytes(serialized).decode())  # the state is plain JSON
+
+
+# -- each FMU alone matches the core ----------------------------------------------
+
+STEP_SCHEDULES = {"fixed": [H] * 40, "variable": [H, 2 * H, 0.5 * H, 5 * H, 0.25 * H] * 8}
+
+
+@pytest.mark.parametrize("schedule", list(STEP_SCHEDULES))
+@pytest.mark.parametrize("name", NAMES)
+def test_fmu_matches_the_core(new, name, schedule):
+    """Plant with fixed inputs, controllers fed a recorded core loop, generators: bit-equal."""
+    steps = STEP_SCHEDULES[schedule]
+    fmu = new(name)
+    fmu.initialize(VARIANT[name])
+    got = run(fmu, name, steps)
+    expected = core_run(name, VARIANT[name], steps)
+    np.testing.assert_array_equal(got, expected)
+    assert np.all(np.isfinite(got)) and np.ptp(got, axis=0).max() > 0
+
+
+@pytest.mark.parametrize("name", WITH_INPUTS)
+def test_no_feedthrough_outputs_change_only_in_do_step(new, name):
+    """What ``dependencies=""`` in <Outputs> claims."""
+    fmu = new(name)
+    fmu.initialize()
+    run(fmu, name, [H] * 3)
+    before = fmu.outputs()
+    fmu.set_inputs([v + 1.0 for v in input_sequence(name, 4)[3]])
+    assert fmu.outputs() == before
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_initial_outputs_depend_only_on_the_declared_parameters(new, name):
+    """What <InitialUnknowns> claims: no input, and no undeclared parameter, moves them."""
+    component = interface.COMPONENTS[name]
+    base = new(name, "base")
+    base.initialize()
+    reference = dict(zip([p.name for p in component.outputs], base.outputs()))
+    declared = initial_dependencies(component)
+    changes: list[dict] = [{p.name: 1.5 for p in component.inputs}] if component.inputs else []
+    for p in component.parameters:
+        if p.type == "String":
+            other = {"trajectory": "figure8", "kind": "step"}[p.name]
+        else:
+            other = p.start + 1 if p.type == "Integer" else p.start * 1.1 + 0.1
+        changes.append({p.name: other})
+    for k, change in enumerate(changes):
+        probe = new(name, f"probe{k}")
+        if name in change or any(n in ("trajectory", "kind") for n in change):
+            pass
+        probe.fmu.setupExperiment(startTime=0.0)
+        probe.fmu.enterInitializationMode()
+        probe.set(change)
+        probe.fmu.exitInitializationMode()
+        for out, value in zip(reference, probe.outputs()):
+            if not set(change) & set(declared[out]):
+                assert value == reference[out], (out, change)
+
+
+# -- errors, not NaNs -----------------------------------------------------------------
+
+@pytest.mark.parametrize("name", NAMES)
+def test_bad_parameter_fails_initialisation_with_a_logged_reason(new, name):
+    parameter, value = BAD_PARAMETER[name]
+    fmu = new(name)
+    fmu.fmu.setupExperiment(startTime=0.0)
+    fmu.fmu.enterInitializationMode()
+    fmu.set({parameter: value})
+    with pytest.raises(FMICallException):
+        fmu.fmu.exitInitializationMode()
+    errors = fmu.messages()
+    assert f"'{parameter}'" in errors and "initialisation failed" in errors
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("name", WITH_INPUTS)
+def test_non_finite_input_fails_the_step_with_a_logged_reason(new, name, value):
+    fmu = new(name)
+    fmu.initialize()
+    run(fmu, name, [H] * 2)
+    before = fmu.outputs()
+    bad = interface.COMPONENTS[name].inputs[-2].name
+    fmu.set({bad: value})
+    with pytest.raises(FMICallException) as info:
+        fmu.step(2 * H, H)
+    assert "discard" in str(info.value)
+    assert f"input '{bad}' is not finite" in fmu.messages()
+    assert fmu.outputs() == before  # nothing was advanced: no NaN escapes
+    fmu.set({bad: 0.0})
+    fmu.step(2 * H, H)  # the refused step can be retried with valid inputs
+    assert all(map(math.isfinite, fmu.outputs()))
+
+
+def test_plant_leaving_its_domain_stops_with_a_logged_reason(new):
+    fmu = new("QuadrotorPlant")
+    fmu.initialize()
+    fmu.set({"U1": 19.62, "U2_phi": 50.0})  # a roll torque that flips the vehicle in ~0.1 s
+    t, failed_at = 0.0, None
+    for k in range(1000):
+        t = k * 0.01
+        try:
+            fmu.step(t, 0.01)
+        except FMICallException:
+            failed_at = t
+            break
+    assert failed_at is not None and "pi/2" in fmu.messages()
+    assert all(map(math.isfinite, fmu.outputs())) and abs(fmu.get(["phi"])[0]) < math.pi / 2
+    with pytest.raises(FMICallException):  # it stays stopped
+        fmu.step(failed_at, 0.01)
+
+
+# -- other hosts -------------------------------------------------------------------------
+
+def test_fmus_are_self_contained(built_fmus, tmp_path):
+    """With the dev-tree mrise_fmu and slave base unimportable, every FMU still runs."""
+    script = tmp_path / "probe.py"
+    script.write_text(
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('mrise_fmu', 'mrise_slave_base'):\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from fmpy import simulate_fmu\n"
+        "for path in sys.argv[1:]:\n"
+        "    r = simulate_fmu(path, stop_time=0.01, step_size=0.001)\n"
+        "    assert len(r) == 11, path\n"
+        "assert not [m for m in sys.modules if m.startswith('mrise_fmu')]\n"
+        "print('ok')\n")
+    done = subprocess.run([sys.executable, str(script), *map(str, built_fmus.values())],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
+
+
+def test_libcosim_runs_a_plant_controller_reference_loop(built_fmus):
+    """libcosim (C++, FMI Library) runs the FMUs; its Jacobi loop equals the core's."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    h, n = 1e-3, 200
+    execution = CosimExecution.from_step_size(step_size=int(h * 1e9))
+    slaves = {}
+    for name in ("QuadrotorPlant", "MriseController", "TrajectoryGenerator"):
+        slaves[name] = execution.add_local_slave(CosimLocalSlave(
+            fmu_path=str(built_fmus[name]), instance_name=name))
+    refs = {name: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+            for name, index in slaves.items()}
+    links = [("QuadrotorPlant", "MriseController", p.name)
+             for p in interface.QUADROTOR_PLANT.outputs]
+    links += [("TrajectoryGenerator", "MriseController", p.name)
+              for p in interface.TRAJECTORY_GENERATOR.outputs]
+    links += [("MriseController", "QuadrotorPlant", p.name)
+              for p in interface.MRISE_CONTROLLER.outputs if p.name in refs["QuadrotorPlant"]]
+    for src, dst, var in links:
+        assert execution.connect_real_variables(slaves[src], refs[src][var],
+                                                slaves[dst], refs[dst][var]) == 0  # success
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    assert execution.step(step_count=n)
+    plant_names = [p.name for p in interface.QUADROTOR_PLANT.outputs]
+    got = observer.last_real_values(slaves["QuadrotorPlant"],
+                                    [refs["QuadrotorPlant"][v] for v in plant_names])
+    assert CosimVariableType.REAL  # the enum imported above is libcosim's own
+
+    # The same loop in the core with Jacobi semantics: every FMU steps on the
+    # outputs of the previous communication point (one-step delay on each link).
+    plant = QuadrotorDynamics(QuadrotorParams())
+    ctrl = make_controller("mrise", Gains.preset("tuned"), QuadrotorParams())
+    reference = make_reference()
+    y, ref, u = plant.outputs(), reference.evaluate(0.0), ctrl.initial_output()
+    for k in range(n):
+        t = k * h
+        u_next = ctrl.update(t, h, y, ref)
+        plant.step(h, u[:4], (0.0,) * 6)
+        y, ref, u = plant.outputs(), reference.evaluate(t + h), u_next
+    np.testing.assert_allclose(got, y, rtol=1e-12, atol=1e-12)
+    assert abs(y[1]) > 0.01  # the controller acted (the reference starts 4 m away in y)
+
+
+def test_mrise_env_prints_a_loadable_libpython_and_a_numpy_path():
+    done = subprocess.run([sys.executable, "-m", "harness.build", "env"], capture_output=True,
+                          text=True, cwd=ROOT, check=True)
+    lines = dict(re.fullmatch(r"export (\w+)=(.*)", line).groups()
+                 for line in done.stdout.splitlines())
+    assert lines == host_environment()
+    assert Path(lines["LD_PRELOAD"]).is_file() and "libpython" in lines["LD_PRELOAD"]
+    assert (Path(lines["PYTHONPATH"]) / "numpy").is_dir()
+    assert (Path(lines["PYTHONHOME"].split(":")[0]) / "lib").is_dir()
+
+
+def _ecos_binary() -> Path | None:
+    if os.environ.get("ECOS_BIN"):
+        return Path(os.environ["ECOS_BIN"])
+    import importlib.util
+
+    spec = importlib.util.find_spec("ecospy")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(next(iter(spec.submodule_search_locations))) / "binaries" / "ecos"
+
+
+def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
+    """The C++ ``ecos`` (PyPI ecospy) runs each FMU with the lines of ``mrise env``."""
+    import ctypes.util
+
+    ecos = _ecos_binary()
+    if ecos is None or not ecos.exists():
+        pytest.skip("ecos not installed (pip install ecospy, or set ECOS_BIN)")
+    if ctypes.util.find_library("tbb") is None:
+        pytest.skip("ecos needs Debian's libtbb12 (apt-get install -y libtbb12)")
+    runnable = tmp_path / "ecos"
+    runnable.write_bytes(ecos.read_bytes())  # the wheel installs it without the exec bit
+    runnable.chmod(0o755)
+    env = {**os.environ, **host_environment()}
+    for name, path in built_fmus.items():
+        done = subprocess.run([str(runnable), "simulate", "--path", str(path), "--stepSize",
+                               "0.001", "--stopTime", "0.05"], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, (name, done.stdout[-2000:], done.stderr[-2000:])
+        rows = (tmp_path / f"{name}.csv").read_text().splitlines()
+        last_time = float(rows[-1].split(",")[1])
+        assert len(rows) > 50 and abs(last_time - 0.05) < 1.5e-3, (name, rows[-1])
+        assert "nan" not in rows[-1].lower(), name
+
+
+def test_using_fmus_doc_has_the_generated_ports_table():
+    doc = (ROOT / "docs" / "USING-FMUS.md").read_text()
+    assert ports_table() in doc
