@@ -1,0 +1,133 @@
+"""The slave classes in-process (no FMI, no build) and the build's helpers.
+
+The dev-tree scripts are loaded under aliased module names so that this
+process never holds a module named like a bundled one (mrise_quadrotor_plant
+...): a later FMU load in the same test session must import its own code.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+from fmu_fixtures import NAMES
+
+from harness.build import FMU_SCRIPTS, FMU_SRC, bundle_names, check_no_dev_imports, rewrite_imports
+from harness.fmus import STAMP, is_current, sources_hash
+from mrise_fmu import interface
+
+sys.path.insert(0, str(FMU_SRC))  # the scripts import mrise_slave_base
+
+
+def slave_class(name: str) -> type:
+    path = FMU_SRC / FMU_SCRIPTS[name]
+    spec = importlib.util.spec_from_file_location(f"dev_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return getattr(module, name)
+
+
+def make(name: str, parameters: dict | None = None, initialise: bool = True):
+    slave = slave_class(name)(instance_name="test")
+    slave.setup_experiment(0.0)
+    for key, value in (parameters or {}).items():
+        slave.vars[[v.name for v in slave.vars.values()].index(key)].setter(value)
+    if initialise:
+        slave.exit_initialization_mode()
+    return slave
+
+
+def snapshot(slave) -> list:
+    return [v.getter() for v in slave.vars.values()]
+
+
+def value(slave, name: str):
+    return next(v for v in slave.vars.values() if v.name == name).getter()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_registration_follows_the_contract_order(name):
+    slave = make(name, initialise=False)
+    ports = interface.COMPONENTS[name].ports
+    assert [v.name for v in slave.vars.values()] == [p.name for p in ports]
+    assert [v.value_reference for v in slave.vars.values()] == list(range(len(ports)))
+    assert slave.modelName == name
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmu_state_is_plain_json_and_restores_a_fresh_slave(name):
+    slave = make(name)
+    n_inputs = len(interface.COMPONENTS[name].inputs)  # inputs come first in every FMU
+    slave.set_real(list(range(n_inputs)), [0.1 * (k + 1) for k in range(n_inputs)])
+    assert slave.do_step(0.0, 1e-3)
+    blob = slave._fmu_state_to_bytes(slave._get_fmu_state())
+    after = (slave.do_step(1e-3, 1e-3), snapshot(slave))
+    other = make(name)
+    other._set_fmu_state(slave._fmu_state_from_bytes(blob))
+    assert (other.do_step(1e-3, 1e-3), snapshot(other)) == after
+    json.loads(blob)
+
+
+def test_fixed_parameter_is_refused_after_initialisation_with_a_logged_reason():
+    slave = make("QuadrotorPlant")
+    vr = [v.name for v in slave.vars.values()].index("m")
+    slave.set_real([vr], [5.0])
+    assert value(slave, "m") == 2.0
+    assert any("'m' is fixed" in m.msg for m in slave.log_queue)
+
+
+def test_bad_parameter_raises_and_logs_the_name():
+    slave = make("MriseController", {"k_s2": -1.0}, initialise=False)
+    with pytest.raises(RuntimeError, match="k_s2"):
+        slave.exit_initialization_mode()
+    assert any("k_s2" in m.msg and m.status == 3 for m in slave.log_queue)
+
+
+def test_non_finite_input_returns_false_without_advancing():
+    slave = make("QuadrotorPlant")
+    slave.set_real([0], [math.nan])
+    before = snapshot(slave)
+    assert slave.do_step(0.0, 1e-3) is False
+    assert snapshot(slave)[1:] == before[1:]
+    assert any("input 'U1' is not finite" in m.msg for m in slave.log_queue)
+
+
+def test_generators_start_at_the_start_time():
+    slave = slave_class("TrajectoryGenerator")(instance_name="t")
+    slave.setup_experiment(2.0)
+    slave.exit_initialization_mode()
+    assert value(slave, "zd") == 2.0  # eq. (46): zd = t
+    assert slave.do_step(2.0, 0.5) and value(slave, "zd") == 2.5
+
+
+# -- build helpers --------------------------------------------------------------------
+
+def test_rewrite_imports_renames_only_import_statements():
+    names = bundle_names("mrise_quadrotor_plant.py")
+    source = ("from mrise_fmu.dynamics import X\nimport mrise_fmu\n"
+              "from mrise_slave_base import CoreSlave\n# mrise_fmu in a comment\n")
+    out = rewrite_imports(source, names)
+    assert out == ("from mrise_quadrotor_plant_core.dynamics import X\n"
+                   "import mrise_quadrotor_plant_core\n"
+                   "from mrise_quadrotor_plant_base import CoreSlave\n# mrise_fmu in a comment\n")
+
+
+def test_check_no_dev_imports_catches_dynamic_imports(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text("import importlib\nimportlib.import_module('mrise_fmu.params')\n")
+    with pytest.raises(RuntimeError, match="mrise_fmu.params"):
+        check_no_dev_imports(path, bundle_names("x.py"))
+
+
+def test_ensure_fmus_staleness_key(tmp_path: Path):
+    assert not is_current(tmp_path)
+    for name in FMU_SCRIPTS:
+        (tmp_path / f"{name}.fmu").write_bytes(b"")
+    (tmp_path / STAMP).write_text("stale\n")
+    assert not is_current(tmp_path)
+    (tmp_path / STAMP).write_text(sources_hash() + "\n")
+    assert is_current(tmp_path)
