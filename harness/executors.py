@@ -74,8 +74,13 @@ class SerialExecutor:
             for case in cases:
                 yield error_row(case, _setup_message(exc))
             return
-        for case in cases:
-            yield run_case(runner, case)
+        try:
+            for case in cases:
+                yield run_case(runner, case)
+        finally:
+            close = getattr(runner, "close", None)
+            if callable(close):
+                close()
 
 
 # Process pool -------------------------------------------------------------------

@@ -8,6 +8,8 @@ per case.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 from mrise_fmu.controllers import Gains
 from mrise_fmu.metrics import compute_metrics
@@ -16,6 +18,8 @@ from mrise_fmu.simulate import Scenario as CoreScenario
 from mrise_fmu.simulate import simulate
 
 from .sweep import Case, Outcome
+
+Scalar = float | int | str | bool
 
 
 @dataclass(frozen=True)
@@ -39,3 +43,72 @@ class CoreRunner:
             stop_time=case.stop_time, step=case.step))
         return Outcome(result.status, result.diverged_at, result.message,
                        compute_metrics(result.table, sc.t_on))
+
+
+# The FMU co-simulation -------------------------------------------------------------
+
+
+def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
+    """The FMU parameters that make the letter's system run ``case`` (by instance name)."""
+    sc = case.scenario
+    return {
+        "plant": {"unc": case.plant_unc, **dict(case.plant)},
+        "controller": dict(Gains.preset(case.preset).to_mapping()),
+        "reference": {"trajectory": sc.trajectory, "speed": sc.speed},
+        "disturbance": {"kind": sc.disturbance, "magnitude": case.magnitude, "t_on": sc.t_on},
+    }
+
+
+@dataclass(frozen=True)
+class FmuRunnerFactory:
+    """The FMU co-simulation of the letter's system (``harness/systems/letter.toml``, or
+    ``system_file`` with the same instance names); its recording interval is kept, so the
+    metrics are those ``mrise run`` reports."""
+
+    system_file: str | None = None
+    fmu_dir: str | None = None
+
+    @classmethod
+    def prepare(cls, system_file: str | Path | None = None) -> FmuRunnerFactory:
+        """Build the FMUs if their sources changed, here, once, before any worker starts
+        (N workers must not each try to build them)."""
+        from .experiment import DEFAULT_FMU_DIR
+        from .fmus import ensure_fmus
+
+        ensure_fmus(DEFAULT_FMU_DIR)
+        return cls(None if system_file is None else str(Path(system_file).resolve()),
+                   str(DEFAULT_FMU_DIR))
+
+    def __call__(self) -> FmuRunner:
+        return FmuRunner(self)
+
+
+class FmuRunner:
+    """One FMU set per controller, built on first use and reused (reset) for every case."""
+
+    def __init__(self, factory: FmuRunnerFactory) -> None:
+        self.factory = factory
+        self._runners: dict[str, Any] = {}
+
+    def _runner(self, controller: str) -> Any:
+        if controller not in self._runners:
+            from .experiment import ExperimentRunner, LetterCase, letter_system
+            from .system import load_system
+
+            base = (None if self.factory.system_file is None
+                    else load_system(self.factory.system_file))
+            system = letter_system(LetterCase(controller=controller), base)
+            fmu_dir = None if self.factory.fmu_dir is None else Path(self.factory.fmu_dir)
+            self._runners[controller] = ExperimentRunner(system, fmu_dir)
+        return self._runners[controller]
+
+    def __call__(self, case: Case) -> Outcome:
+        result = self._runner(case.controller).run(
+            overrides=case_overrides(case), stop_time=case.stop_time, step=case.step)
+        return Outcome(result.status, result.diverged_at, result.message, result.metrics)
+
+    def close(self) -> None:
+        """Free the FMU instances (worker processes simply exit instead)."""
+        for runner in self._runners.values():
+            runner.close()
+        self._runners.clear()
