@@ -315,8 +315,6 @@ def test_initial_outputs_depend_only_on_the_declared_parameters(new, name):
         changes.append({p.name: other})
     for k, change in enumerate(changes):
         probe = new(name, f"probe{k}")
-        if name in change or any(n in ("trajectory", "kind") for n in change):
-            pass
         probe.fmu.setupExperiment(startTime=0.0)
         probe.fmu.enterInitializationMode()
         probe.set(change)
