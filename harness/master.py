@@ -20,12 +20,13 @@ directly, and each FMU's inputs are gathered from it with one `np.take`.
 
 Failures: an FMU whose doStep fails stops the run cleanly, and what was
 recorded is kept. If its logged message says the state left the domain or
-diverged, the status is "diverged" (time from the message, else the end of the
-failed step); otherwise "error". Non-finite outputs are divergence too.
+diverged, the status is "diverged" at the end of the failed step; otherwise
+"error". Non-finite outputs, or a caller's check, are divergence too.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
 import math
@@ -33,8 +34,9 @@ import re
 import shutil
 import time as wallclock
 from collections.abc import Callable
-from ctypes import POINTER, byref, c_double, c_uint32
+from ctypes import POINTER, c_double, c_uint32
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from fmpy import calloc, extract, free
@@ -47,7 +49,6 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     fmi2True,
 )
-from fmpy.logging import addLoggerProxy
 from fmpy.simulation import Input
 
 from harness.inputs import make_input
@@ -56,7 +57,6 @@ from harness.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
 from harness.wiring import FmuInfo, Wiring
 
 _DIVERGED = re.compile(r"domain|diverg", re.IGNORECASE)
-_TIME_IN_MESSAGE = re.compile(r"\bt\s*=\s*([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)")
 _FAILED = 1  # statuses above fmi2Warning mean the call failed
 _FATAL = 4
 
@@ -105,10 +105,10 @@ class _Slave:
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=info.name)
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        # pythonfmu 0.7.0 answers a Python exception with fmi2Fatal after releasing
-        # the slave's Python objects without forgetting them: a later reset() or
-        # freeInstance() releases them again and corrupts the heap. A fatal
-        # instance is therefore never called again (it leaks) and is replaced.
+        # After fmi2Fatal an FMI 2.0 instance may not be called at all, not even
+        # freed; pythonfmu 0.7.0 also releases its Python objects at that point
+        # and again in reset()/freeInstance(), which corrupts the heap. So a
+        # fatal instance is left alone (it leaks) and replaced before the next run.
         self.dead = False
         self.fresh = True  # instantiated, never initialised: no reset() needed
         self.outputs = [v.name for v in md.modelVariables
@@ -199,15 +199,12 @@ class Master:
         self.signals = np.zeros(len(self.index))
         source = {(c.dst_fmu, c.dst_var): self.index[(c.src_fmu, c.src_var)]
                   for c in wiring.connections}
-        self._unzipdirs: dict[str, str] = {}
         self.slaves: dict[str, _Slave] = {}
         for info in wiring.fmus:
-            key = str(info.path)
-            if key not in self._unzipdirs:  # one extraction per FMU file
-                self._unzipdirs[key] = extract(key)
+            unzipdir = _extracted(info.path)
             inputs = [v.name for v in info.description.modelVariables
                       if v.causality == "input" and (info.name, v.name) in source]
-            self.slaves[info.name] = _Slave(info, self._unzipdirs[key], self._callbacks,
+            self.slaves[info.name] = _Slave(info, unzipdir, self._callbacks,
                                             self.signals, offsets[info.name],
                                             [source[(info.name, n)] for n in inputs], inputs)
 
@@ -220,7 +217,9 @@ class Master:
         cb.logger = fmi2CallbackLoggerTYPE(logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)  # fmpy's, typed
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(cb))  # formats the variadic message on the C side
+        # No fmpy.logging.addLoggerProxy here: with it, pythonfmu's fatal-error
+        # message (NULL category) corrupts the heap now and then. pythonfmu passes
+        # its messages verbatim, so only printf arguments of other FMUs are lost.
         self._logger_ref = logger  # the C side keeps only a pointer: keep it alive
         return cb
 
@@ -249,11 +248,11 @@ class Master:
         try:
             self._initialize(overrides or {}, exp)
         except StepFailedError as exc:
-            return self._failure(exc, recorder, exp.start, t_wall, initializing=True)
+            return self._failure(exc, recorder, exp, t_wall, initializing=True)
         try:
             self._loop(exp, recorder, check)
         except StepFailedError as exc:
-            return self._failure(exc, recorder, exc.time, t_wall)
+            return self._failure(exc, recorder, exp, t_wall)
         for s in self.slaves.values():
             s.call(s.fmu.terminate)
         return MasterResult("ok", recorder.table(), steps=exp.n_steps, log=list(self.log),
@@ -331,18 +330,20 @@ class Master:
         raise StepFailedError(bad[0][0], t, f"non-finite output(s) {names}: {what}",
                               detected=True)
 
-    def _failure(self, exc: StepFailedError, rec: Recorder, t: float, t_wall: float,
+    def _failure(self, exc: StepFailedError, rec: Recorder, exp: Experiment, t_wall: float,
                  initializing: bool = False) -> MasterResult:
         """Classify a failure as "diverged" (with a time) or "error"; keep the recorded rows."""
+        t = exc.time
         if exc.detected:  # found by the master at the end of the step ending at t
             text, when = exc.reason, t
         else:  # an FMU call failed: its logged messages say why
             logged = [m.message for m in self.log if m.status > _FAILED and m.instance == exc.fmu]
             text = "; ".join(logged) or exc.reason
-            match = _TIME_IN_MESSAGE.search(text)
-            when = float(match.group(1)) if match else t + self.wiring.system.experiment.step
+            # The failed step is the one after the last completed: it ends at t_n+1.
+            when = exp.start + (rec.steps_done + 1) * exp.step
         diverged = not initializing and (exc.fmu == "check" or bool(_DIVERGED.search(text)))
-        where = "initialisation" if initializing else f"the step from t = {t:g} s"
+        where = ("initialisation" if initializing
+                 else f"the step from t = {exp.start + rec.steps_done * exp.step:g} s")
         if exc.detected and not initializing:
             where = f"t = {t:g} s"
         return MasterResult("diverged" if diverged else "error", rec.table(),
@@ -351,7 +352,7 @@ class Master:
                             wallclock.perf_counter() - t_wall)
 
     def close(self) -> None:
-        """Free the instances (not the fatal ones, see _Slave) and the extracted files."""
+        """Free the instances (not the fatal ones, see _Slave)."""
         for s in self.slaves.values():
             if s.dead:
                 continue
@@ -360,15 +361,38 @@ class Master:
             with contextlib.suppress(Exception):
                 s.fmu.fmi2FreeInstance(s.fmu.component)
         self.slaves.clear()
-        for d in self._unzipdirs.values():
-            shutil.rmtree(d, ignore_errors=True)
-        self._unzipdirs.clear()
 
     def __enter__(self) -> Master:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+_EXTRACTED: dict[tuple[str, int, int], str] = {}
+
+
+def _extracted(path) -> str:
+    """One extraction per FMU file and process, removed at exit.
+
+    Every extraction is a new path, and every new path a new copy of the FMU's
+    shared library in the process (dlopen keys on the path). pythonfmu's
+    libraries each carry static interpreter state; with a few dozen copies
+    loaded, the process has been seen to corrupt its heap. Reusing the
+    extraction makes every instance of an FMU share one library.
+    """
+    stat = Path(path).stat()
+    key = (str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
+    if key not in _EXTRACTED:
+        if not _EXTRACTED:
+            atexit.register(_remove_extracted)
+        _EXTRACTED[key] = extract(str(path))
+    return _EXTRACTED[key]
+
+
+def _remove_extracted() -> None:
+    for d in _EXTRACTED.values():
+        shutil.rmtree(d, ignore_errors=True)
 
 
 def _text(value: bytes | str | None) -> str:

@@ -114,8 +114,8 @@ def resolve(system: System, locate: Callable[[str, Path], Path] | None = None) -
 
     by_name = {f.name: f for f in fmus}
     for spec in system.fmus:
-        problems += _value_problems(spec.name, by_name[spec.name], spec.parameters, "parameter")
-        problems += _value_problems(spec.name, by_name[spec.name], spec.start, "start")
+        problems += value_problems(spec.name, by_name[spec.name], spec.parameters, "parameter")
+        problems += value_problems(spec.name, by_name[spec.name], spec.start, "start")
 
     externals, fed_externally = _externals(system, by_name, problems)
     connections = _connections(system, fmus, fed_externally, problems)
@@ -125,7 +125,7 @@ def resolve(system: System, locate: Callable[[str, Path], Path] | None = None) -
     return Wiring(system, tuple(fmus), tuple(connections), tuple(externals), order)
 
 
-def _value_problems(fmu: str, info: FmuInfo, values: dict, kind: str) -> list[str]:
+def value_problems(fmu: str, info: FmuInfo, values: dict, kind: str) -> list[str]:
     out = []
     for name, value in values.items():
         v = info.variables.get(name)

@@ -60,6 +60,10 @@ import math
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 
+# pythonfmu 0.7.0 releases the log queue of a slave whose callback raised once
+# too often (see fmu_src/mrise_slave_base.py); an extra reference keeps it valid.
+_RAISED_LOG_QUEUES = []
+
 
 class TestGain(Fmi2Slave):
     description = "u = -k x, held over the step"
@@ -83,6 +87,7 @@ class TestGain(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if current_time >= self.fail_at:
+            _RAISED_LOG_QUEUES.append(self.log_queue)
             raise RuntimeError("gain hardware failure")
         self.u = math.nan if current_time >= self.nan_at else -self.k * self.x
         return True
