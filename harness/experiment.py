@@ -1,0 +1,224 @@
+"""The experiment front end: run the letter's closed loop (or any system) as FMUs.
+
+Python API
+----------
+``run_experiment(case=LetterCase(), system=None) -> RunResult``
+    One run: builds the system (the letter's by default, adjusted by `case`),
+    makes sure the FMUs are built, runs the master, computes the metrics.
+
+``ExperimentRunner(system, fmu_dir=None, progress=False, t_on=None)``
+    Instantiates the system's FMUs once; ``run()`` then reuses them for many
+    cases, resetting them in between (what a sweep worker does)::
+
+        with ExperimentRunner(letter_system(LetterCase(controller="rise"))) as runner:
+            for unc in (0.0, 0.1, 0.2, 0.3):
+                result = runner.run(overrides={"plant": {"unc": unc}},
+                                    stop_time=50.0, step=0.001)
+
+    ``run(overrides=None, stop_time=None, step=None, output_interval=None,
+    algorithm=None) -> RunResult``: ``overrides`` is ``{fmu_name: {parameter:
+    value}}`` with the system's instance names (``plant``, ``controller``,
+    ``reference``, ``disturbance`` in the letter's system); the other
+    arguments replace the system's experiment for this run. Bad overrides or
+    time grids raise SystemDescriptionError before anything runs.
+
+``RunResult``
+    ``status`` "ok" | "diverged" | "error"; ``diverged_at`` (s) or None;
+    ``message``; ``table``: a structured array, ``time`` first, then the plant
+    outputs, the reference, the controller outputs, the disturbances and the
+    tracking errors ``e_*`` (mrise_fmu.metrics, e = actual - desired), one row
+    per output interval, up to the last valid communication point;
+    ``metrics``: ``mrise_fmu.metrics.compute_metrics(table, t_on)`` (``rms``
+    and ``rms_after_disturbance`` with keys X1..X4, per-axis RMS, maximum
+    position error, control effort); ``wall_time_s``.
+
+Divergence is reported, never returned as NaN: the plant FMU refuses a step
+whose state leaves the model's domain (|phi| or |theta| at pi/2, non-finite),
+and, as in `mrise_fmu.simulate`, a position error above `error_bound` (100 m)
+stops the run as diverged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.lib.recfunctions import repack_fields
+
+from harness.master import Master
+from harness.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
+from harness.wiring import PROJECT_ROOT, default_locator, resolve, value_problems
+from mrise_fmu import interface
+from mrise_fmu.controllers import Gains
+from mrise_fmu.metrics import compute_metrics, with_errors
+
+LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
+DEFAULT_FMU_DIR = PROJECT_ROOT / "build" / "fmus"
+CONTROLLERS = {"mrise": "MriseController", "rise": "RiseController"}
+DISTURBANCE_INPUTS = tuple(n for n, _, _ in interface.DISTURBANCES)
+
+# Column order of result tables: that of mrise_fmu.simulate, then anything else.
+_SIGNAL_ORDER = tuple(n for group in (interface.PLANT_STATE, interface.REFERENCE,
+                                      interface.COMMANDS, interface.CONTROLLER_DIAGNOSTICS,
+                                      interface.DISTURBANCES) for n, _, _ in group)
+
+
+@dataclass(frozen=True)
+class LetterCase:
+    """The knobs of the letter's experiment; the defaults are its Fig. 1-3 case."""
+
+    controller: str = "mrise"  # "mrise" | "rise"
+    preset: str = "tuned"  # "paper" | "tuned" (mrise_fmu.controllers.Gains.preset)
+    unc: float = 0.2
+    magnitude: float = 10.0
+    t_on: float = 25.0
+    speed: float = 1.0
+    trajectory: str = "helix"
+    stop_time: float | None = None  # None: the system file's
+    step: float | None = None
+    output_interval: float | None = None
+    algorithm: str | None = None
+    disturbance_csv: Path | None = None  # feed d_* from a file instead of the FMU
+
+
+def letter_system(case: LetterCase | None = None, base: System | None = None) -> System:
+    """The letter's system (harness/systems/letter.toml, or `base`) adjusted by `case`."""
+    case = LetterCase() if case is None else case
+    system = load_system(LETTER_SYSTEM) if base is None else base
+    if case.controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {case.controller!r} (choose from "
+                         f"{', '.join(CONTROLLERS)})")
+    controller = system.fmu("controller")
+    system = system.replace_fmu("controller", source=CONTROLLERS[case.controller],
+                                parameters={**controller.parameters,
+                                            **Gains.preset(case.preset).to_mapping()})
+    overrides: dict[str, dict[str, Scalar]] = {
+        "plant": {"unc": case.unc},
+        "reference": {"trajectory": case.trajectory, "speed": case.speed},
+    }
+    if case.disturbance_csv is None:
+        overrides["disturbance"] = {"magnitude": case.magnitude, "t_on": case.t_on}
+    else:
+        system = system.without_fmu("disturbance").with_input(
+            InputSpec("plant", Path(case.disturbance_csv), columns=DISTURBANCE_INPUTS))
+    system = system.with_parameters(overrides)
+    return system.with_experiment(stop=case.stop_time, step=case.step,
+                                  output_interval=case.output_interval,
+                                  algorithm=case.algorithm)
+
+
+@dataclass
+class RunResult:
+    """One run: status, the result table (time first, errors included) and its metrics."""
+
+    status: str  # "ok" | "diverged" | "error"
+    diverged_at: float | None
+    message: str
+    table: np.ndarray
+    metrics: dict[str, Any] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        """What metrics.json holds: status, time, message, the metrics."""
+        return {"status": self.status, "diverged_at": self.diverged_at,
+                "message": self.message, **self.metrics, "wall_time_s": self.wall_time_s}
+
+
+class ExperimentRunner:
+    """The FMUs of a system, instantiated once and run case after case (see module doc)."""
+
+    def __init__(self, system: System, fmu_dir: Path | None = None, progress: bool = False,
+                 t_on: float | None = None, error_bound: float = 100.0):
+        fmu_dir = DEFAULT_FMU_DIR if fmu_dir is None else Path(fmu_dir)
+        if any(f.source in interface.COMPONENTS for f in system.fmus):
+            from harness.fmus import ensure_fmus
+
+            ensure_fmus(fmu_dir)
+        self.system = system
+        self.wiring = resolve(system, default_locator(fmu_dir))
+        self.master = Master(self.wiring, progress=progress)
+        self.t_on, self.error_bound = t_on, error_bound
+
+    def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
+            stop_time: float | None = None, step: float | None = None,
+            output_interval: float | None = None, algorithm: str | None = None) -> RunResult:
+        overrides = overrides or {}
+        system = self.system.with_parameters(overrides)  # validates the FMU names
+        experiment = system.with_experiment(stop=stop_time, step=step,
+                                            output_interval=output_interval,
+                                            algorithm=algorithm).experiment
+        self._check_overrides(overrides)
+        raw = self.master.run(overrides, experiment, self._position_check())
+        table = result_table(raw.table)
+        metrics = compute_metrics(table, self._t_on(system)) if len(table) else {}
+        return RunResult(raw.status, raw.diverged_at, raw.message, table, metrics,
+                         raw.wall_time_s)
+
+    def _check_overrides(self, overrides: dict[str, dict[str, Scalar]]) -> None:
+        problems = [p for fmu, values in overrides.items()
+                    for p in value_problems(fmu, self.wiring.fmu(fmu), values, "parameter")]
+        if problems:
+            raise SystemDescriptionError(problems)
+
+    def _t_on(self, system: System) -> float | None:
+        if self.t_on is not None:
+            return self.t_on
+        names = [f.name for f in system.fmus]
+        if "disturbance" in names:
+            return float(system.fmu("disturbance").parameters.get("t_on", 25.0))
+        return None
+
+    def _position_check(self):
+        """Stop as diverged when |X1 - X1d| exceeds error_bound (as mrise_fmu.simulate)."""
+        index = self.master.index
+        keys = [("plant", n) for n in ("x", "y", "z")] + [("reference", n)
+                                                          for n in ("xd", "yd", "zd")]
+        if not all(k in index for k in keys):
+            return None
+        ix, iy, iz, jx, jy, jz = (index[k] for k in keys)
+        bound2 = self.error_bound ** 2
+
+        def check(s: np.ndarray) -> str | None:
+            ex, ey, ez = s[ix] - s[jx], s[iy] - s[jy], s[iz] - s[jz]
+            if ex * ex + ey * ey + ez * ez > bound2:
+                return f"position error exceeds {self.error_bound:g} m (diverged)"
+            return None
+
+        return check
+
+    def close(self) -> None:
+        self.master.close()
+
+    def __enter__(self) -> ExperimentRunner:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def result_table(raw: np.ndarray) -> np.ndarray:
+    """The master's table in the core's column order, with the tracking errors appended."""
+    names = raw.dtype.names
+    ordered = ["time"] + [n for n in _SIGNAL_ORDER if n in names]
+    ordered += [n for n in names if n not in ordered]
+    table = repack_fields(raw[ordered])
+    needed = {a for g in _error_inputs() for a in g}
+    return with_errors(table) if needed <= set(names) else table
+
+
+def _error_inputs() -> list[tuple[str, str]]:
+    from mrise_fmu.metrics import ERROR_GROUPS
+
+    return [(actual, desired) for group in ERROR_GROUPS.values() for _, actual, desired in group]
+
+
+def run_experiment(case: LetterCase | None = None, system: System | None = None,
+                   fmu_dir: Path | None = None, progress: bool = False) -> RunResult:
+    """One run of `system` (default: the letter's, adjusted by `case`)."""
+    case = LetterCase() if case is None else case
+    system = letter_system(case) if system is None else system
+    t_on = case.t_on if case.disturbance_csv is not None else None
+    with ExperimentRunner(system, fmu_dir, progress, t_on) as runner:
+        return runner.run()
