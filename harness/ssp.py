@@ -1,0 +1,131 @@
+"""Export a system as an SSP 1.0 archive that libcosim runs unchanged.
+
+Layout of the archive::
+
+    SystemStructure.ssd          the system: components, connectors, connections,
+                                 default experiment (with libcosim's fixed-step
+                                 annotation, baseStepSize = the system's step)
+    resources/<Name>.fmu         every FMU file once
+    resources/<instance>.ssv     the instance's parameter and start values
+
+Parameter values go into one .ssv file per component, bound with
+``<ssd:ParameterBinding source="resources/<instance>.ssv">``: libcosim's
+ssp_parser reads the first parameter set of each component from such a file
+(or from inline ParameterValues) and applies it as initial values. Every
+connected variable is declared as a connector, since libcosim resolves
+connections through the component's connectors.
+
+External input files are not part of SSP 1.0's system structure; a system
+with external inputs is refused (run it with `mrise run` instead).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from harness.system import Scalar, SystemDescriptionError
+from harness.wiring import Wiring, unit_of
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+for prefix, uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
+    ET.register_namespace(prefix, uri)
+
+_SSV_TYPE = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String"}
+
+
+def _q(ns: str, tag: str) -> str:
+    return f"{{{ns}}}{tag}"
+
+
+def _value_text(value: Scalar) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)  # shortest round-trip text: libcosim reads back the same double
+    return str(value)
+
+
+def system_structure(wiring: Wiring, name: str = "mrise") -> ET.ElementTree:
+    """The SystemStructure.ssd document of a resolved system."""
+    system_spec, exp = wiring.system, wiring.system.experiment
+    root = ET.Element(_q(SSD, "SystemStructureDescription"), name=name, version="1.0")
+    system = ET.SubElement(root, _q(SSD, "System"), name=name)
+    elements = ET.SubElement(system, _q(SSD, "Elements"))
+    used: dict[str, set[str]] = {f.name: set() for f in wiring.fmus}
+    for c in wiring.connections:
+        used[c.src_fmu].add(c.src_var)
+        used[c.dst_fmu].add(c.dst_var)
+    for info in wiring.fmus:
+        spec = system_spec.fmu(info.name)
+        comp = ET.SubElement(elements, _q(SSD, "Component"), name=info.name,
+                             type="application/x-fmu-sharedlibrary",
+                             source=f"resources/{info.path.name}")
+        connectors = ET.SubElement(comp, _q(SSD, "Connectors"))
+        for v in info.description.modelVariables:  # in the FMU's order
+            if v.name not in used[info.name]:
+                continue
+            conn = ET.SubElement(connectors, _q(SSD, "Connector"), name=v.name,
+                                 kind=v.causality)
+            typed = ET.SubElement(conn, _q(SSC, v.type))
+            if v.type == "Real" and unit_of(v):
+                typed.set("unit", unit_of(v))
+        if {**spec.start, **spec.parameters}:
+            bindings = ET.SubElement(comp, _q(SSD, "ParameterBindings"))
+            ET.SubElement(bindings, _q(SSD, "ParameterBinding"),
+                          source=f"resources/{info.name}.ssv")
+    connections = ET.SubElement(system, _q(SSD, "Connections"))
+    for c in wiring.connections:
+        ET.SubElement(connections, _q(SSD, "Connection"), startElement=c.src_fmu,
+                      startConnector=c.src_var, endElement=c.dst_fmu, endConnector=c.dst_var)
+    experiment = ET.SubElement(root, _q(SSD, "DefaultExperiment"),
+                               startTime=repr(float(exp.start)), stopTime=repr(float(exp.stop)))
+    annotations = ET.SubElement(experiment, _q(SSD, "Annotations"))
+    annotation = ET.SubElement(annotations, _q(SSC, "Annotation"),
+                               type="com.opensimulationplatform")
+    algorithm = ET.SubElement(annotation, _q(OSP, "Algorithm"))
+    ET.SubElement(algorithm, _q(OSP, "FixedStepAlgorithm"), baseStepSize=repr(float(exp.step)))
+    return ET.ElementTree(root)
+
+
+def parameter_set(wiring: Wiring, fmu: str) -> ET.ElementTree:
+    """The .ssv document with the parameter and start values of one instance."""
+    spec, info = wiring.system.fmu(fmu), wiring.fmu(fmu)
+    root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=f"{fmu}-values")
+    parameters = ET.SubElement(root, _q(SSV, "Parameters"))
+    for name, value in {**spec.start, **spec.parameters}.items():
+        var = info.variables[name]
+        p = ET.SubElement(parameters, _q(SSV, "Parameter"), name=name)
+        typed = ET.SubElement(p, _q(SSV, _SSV_TYPE[var.type]), value=_value_text(value))
+        if var.type == "Real" and unit_of(var):
+            typed.set("unit", unit_of(var))
+    return ET.ElementTree(root)
+
+
+def write_ssp(wiring: Wiring, out: Path, name: str = "mrise") -> Path:
+    """Write the archive `out` (SSD, FMUs, one .ssv per parameterised instance)."""
+    if wiring.externals:
+        raise SystemDescriptionError(
+            [f"input {e.label} feeds {e.fmu}: external input files cannot be exported to "
+             f"SSP; use the DisturbanceGenerator FMU or run it with `mrise run`"
+             for e in wiring.externals])
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", _xml(system_structure(wiring, name)))
+        for path in sorted({info.path for info in wiring.fmus}):
+            z.write(path, f"resources/{path.name}")
+        for info in wiring.fmus:
+            spec = wiring.system.fmu(info.name)
+            if {**spec.start, **spec.parameters}:
+                z.writestr(f"resources/{info.name}.ssv", _xml(parameter_set(wiring, info.name)))
+    return out
+
+
+def _xml(tree: ET.ElementTree) -> bytes:
+    ET.indent(tree)
+    return ET.tostring(tree.getroot(), encoding="UTF-8", xml_declaration=True)
