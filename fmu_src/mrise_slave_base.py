@@ -10,7 +10,8 @@ A slave subclass names its component (``component_name``, a key of
   (values at t, contract order) and return the outputs (contract order).
 
 Everything FMI-specific lives here once: registration, error reporting, FMU
-state. In a built FMU this module and ``mrise_fmu`` are bundled under names
+state, and the hot path of fmi2GetReal/fmi2SetReal/fmi2DoStep (see
+``CoreSlave.get_real``). In a built FMU this module and ``mrise_fmu`` are bundled under names
 unique to that FMU (see harness/build.py), so five FMUs in one process never
 share or shadow each other's code.
 """
@@ -52,6 +53,17 @@ def pin_module_globals(namespace: dict) -> None:
     _PINNED_NAMESPACES.append(namespace)
 
 
+def _span(component: interface.Component, causality: str) -> slice:
+    """The value references of one causality, which the contract registers as one block."""
+    refs = [i for i, p in enumerate(component.ports) if p.causality == causality]
+    if not refs:
+        return slice(0, 0)
+    if refs != list(range(refs[0], refs[-1] + 1)):
+        raise TypeError(f"{component.name}: the {causality}s are not contiguous in "
+                        "interface.py; the slave reads them as one slice")
+    return slice(refs[0], refs[-1] + 1)
+
+
 class CoreSlave(Fmi2Slave):
     """Base class of the mrise slaves; not an FMU by itself."""
 
@@ -66,12 +78,28 @@ class CoreSlave(Fmi2Slave):
         self.description = component.description
         self._ports = component.ports
         self._inputs = tuple(p.name for p in component.inputs)
-        self._outputs = tuple(p.name for p in component.outputs)
-        self._values: dict[str, float | int | str] = {}
+        # Every variable's value, indexed by value reference (= registration order):
+        # the FMI calls read and write this one list, no per-variable callbacks.
+        self._values: list[float | int | str] = []
+        self._index: dict[str, int] = {}
         for port in component.ports:
-            self._values[port.name] = _CASTS[port.type](port.start if port.start is not None
-                                                        else 0)
+            self._index[port.name] = len(self._values)
+            self._values.append(_CASTS[port.type](port.start if port.start is not None else 0))
             self.register_variable(self._variable(port))
+        self._in = _span(component, "input")
+        self._out = _span(component, "output")
+        self._n_out = self._out.stop - self._out.start
+        # Value references the fast paths may serve directly: any Real for
+        # fmi2GetReal, Real inputs for fmi2SetReal (parameters go through the
+        # setter, which refuses them after initialisation).
+        self._reals = frozenset(i for i, p in enumerate(component.ports) if p.type == "Real")
+        self._real_inputs = frozenset(i for i, p in enumerate(component.ports)
+                                      if p.type == "Real" and p.causality == "input")
+        in_vrs, out_vrs = list(range(self._in.start, self._in.stop)), list(range(
+            self._out.start, self._out.stop))
+        # All inputs (outputs) in contract order, as a master exchanges them: one slice.
+        self._in_vrs = in_vrs if self._real_inputs.issuperset(in_vrs) else None
+        self._out_vrs = out_vrs if self._reals.issuperset(out_vrs) else None
         self._core: Any = None
         self._start_time = 0.0
         self._initialized = False
@@ -81,7 +109,7 @@ class CoreSlave(Fmi2Slave):
 
     def _variable(self, port: interface.Port) -> Real | Integer | String:
         name, cast = port.name, _CASTS[port.type]
-        values = self._values
+        values, vr = self._values, self._index[port.name]
 
         def setter(value: Any) -> None:
             if self._initialized and port.causality == "parameter":
@@ -90,13 +118,13 @@ class CoreSlave(Fmi2Slave):
                 self.log(f"parameter {name!r} is fixed after initialisation; "
                          f"{value!r} ignored", Fmi2Status.error)
                 return
-            values[name] = cast(value)
+            values[vr] = cast(value)
 
         kwargs: dict[str, Any] = {
             "causality": getattr(Fmi2Causality, port.causality),
             "variability": getattr(Fmi2Variability, port.variability),
             "description": port.description,
-            "getter": lambda: values[name],
+            "getter": lambda: values[vr],
             "setter": setter,
         }
         if port.causality == "parameter":
@@ -107,7 +135,34 @@ class CoreSlave(Fmi2Slave):
 
     def parameters(self) -> dict[str, float | int | str]:
         """Current parameter values by name."""
-        return {p.name: self._values[p.name] for p in self._ports if p.causality == "parameter"}
+        return {p.name: self._values[i] for i, p in enumerate(self._ports)
+                if p.causality == "parameter"}
+
+    # -- fmi2GetReal / fmi2SetReal --------------------------------------------
+    # pythonfmu's C wrapper calls these once per FMI call with lists of value
+    # references. Its own versions call a getter or setter lambda and an
+    # isinstance check per variable (87 values per step in the letter's loop,
+    # 40 % of the co-simulation's wall time); these serve the common cases from
+    # the value list and leave the rest (other types, parameters, unknown
+    # references, and their errors) to pythonfmu.
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        if vrs == self._out_vrs:  # a master reading all outputs in order: one slice
+            return self._values[self._out]
+        if self._reals.issuperset(vrs):
+            values = self._values
+            return [values[vr] for vr in vrs]  # the C side needs a list
+        return super().get_real(vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        if vrs == self._in_vrs and len(values) == len(vrs):  # all inputs in order
+            self._values[self._in] = values
+        elif self._real_inputs.issuperset(vrs):
+            own = self._values
+            for vr, value in zip(vrs, values):  # floats made from C doubles: no cast
+                own[vr] = value
+        else:
+            super().set_real(vrs, values)
 
     # -- to be provided by each slave ---------------------------------------
 
@@ -153,13 +208,16 @@ class CoreSlave(Fmi2Slave):
         if not self._initialized:
             self.log(f"{self.component_name}: doStep before initialisation", Fmi2Status.error)
             return False
-        values = self._values
-        inputs = [values[name] for name in self._inputs]
-        if not all(map(math.isfinite, inputs)):
-            bad = next(n for n, v in zip(self._inputs, inputs) if not math.isfinite(v))
-            self.log(f"{self.component_name}: input {bad!r} is not finite ({values[bad]!r}) "
-                     f"at t = {current_time:.6g} s; step refused", Fmi2Status.error)
-            return False
+        inputs = self._values[self._in]  # a fresh list: the core may keep it
+        # One sum catches any NaN or inf; only then look for the culprit (a sum
+        # of huge finite inputs can overflow, so that is checked as well).
+        if not math.isfinite(sum(inputs)):
+            bad = next((k for k, v in enumerate(inputs) if not math.isfinite(v)), None)
+            if bad is not None:
+                self.log(f"{self.component_name}: input {self._inputs[bad]!r} is not finite "
+                         f"({inputs[bad]!r}) at t = {current_time:.6g} s; step refused",
+                         Fmi2Status.error)
+                return False
         try:
             outputs = self.step_core(current_time, step_size, inputs)
         except DomainError as exc:
@@ -174,9 +232,11 @@ class CoreSlave(Fmi2Slave):
         return True
 
     def _write(self, outputs: tuple[float, ...]) -> None:
-        values = self._values
-        for name, value in zip(self._outputs, outputs, strict=True):
-            values[name] = float(value)
+        # The cores return Python floats (docs/CORE-API.md): one slice assignment.
+        if len(outputs) != self._n_out:  # a slice assignment would resize the list
+            raise ValueError(f"{self.component_name}: {len(outputs)} outputs, "
+                             f"expected {self._n_out}")
+        self._values[self._out] = outputs
 
     # -- FMU state ------------------------------------------------------------
 
@@ -188,7 +248,7 @@ class CoreSlave(Fmi2Slave):
     def _get_fmu_state(self) -> dict[str, Any]:
         """Every variable plus the core's hidden state; plain JSON types, copied."""
         return {
-            "values": dict(self._values),
+            "values": dict(zip(self._index, self._values)),
             "core": self.core_state() if self._core is not None else None,
             "start_time": self._start_time,
             "initialized": self._initialized,
@@ -196,7 +256,8 @@ class CoreSlave(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        self._values.update(state["values"])
+        for name, value in state["values"].items():
+            self._values[self._index[name]] = value
         self._start_time = state["start_time"]
         self._initialized = state["initialized"]
         self._failure = state["failure"]
