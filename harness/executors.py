@@ -31,6 +31,10 @@ from .sweep import Case, CaseRunner, Executor, Row, error_row, run_case
 RunnerFactory = Callable[[], CaseRunner]
 
 
+class ExecutorError(RuntimeError):
+    """The executor itself cannot work (e.g. the Dask scheduler cannot be reached)."""
+
+
 @dataclass(frozen=True)
 class ExecutorSettings:
     """How to execute a sweep: ``scheduler`` (a Dask address) wins over ``workers``."""
@@ -172,7 +176,7 @@ class ProcessExecutor:
                     yield error_row(case, CRASH_MESSAGE)
                 if not pending:
                     return
-            raise RuntimeError(f"the process pool broke {self.max_pool_restarts} times "
+            raise ExecutorError(f"the process pool broke {self.max_pool_restarts} times "
                                "without a case to blame; giving up")
         finally:
             shutil.rmtree(marks, ignore_errors=True)
@@ -259,6 +263,8 @@ class DaskExecutor:
     ``KilledWorker`` and is recorded as an error.
     """
 
+    connect_timeout = "20s"
+
     def __init__(self, factory: RunnerFactory, address: str) -> None:
         self.factory = factory
         self.address = address
@@ -268,7 +274,11 @@ class DaskExecutor:
             return
         from distributed import Client, as_completed
 
-        client = Client(self.address, set_as_default=False)
+        try:
+            client = Client(self.address, set_as_default=False, timeout=self.connect_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ExecutorError(f"cannot connect to the Dask scheduler at {self.address!r}: "
+                                f"{exc}") from None
         futures = []
         try:
             # Keys must be unique per submission: a re-run of a case in another sweep session

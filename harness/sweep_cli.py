@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from .executors import ExecutorSettings, make_executor
+from .executors import ExecutorError, ExecutorSettings, make_executor
 from .runs_table import SweepDirError
 from .sweep import (
     CONTROLLERS,
@@ -147,7 +147,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         executor = make_executor(ExecutorSettings(args.workers, args.scheduler),
                                  runner_factory(spec))
         summary = run_sweep(spec, args.out, executor, progress=not args.no_progress)
-    except SweepDirError as exc:
+    except (SweepDirError, ExecutorError) as exc:
         print(f"mrise sweep: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

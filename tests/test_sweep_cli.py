@@ -112,3 +112,15 @@ def test_report_of_an_unfinished_monte_carlo_sweep(tmp_path, capsys):
     assert "12 of 20 runs done (incomplete" in page and "Monte Carlo spread" in page
     assert main(["report", str(tmp_path / "nothing")]) == 2
     assert "not a sweep directory" in capsys.readouterr().err
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    from harness.executors import DaskExecutor
+
+    monkeypatch.setattr(DaskExecutor, "connect_timeout", "1s")
+    code = main(["sweep", "--engine", "core", "--controllers", "mrise", "--unc", "0",
+                 "--magnitude", "1", "--stop-time", "0.2", "--out", str(tmp_path),
+                 "--scheduler", "tcp://127.0.0.1:9", "--no-progress"])
+    assert code == 2
+    assert "cannot connect to the Dask scheduler at 'tcp://127.0.0.1:9'" in \
+        capsys.readouterr().err
