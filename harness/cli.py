@@ -14,6 +14,8 @@ COMMAND_MODULES = (
     "harness.gains_report",
     "harness.sweep_cli",
     "harness.build",
+    "harness.bench",
+    "harness.run_cli",
 )
 
 

@@ -40,7 +40,7 @@ stops the run as diverged.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -87,26 +87,51 @@ def letter_system(case: LetterCase | None = None, base: System | None = None) ->
     """The letter's system (harness/systems/letter.toml, or `base`) adjusted by `case`."""
     case = LetterCase() if case is None else case
     system = load_system(LETTER_SYSTEM) if base is None else base
-    if case.controller not in CONTROLLERS:
-        raise ValueError(f"unknown controller {case.controller!r} (choose from "
-                         f"{', '.join(CONTROLLERS)})")
-    controller = system.fmu("controller")
-    system = system.replace_fmu("controller", source=CONTROLLERS[case.controller],
-                                parameters={**controller.parameters,
-                                            **Gains.preset(case.preset).to_mapping()})
-    overrides: dict[str, dict[str, Scalar]] = {
-        "plant": {"unc": case.unc},
-        "reference": {"trajectory": case.trajectory, "speed": case.speed},
-    }
-    if case.disturbance_csv is None:
-        overrides["disturbance"] = {"magnitude": case.magnitude, "t_on": case.t_on}
-    else:
+    return adjust_system(system, **asdict(case))
+
+
+def adjust_system(system: System, **changes: Any) -> System:
+    """Apply LetterCase fields given (not None) to a system with the letter's roles.
+
+    Only what is given changes, so a user's system file keeps its own values
+    for everything else. Roles: ``plant``, ``controller``, ``reference``,
+    ``disturbance`` (the instance names of harness/systems/letter.toml).
+    """
+    given = {k: v for k, v in changes.items() if v is not None}
+    unknown = sorted(set(given) - {f.name for f in fields(LetterCase)})
+    if unknown:
+        raise TypeError(f"unknown case field(s) {unknown}")
+    problems = [f"option {key!r} needs an FMU named {role!r} in the system"
+                for key, role in _ROLE_OF.items()
+                if key in given and role not in {f.name for f in system.fmus}]
+    if problems:
+        raise SystemDescriptionError(problems)
+    if "controller" in given:
+        if given["controller"] not in CONTROLLERS:
+            raise SystemDescriptionError([f"unknown controller {given['controller']!r} "
+                                          f"(choose from {', '.join(CONTROLLERS)})"])
+        system = system.replace_fmu("controller", source=CONTROLLERS[given["controller"]])
+    overrides: dict[str, dict[str, Scalar]] = {}
+    if "preset" in given:
+        overrides["controller"] = dict(Gains.preset(given["preset"]).to_mapping())
+    for key, (role, parameter) in _PARAMETER_OF.items():
+        if key in given:
+            overrides.setdefault(role, {})[parameter] = given[key]
+    if given.get("disturbance_csv") is not None:
+        overrides.pop("disturbance", None)
         system = system.without_fmu("disturbance").with_input(
-            InputSpec("plant", Path(case.disturbance_csv), columns=DISTURBANCE_INPUTS))
+            InputSpec("plant", Path(given["disturbance_csv"]), columns=DISTURBANCE_INPUTS))
     system = system.with_parameters(overrides)
-    return system.with_experiment(stop=case.stop_time, step=case.step,
-                                  output_interval=case.output_interval,
-                                  algorithm=case.algorithm)
+    return system.with_experiment(stop=given.get("stop_time"), step=given.get("step"),
+                                  output_interval=given.get("output_interval"),
+                                  algorithm=given.get("algorithm"))
+
+
+_PARAMETER_OF = {"unc": ("plant", "unc"), "magnitude": ("disturbance", "magnitude"),
+                 "t_on": ("disturbance", "t_on"), "speed": ("reference", "speed"),
+                 "trajectory": ("reference", "trajectory")}
+_ROLE_OF = {"controller": "controller", "preset": "controller", "unc": "plant",
+            "speed": "reference", "trajectory": "reference", "disturbance_csv": "plant"}
 
 
 @dataclass

@@ -1,0 +1,197 @@
+"""``mrise run``, ``mrise ssp`` and ``mrise demo``: the letter's experiment from the shell.
+
+Defaults are the letter's Fig. 1-3 case (helix, unc 0.2, i = 10 from 25 s,
+50 s at 1 ms, tuned gains, MRISE). ``mrise run`` writes into ``--out``:
+``result.csv`` (time, states, references, controls, errors), ``metrics.json``
+(status, diverged_at, rms and rms_after_disturbance with keys X1..X4,
+wall_time_s and the other metrics) and the figures; with ``--compare`` one
+sub-directory per controller plus the comparison figures at the top.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.experiment import (
+    LETTER_SYSTEM,
+    ExperimentRunner,
+    LetterCase,
+    RunResult,
+    adjust_system,
+)
+from harness.plots import write_figures
+from harness.system import SystemDescriptionError, load_system
+
+LABELS = {"mrise": "MRISE", "rise": "RISE"}
+_CASE_OPTIONS = ("controller", "preset", "unc", "magnitude", "t_on", "speed", "trajectory",
+                 "stop_time", "step", "output_interval", "algorithm", "disturbance_csv")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    run = subparsers.add_parser("run", help="run the letter's experiment (or a system file)",
+                                description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    _case_options(run)
+    run.add_argument("--compare", action="store_true",
+                     help="run MRISE and RISE under the same conditions")
+    run.add_argument("--out", type=Path, default=Path("out/run"), help="output directory")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+
+    ssp = subparsers.add_parser("ssp", help="export the system as an SSP 1.0 archive")
+    _case_options(ssp)
+    ssp.add_argument("--out", type=Path, required=True, help="the .ssp file to write")
+    ssp.set_defaults(func=cmd_ssp)
+
+    demo = subparsers.add_parser("demo", help="the letter's Fig. 1-3, MRISE against RISE")
+    demo.add_argument("--out", type=Path, default=Path("out/letter"), help="output directory")
+    demo.set_defaults(func=cmd_demo)
+
+
+def _case_options(p: argparse.ArgumentParser) -> None:
+    # Defaults are None: only options given change the system (file), so a
+    # user's --system keeps its own values. Without --system the letter's apply.
+    p.add_argument("--system", type=Path, help=f"system file (default {LETTER_SYSTEM.name})")
+    p.add_argument("--controller", choices=("mrise", "rise"), help="default mrise")
+    p.add_argument("--preset", choices=("paper", "tuned"), help="controller gains (tuned)")
+    p.add_argument("--unc", type=float, help="parametric uncertainty (0.2)")
+    p.add_argument("--magnitude", type=float, help="disturbance magnitude i (10)")
+    p.add_argument("--t-on", dest="t_on", type=float, help="disturbance onset [s] (25)")
+    p.add_argument("--speed", type=float, help="reference time scaling (1)")
+    p.add_argument("--trajectory", choices=("helix", "figure8", "hover"), help="(helix)")
+    p.add_argument("--stop-time", dest="stop_time", type=float, help="[s] (50)")
+    p.add_argument("--step", type=float, help="communication step [s] (0.001)")
+    p.add_argument("--output-interval", dest="output_interval", type=float,
+                   help="recording interval [s] (0.01)")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="(gauss-seidel)")
+    p.add_argument("--disturbance-csv", dest="disturbance_csv", type=Path,
+                   help="feed the plant's d_* inputs from this CSV (time column first) "
+                        "instead of the DisturbanceGenerator FMU")
+
+
+def _system(args: argparse.Namespace, controller: str | None = None):
+    given = {k: getattr(args, k, None) for k in _CASE_OPTIONS}
+    if controller is not None:
+        given["controller"] = controller
+    if args.system is None:
+        letter = LetterCase()
+        given = {k: (v if v is not None else getattr(letter, k)) for k, v in given.items()}
+    base = load_system(args.system or LETTER_SYSTEM)
+    return adjust_system(base, **given), given
+
+
+def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
+             progress: bool) -> RunResult:
+    system, given = _system(args, controller)
+    t_on = given.get("t_on") if given.get("disturbance_csv") else None
+    with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
+        result = runner.run()
+    write_result(result, out)
+    label = LABELS.get(controller or given.get("controller") or "", "run")
+    write_figures({label: result.table}, out, _t_on(system, given))
+    return result
+
+
+def _t_on(system, given: dict[str, Any]) -> float | None:
+    if given.get("t_on") is not None:
+        return float(given["t_on"])
+    names = [f.name for f in system.fmus]
+    return float(system.fmu("disturbance").parameters.get("t_on", 25.0)) \
+        if "disturbance" in names else None
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    progress = not args.no_progress
+    try:
+        if not args.compare:
+            result = _run_one(args, None, args.out, progress)
+            _print_summary(args.controller or ("mrise" if args.system is None else "run"),
+                           result, args.out)
+            return 1 if result.status == "error" else 0
+        results = {}
+        for controller in ("mrise", "rise"):
+            out = args.out / controller
+            results[controller] = _run_one(args, controller, out, progress)
+            _print_summary(controller, results[controller], out)
+        system, given = _system(args, "mrise")
+        paths = write_figures({LABELS[c]: r.table for c, r in results.items()}, args.out,
+                              _t_on(system, given))
+        print("comparison figures:", *map(str, paths), sep="\n  ")
+        return 1 if any(r.status == "error" for r in results.values()) else 0
+    except SystemDescriptionError as exc:
+        print(f"mrise run: {exc}", file=sys.stderr)
+        return 2
+
+
+def cmd_ssp(args: argparse.Namespace) -> int:
+    from harness.fmus import ensure_fmus
+    from harness.ssp import write_ssp
+    from harness.wiring import resolve
+
+    try:
+        system, _ = _system(args)
+        ensure_fmus()
+        path = write_ssp(resolve(system), args.out)
+    except SystemDescriptionError as exc:
+        print(f"mrise ssp: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {path} (run it with libcosimpy: CosimExecution.from_ssp_file)")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    ns = argparse.Namespace(**{k: None for k in _CASE_OPTIONS}, system=None, compare=True,
+                            out=args.out, no_progress=False)
+    code = cmd_run(ns)
+    print(f"\nThe letter's Fig. 1-3 (MRISE red, RISE blue, desired black) are in {args.out}/")
+    return code
+
+
+def write_result(result: RunResult, out: Path) -> None:
+    """result.csv (the table) and metrics.json (status, times, metrics) into `out`."""
+    out.mkdir(parents=True, exist_ok=True)
+    names = result.table.dtype.names
+    data = result.table.view((np.float64, len(names))).reshape(len(result.table), len(names))
+    np.savetxt(out / "result.csv", data, delimiter=",", header=",".join(names), comments="",
+               fmt="%.12g")
+    (out / "metrics.json").write_text(json.dumps(_finite(result.summary()), indent=2) + "\n")
+
+
+def read_result(path: Path) -> np.ndarray:
+    """A result.csv back into a structured array (for figures from saved runs)."""
+    return np.genfromtxt(path, delimiter=",", names=True, deletechars="")
+
+
+def _finite(value: Any) -> Any:
+    """JSON has no NaN: non-finite numbers become null."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def _print_summary(name: str, result: RunResult, out: Path) -> None:
+    rms = result.metrics.get("rms") or {}
+    after = result.metrics.get("rms_after_disturbance") or {}
+    line = f"{name}: {result.status}"
+    if result.diverged_at is not None:
+        line += f" at t = {result.diverged_at:g} s"
+    line += f" in {result.wall_time_s:.1f} s"
+    print(line)
+    if result.message:
+        print(f"  {result.message}")
+    if rms:
+        print("  RMS error     " + "  ".join(f"{k} {v:.4g}" for k, v in rms.items()))
+    if after:
+        print("  after onset   " + "  ".join(f"{k} {v:.4g}" for k, v in after.items()))
+    print(f"  results in {out}/ (result.csv, metrics.json, figures)")

@@ -1,0 +1,54 @@
+"""`mrise run`, `mrise ssp`: the files they write and their errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from harness.cli import main
+from harness.plots import FIGURES
+from harness.run_cli import read_result
+
+SHORT = ["--stop-time", "0.5", "--output-interval", "0.01", "--no-progress"]
+
+
+def test_run_compare_writes_results_metrics_and_figures(tmp_path, capsys):
+    assert main(["run", "--compare", "--t-on", "0.25", "--out", str(tmp_path), *SHORT]) == 0
+    for controller in ("mrise", "rise"):
+        metrics = json.loads((tmp_path / controller / "metrics.json").read_text())
+        assert metrics["status"] == "ok" and metrics["diverged_at"] is None
+        assert set(metrics["rms"]) == set(metrics["rms_after_disturbance"]) == {
+            "X1", "X2", "X3", "X4"}
+        assert metrics["wall_time_s"] > 0
+        table = read_result(tmp_path / controller / "result.csv")
+        names = table.dtype.names
+        assert names[0] == "time" and len(table) == 51
+        assert {"x", "phi", "xd", "psid", "U1", "U2_psi", "d_x", "e_x", "e_theta"} <= set(names)
+        for figure in FIGURES:
+            assert (tmp_path / controller / figure).stat().st_size > 10_000
+    for figure in FIGURES:
+        assert (tmp_path / figure).stat().st_size > 10_000
+    assert "comparison figures" in capsys.readouterr().out
+
+
+def test_paper_preset_reports_divergence_not_nan(tmp_path):
+    assert main(["run", "--preset", "paper", "--stop-time", "2", "--out", str(tmp_path),
+                 "--no-progress"]) == 0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"] == "diverged"
+    assert 0 < metrics["diverged_at"] < 2
+    table = read_result(tmp_path / "result.csv")
+    assert np.isfinite(table.view((np.float64, len(table.dtype)))).all()
+
+
+def test_bad_step_is_an_error_before_the_run(tmp_path, capsys):
+    assert main(["run", "--step", "0.0003", "--out", str(tmp_path), *SHORT[:2]]) == 2
+    assert "does not divide the horizon" in capsys.readouterr().err
+    assert not (tmp_path / "result.csv").exists()
+
+
+def test_ssp_export(tmp_path, capsys):
+    out = tmp_path / "letter.ssp"
+    assert main(["ssp", "--out", str(out), "--stop-time", "1"]) == 0
+    assert out.stat().st_size > 0 and "wrote" in capsys.readouterr().out
