@@ -16,7 +16,7 @@ The stepping loop (`Master._loop`) is the whole algorithm. At t_n = t0 + n*h
 
 Speed: value references are resolved and ctypes buffers allocated once; all
 outputs live in one float64 vector that each FMU's fmi2GetReal writes into
-directly, and each FMU's inputs are gathered from it with one `np.take`.
+directly, and each FMU's inputs are gathered from it with one `ndarray.take`.
 
 Failures: an FMU whose doStep fails stops the run cleanly, and what was
 recorded is kept. If its logged message says the state left the domain or
@@ -129,7 +129,8 @@ class _Slave:
 
     def set_inputs(self, t: float) -> None:
         if self.inputs:
-            np.take(self.signals, self.in_src, out=self.in_buf)
+            # The method, not np.take: that Python wrapper doubles the cost of the gather.
+            self.signals.take(self.in_src, out=self.in_buf)
             if self._set(self._c, self.in_vrs, len(self.in_vrs), self.in_ptr) > _FAILED:
                 raise StepFailedError(self.name, t, "fmi2SetReal on the inputs failed")
         if self.external is not None:
