@@ -139,3 +139,18 @@ def test_non_finite_after_initialisation_is_an_error(small_fmus):
     res = run(loop_system(small_fmus, x0=float("nan")))
     assert res.status == "error" and "integrator.x" in res.message
     assert len(res.table) == 0
+
+
+def test_an_explicit_order_is_used_as_given(small_fmus):
+    # Integrator first: it steps on the gain's previous command, then the gain
+    # reads the x the integrator just produced (x(t_n+1), one step "early").
+    k, h = 2.0, 0.01
+    system = loop_system(small_fmus, k=k, step=h)
+    system = system.with_experiment(order=("integrator", "gain"))
+    assert resolve(system).order == ("integrator", "gain")
+    res = run(system)
+    x, u = [1.0], 0.0
+    for _ in range(100):
+        x.append(x[-1] + h * u)  # integrator steps first, on the held command
+        u = -k * x[-1]  # then the gain reads the new x
+    np.testing.assert_allclose(res.table["x"], x, rtol=1e-13)

@@ -52,3 +52,27 @@ def test_ssp_export(tmp_path, capsys):
     out = tmp_path / "letter.ssp"
     assert main(["ssp", "--out", str(out), "--stop-time", "1"]) == 0
     assert out.stat().st_size > 0 and "wrote" in capsys.readouterr().out
+
+
+def test_a_system_file_keeps_its_values_unless_an_option_is_given(tmp_path):
+    from harness.cli import build_parser
+    from harness.experiment import LETTER_SYSTEM
+    from harness.run_cli import _system
+
+    text = LETTER_SYSTEM.read_text().replace("parameters = { unc = 0.2 }",
+                                             "parameters = { unc = 0.05 }")
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    args = build_parser().parse_args(["run", "--system", str(path), "--magnitude", "3"])
+    system, _ = _system(args)
+    assert system.fmu("plant").parameters["unc"] == 0.05
+    assert system.fmu("disturbance").parameters["magnitude"] == 3.0
+    assert system.experiment.stop == 50.0
+
+
+def test_disturbance_csv_missing_a_column_is_reported(tmp_path, capsys):
+    csv = tmp_path / "d.csv"
+    csv.write_text("time,d_x,d_y,d_z,d_phi,d_theta\n0,0,0,0,0,0\n1,1,1,1,1,1\n")
+    code = main(["run", "--disturbance-csv", str(csv), "--out", str(tmp_path / "o"), *SHORT])
+    assert code == 2
+    assert "missing input signal column(s) ['d_psi']" in capsys.readouterr().err
