@@ -52,7 +52,7 @@ from harness.system import InputSpec, Scalar, System, SystemDescriptionError, lo
 from harness.wiring import PROJECT_ROOT, default_locator, resolve, value_problems
 from mrise_fmu import interface
 from mrise_fmu.controllers import Gains
-from mrise_fmu.metrics import compute_metrics, with_errors
+from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
 
 LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
 DEFAULT_FMU_DIR = PROJECT_ROOT / "build" / "fmus"
@@ -224,19 +224,14 @@ class ExperimentRunner:
 
 
 def result_table(raw: np.ndarray) -> np.ndarray:
-    """The master's table in the core's column order, with the tracking errors appended."""
+    """The master's table in the core's column order, with the tracking errors appended
+    when the table has what they need (mrise_fmu.metrics.ERROR_GROUPS)."""
     names = raw.dtype.names
     ordered = ["time"] + [n for n in _SIGNAL_ORDER if n in names]
     ordered += [n for n in names if n not in ordered]
     table = repack_fields(raw[ordered])
-    needed = {a for g in _error_inputs() for a in g}
+    needed = {name for group in ERROR_GROUPS.values() for _, a, d in group for name in (a, d)}
     return with_errors(table) if needed <= set(names) else table
-
-
-def _error_inputs() -> list[tuple[str, str]]:
-    from mrise_fmu.metrics import ERROR_GROUPS
-
-    return [(actual, desired) for group in ERROR_GROUPS.values() for _, actual, desired in group]
 
 
 def run_experiment(case: LetterCase | None = None, system: System | None = None,

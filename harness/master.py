@@ -33,6 +33,7 @@ import math
 import re
 import shutil
 import time as wallclock
+from collections import deque
 from collections.abc import Callable
 from ctypes import POINTER, c_double, c_uint32
 from dataclasses import dataclass, field
@@ -59,6 +60,7 @@ from harness.wiring import FmuInfo, Wiring
 _DIVERGED = re.compile(r"domain|diverg", re.IGNORECASE)
 _FAILED = 1  # statuses above fmi2Warning mean the call failed
 _FATAL = 4
+_MAX_LOG = 1000  # messages kept per run
 
 
 @dataclass(frozen=True)
@@ -188,7 +190,8 @@ class Master:
 
     def __init__(self, wiring: Wiring, progress: bool = False):
         self.wiring, self.progress = wiring, progress
-        self.log: list[LogMessage] = []
+        # Bounded: an FMU with debug logging on must not fill the memory of a long run.
+        self.log: deque[LogMessage] = deque(maxlen=_MAX_LOG)
         self._callbacks = self._make_callbacks()
         self.index: dict[tuple[str, str], int] = {}  # (fmu, output) -> position in signals
         offsets = {}
