@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from math import cos, sin  # one lookup, not two, in the 30 calls per step
 
 from .errors import DomainError, ParameterError
 from .params import QuadrotorParams
@@ -67,10 +68,10 @@ class QuadrotorDynamics:
         J1, J2, J3 = params.J
         inv_m = 1.0 / params.m
         # Coefficients of eq. (1)-(2) divided through by m and J once, not per evaluation.
-        self._lin = (inv_m, params.K1[0] * inv_m, params.K1[1] * inv_m, params.K1[2] * inv_m,
-                     params.g)
-        self._ang = (params.K2[0] / J1, params.K2[1] / J2, params.K2[2] / J3,
-                     params.l / J1, params.l / J2, params.c / J3, 1.0 / J1, 1.0 / J2, 1.0 / J3)
+        self._damping = (params.K1[0] * inv_m, params.K1[1] * inv_m, params.K1[2] * inv_m,
+                         params.K2[0] / J1, params.K2[1] / J2, params.K2[2] / J3)
+        self._gains = (inv_m, params.g, params.l / J1, params.l / J2, params.c / J3,
+                       1.0 / J1, 1.0 / J2, 1.0 / J3)
         self.reset()
 
     def reset(self) -> None:
@@ -78,31 +79,40 @@ class QuadrotorDynamics:
         self.state = [x0, y0, z0, 0.0, 0.0, 0.0, 0.0, 0.0, psi0, 0.0, 0.0, 0.0]
         # The letter starts from hover (u1 = 0): the acceleration output before the
         # first step is zero, not the free-fall value of an unpowered vehicle.
-        self.accel = [0.0] * 6
+        self.accel: tuple[float, ...] = (0.0,) * 6
         self.time = 0.0
 
+    def _input_terms(self, U: Sequence[float], d: Sequence[float]) -> tuple[float, ...]:
+        """The terms of eq. (1)-(2) that depend on the inputs only, pre-divided by m and J:
+        (U1/m, d_Lambda/m - g e3, G2 U2/J + d_Gamma/J). Constant while the inputs are held,
+        so computed once per step, not once per RK4 stage."""
+        inv_m, g, lJ1, lJ2, cJ3, iJ1, iJ2, iJ3 = self._gains
+        return (U[0] * inv_m, d[0] * inv_m, d[1] * inv_m, d[2] * inv_m - g,
+                lJ1 * U[1] + d[3] * iJ1, lJ2 * U[2] + d[4] * iJ2, cJ3 * U[3] + d[5] * iJ3)
+
     def _accelerations(self, vx: float, vy: float, vz: float, phi: float, theta: float,
-                       psi: float, p: float, q: float, r: float, U: Sequence[float],
-                       d: Sequence[float]) -> tuple[float, float, float, float, float, float]:
-        """Linear and angular accelerations of eq. (1)-(2) (``derivatives``, pre-divided)."""
-        inv_m, kx, ky, kz, g = self._lin
-        kphi, ktheta, kpsi, lJ1, lJ2, cJ3, iJ1, iJ2, iJ3 = self._ang
-        U1 = U[0]
-        cphi, sphi = math.cos(phi), math.sin(phi)
-        cth, sth = math.cos(theta), math.sin(theta)
-        cpsi, spsi = math.cos(psi), math.sin(psi)
+                       psi: float, p: float, q: float, r: float, inputs: tuple[float, ...]
+                       ) -> tuple[float, float, float, float, float, float]:
+        """Linear and angular accelerations of eq. (1)-(2) (``derivatives``, pre-divided),
+        with ``inputs`` from ``_input_terms``."""
+        u1, fx, fy, fz, tp, tq, tr = inputs
+        kx, ky, kz, kphi, ktheta, kpsi = self._damping
+        cphi, sphi = cos(phi), sin(phi)
+        cth, sth = cos(theta), sin(theta)
+        cpsi, spsi = cos(psi), sin(psi)
         return (
-            -kx * vx + ((cpsi * sth * cphi + spsi * sphi) * U1 + d[0]) * inv_m,
-            -ky * vy + ((spsi * sth * cphi - cpsi * sphi) * U1 + d[1]) * inv_m,
-            -kz * vz + (cth * cphi * U1 + d[2]) * inv_m - g,
-            -kphi * p + lJ1 * U[1] + d[3] * iJ1,
-            -ktheta * q + lJ2 * U[2] + d[4] * iJ2,
-            -kpsi * r + cJ3 * U[3] + d[5] * iJ3,
+            fx - kx * vx + (cpsi * sth * cphi + spsi * sphi) * u1,
+            fy - ky * vy + (spsi * sth * cphi - cpsi * sphi) * u1,
+            fz - kz * vz + cth * cphi * u1,
+            tp - kphi * p,
+            tq - ktheta * q,
+            tr - kpsi * r,
         )
 
     def _rhs(self, s: Sequence[float], U: Sequence[float], d: Sequence[float]) -> list[float]:
         """d(state)/dt as a list (used by tests; ``step`` unrolls it)."""
-        a = self._accelerations(s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], U, d)
+        a = self._accelerations(s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11],
+                                self._input_terms(U, d))
         return [s[3], s[4], s[5], a[0], a[1], a[2], s[9], s[10], s[11], a[3], a[4], a[5]]
 
     def step(self, h: float, commands: Sequence[float], disturbance: Sequence[float]) -> None:
@@ -114,21 +124,21 @@ class QuadrotorDynamics:
         # RK4 unrolled on scalars: the kinematic half of the state (positions,
         # angles) has the velocities as derivatives, so only the accelerations
         # are evaluated per stage. This is the co-simulation's hot path.
-        acc, U, d = self._accelerations, commands, disturbance
+        acc, c = self._accelerations, self._input_terms(commands, disturbance)
         hs = h / self.substeps
         h2, h6 = 0.5 * hs, hs / 6.0
         x, y, z, vx, vy, vz, phi, th, psi, p, q, r = self.state
         for _ in range(self.substeps):
-            a1 = acc(vx, vy, vz, phi, th, psi, p, q, r, U, d)
+            a1 = acc(vx, vy, vz, phi, th, psi, p, q, r, c)
             vx2, vy2, vz2 = vx + h2 * a1[0], vy + h2 * a1[1], vz + h2 * a1[2]
             p2, q2, r2 = p + h2 * a1[3], q + h2 * a1[4], r + h2 * a1[5]
-            a2 = acc(vx2, vy2, vz2, phi + h2 * p, th + h2 * q, psi + h2 * r, p2, q2, r2, U, d)
+            a2 = acc(vx2, vy2, vz2, phi + h2 * p, th + h2 * q, psi + h2 * r, p2, q2, r2, c)
             vx3, vy3, vz3 = vx + h2 * a2[0], vy + h2 * a2[1], vz + h2 * a2[2]
             p3, q3, r3 = p + h2 * a2[3], q + h2 * a2[4], r + h2 * a2[5]
-            a3 = acc(vx3, vy3, vz3, phi + h2 * p2, th + h2 * q2, psi + h2 * r2, p3, q3, r3, U, d)
+            a3 = acc(vx3, vy3, vz3, phi + h2 * p2, th + h2 * q2, psi + h2 * r2, p3, q3, r3, c)
             vx4, vy4, vz4 = vx + hs * a3[0], vy + hs * a3[1], vz + hs * a3[2]
             p4, q4, r4 = p + hs * a3[3], q + hs * a3[4], r + hs * a3[5]
-            a4 = acc(vx4, vy4, vz4, phi + hs * p3, th + hs * q3, psi + hs * r3, p4, q4, r4, U, d)
+            a4 = acc(vx4, vy4, vz4, phi + hs * p3, th + hs * q3, psi + hs * r3, p4, q4, r4, c)
             x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
             y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
             z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
@@ -145,7 +155,7 @@ class QuadrotorDynamics:
         self.time += h
         self.check_domain(s)
         self.state = s
-        self.accel = list(acc(vx, vy, vz, phi, th, psi, p, q, r, U, d))
+        self.accel = acc(vx, vy, vz, phi, th, psi, p, q, r, c)  # the outputs at t + h
 
     def check_domain(self, s: Sequence[float]) -> None:
         # One sum instead of twelve tests: any NaN or inf makes it non-finite (and a
@@ -169,4 +179,4 @@ class QuadrotorDynamics:
         values = [float(v) for v in values]
         if len(values) != N_STATE + 7:
             raise ValueError(f"plant state needs {N_STATE + 7} values, got {len(values)}")
-        self.state, self.accel, self.time = values[:12], values[12:18], values[18]
+        self.state, self.accel, self.time = values[:12], tuple(values[12:18]), values[18]
