@@ -7,7 +7,7 @@ The stepping loop (`Master._loop`) is the whole algorithm. At t_n = t0 + n*h
   outputs before their producers, producers of discrete outputs before their
   consumers): each FMU gathers its inputs from the current outputs, gets its
   external signals at t_n, steps [t_n, t_n+1] and publishes its outputs.
-  With the letter's system this is controller, plant, disturbance, reference:
+  With the letter's system this is controller, plant, reference, disturbance:
   the controller reads the plant and reference at t_n and its fresh command is
   held by the plant over the step, which is the in-process loop of
   `mrise_fmu.simulate` (docs/CORE-API.md, "Sampled-data semantics").

@@ -72,7 +72,8 @@ def _case_options(p: argparse.ArgumentParser) -> None:
                    help="recording interval [s] (0.01)")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="(gauss-seidel)")
     p.add_argument("--disturbance-csv", dest="disturbance_csv", type=Path,
-                   help="feed the plant's d_* inputs from this CSV (time column first) "
+                   help="feed the plant's d_* inputs from this CSV (a time column and "
+                        "d_x d_y d_z d_phi d_theta d_psi) "
                         "instead of the DisturbanceGenerator FMU")
 
 
