@@ -41,7 +41,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import tomllib
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 Algorithm = Literal["gauss-seidel", "jacobi"]
 Scalar = float | int | str | bool
