@@ -35,7 +35,7 @@ import shutil
 import time as wallclock
 from collections import deque
 from collections.abc import Callable
-from ctypes import POINTER, c_double, c_uint32
+from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint32, c_void_p
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -125,27 +125,35 @@ class _Slave:
         self.in_ptr = self.in_buf.ctypes.data_as(POINTER(c_double))
         self.signals = signals
         self.external: Input | None = None
-        f = self.fmu._functions  # raw ctypes functions: no per-call Python wrapper
-        self._c = self.fmu.component
-        self._do_step, self._get, self._set = f["fmi2DoStep"], f["fmi2GetReal"], f["fmi2SetReal"]
+        # The hot path calls the C functions directly, through prototypes without
+        # argtypes and with ctypes arguments made once: ctypes then converts
+        # nothing per call (0.3-0.5 us less per call than fmpy's typed functions,
+        # ten calls per step in the letter's loop).
+        lib = self.fmu.dll
+        self._do_step, self._get, self._set = (CFUNCTYPE(c_int)((name, lib)) for name in (
+            "fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
+        self._c = c_void_p(self.fmu.component)
+        self._t, self._h = c_double(), c_double()
+        self._n_in, self._n_out = c_size_t(len(inputs)), c_size_t(len(self.outputs))
 
     def set_inputs(self, t: float) -> None:
         if self.inputs:
             # The method, not np.take: that Python wrapper doubles the cost of the gather.
             self.signals.take(self.in_src, out=self.in_buf)
-            if self._set(self._c, self.in_vrs, len(self.in_vrs), self.in_ptr) > _FAILED:
+            if self._set(self._c, self.in_vrs, self._n_in, self.in_ptr) > _FAILED:
                 raise StepFailedError(self.name, t, "fmi2SetReal on the inputs failed")
         if self.external is not None:
             self.external.apply(t)
 
     def do_step(self, t: float, h: float) -> None:
-        status = self._do_step(self._c, t, h, fmi2True)
+        self._t.value, self._h.value = t, h
+        status = self._do_step(self._c, self._t, self._h, fmi2True)
         if status > _FAILED:
             self.dead = status >= _FATAL
             raise StepFailedError(self.name, t, "fmi2DoStep failed")
 
     def get_outputs(self, t: float) -> None:
-        if self.outputs and self._get(self._c, self.out_vrs, len(self.out_vrs),
+        if self.outputs and self._get(self._c, self.out_vrs, self._n_out,
                                       self.out_ptr) > _FAILED:
             raise StepFailedError(self.name, t, "fmi2GetReal on the outputs failed")
 
