@@ -7,6 +7,13 @@ from pathlib import Path
 
 import pytest
 
+# Import the host's pythonfmu before any FMU is loaded: a loaded pythonfmu FMU
+# puts its resources/ (with its own bundled pythonfmu, which has no binaries)
+# on the interpreter's path, and a later first `import pythonfmu.builder` would
+# get that copy and build FMUs without binaries. Seen on a fresh clone, where
+# the real FMUs are built and loaded before the small test FMUs are built.
+import pythonfmu.builder  # noqa: F401, E402
+
 sys.path.insert(0, str(Path(__file__).parent))
 
 
