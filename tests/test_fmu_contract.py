@@ -493,5 +493,5 @@ def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
 
 
 def test_using_fmus_doc_has_the_generated_ports_table():
-    doc = (ROOT / "docs" / "USING-FMUS.md").read_text()
+    doc = (ROOT / "README.md").read_text()
     assert ports_table() in doc
