@@ -65,7 +65,7 @@ class BenchSettings:
     controller: str = "mrise"
     stop_time: float = 10.0  # s of simulated time per run
     step: float = 1e-3  # communication step [s]
-    repeats: int = 3
+    repeats: int = 5
     libcosim: bool = True
     sweep: bool = True
     workers: int | None = None  # sweep pool size; None: every core

@@ -3,25 +3,24 @@
     python scripts/fmi_call_costs.py [--calls 20000]
 
 For each of our FMUs (and a pythonfmu slave that does nothing, built into a
-temporary folder) it times the raw ctypes calls a master makes per macro step
+temporary folder) it times the C calls our master makes per macro step
 (fmi2SetReal of all inputs, fmi2DoStep, fmi2GetReal of all outputs) and the
 same three methods of the slave class called directly in Python, without FMI.
 The difference is what the FMI layer (ctypes, pythonfmu's C++ wrapper, the
 call back into Python, its log-queue check) costs per call. The last lines
 add it up for one macro step of the letter's loop (controller, plant,
-reference, disturbance). Medians of 5 batches; the machine's noise applies.
+reference, disturbance). Best of 7 batches per number.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
-import statistics
 import sys
 import tempfile
 import time
 from collections.abc import Callable
-from ctypes import c_double, c_uint32
+from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -56,14 +55,15 @@ LETTER_LOOP = ("MriseController", "QuadrotorPlant", "TrajectoryGenerator",
 
 
 def per_call_us(f: Callable[[int], None], n: int) -> float:
-    """Median over 5 batches of n calls of f(k), in microseconds per call."""
+    """Best of 7 batches of n calls of f(k), in microseconds per call (the minimum is the
+    least disturbed by other processes, as timeit recommends)."""
     batches = []
-    for _ in range(5):
+    for _ in range(7):
         t = time.perf_counter()
         for k in range(n):
             f(k)
         batches.append((time.perf_counter() - t) / n * 1e6)
-    return statistics.median(batches)
+    return min(batches)
 
 
 def fmi_costs(path: Path, name: str, n: int) -> dict[str, tuple[int, float]]:
@@ -75,21 +75,28 @@ def fmi_costs(path: Path, name: str, n: int) -> dict[str, tuple[int, float]]:
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    c, f = fmu.component, fmu._functions
-    do, get, set_ = f["fmi2DoStep"], f["fmi2GetReal"], f["fmi2SetReal"]
+    # Called as harness.master calls them: untyped prototypes, ctypes arguments made once.
+    do, get, set_ = (CFUNCTYPE(c_int)((name, fmu.dll))
+                     for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
+    c, t, step = c_void_p(fmu.component), c_double(), c_double(1e-3)
     refs = {kind: [v.valueReference for v in md.modelVariables
                    if v.causality == kind and v.type == "Real"] for kind in ("input", "output")}
     out_vrs = (c_uint32 * len(refs["output"]))(*refs["output"])
     out_buf = (c_double * len(refs["output"]))()
     in_vrs = (c_uint32 * len(refs["input"]))(*refs["input"])
     in_buf = (c_double * len(refs["input"]))()
-    h = 1e-3
-    costs = {"doStep": (0, per_call_us(lambda k: do(c, k * h, h, fmi2True), n)),
+    n_out, n_in = c_size_t(len(out_vrs)), c_size_t(len(in_vrs))
+
+    def do_step(k: int) -> None:
+        t.value = k * 1e-3
+        do(c, t, step, fmi2True)
+
+    costs = {"doStep": (0, per_call_us(do_step, n)),
              "getReal": (len(refs["output"]),
-                         per_call_us(lambda k: get(c, out_vrs, len(out_vrs), out_buf), n))}
+                         per_call_us(lambda k: get(c, out_vrs, n_out, out_buf), n))}
     if refs["input"]:
         costs["setReal"] = (len(refs["input"]),
-                            per_call_us(lambda k: set_(c, in_vrs, len(in_vrs), in_buf), n))
+                            per_call_us(lambda k: set_(c, in_vrs, n_in, in_buf), n))
     return costs
 
 
