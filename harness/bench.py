@@ -93,10 +93,10 @@ class Timing:
                 "realtime_factor": simulated_s / wall, "walls_s": self.walls}
 
 
-# The variants: each setup returns a run() and a close() ---------------------------------
+# The variants: set up once, then run() per repeat ------------------------------------
 
 
-def _in_process(s: BenchSettings, every: int) -> tuple[Callable[[], Outcome], Callable]:
+def _in_process(s: BenchSettings, every: int) -> Callable[[], Outcome]:
     from mrise_fmu.simulate import Scenario, simulate
 
     # Recorded every `every` steps, as the letter's system file records the co-simulation.
@@ -108,7 +108,7 @@ def _in_process(s: BenchSettings, every: int) -> tuple[Callable[[], Outcome], Ca
         last = r.table[-1]
         return r.status, (float(last["x"]), float(last["y"]), float(last["z"]))
 
-    return run, lambda: None
+    return run
 
 
 def _master(runner: Any, s: BenchSettings, algorithm: str) -> Callable[[], Outcome]:
@@ -223,8 +223,7 @@ def run_bench(settings: BenchSettings | None = None,
     with tempfile.TemporaryDirectory(prefix="mrise-bench-") as tmp:
         try:
             log("setting up the FMUs ...")
-            runs["in_process"], close = _in_process(s, every)
-            closers.append(close)
+            runs["in_process"] = _in_process(s, every)
             runner = ExperimentRunner(system)
             closers.append(runner.close)
             runs["gauss_seidel"] = _master(runner, s, "gauss-seidel")
