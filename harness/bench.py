@@ -43,6 +43,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from harness.cli_args import positive_float, positive_int
+
 VARIANTS = ("in_process", "gauss_seidel", "jacobi", "libcosim")
 LABELS = {
     "in_process": "(a) in-process core loop",
@@ -394,26 +396,6 @@ def _x(value: float | None) -> str:
 # CLI --------------------------------------------------------------------------------
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``bench`` to the ``mrise`` command."""
     p = subparsers.add_parser(
@@ -425,16 +407,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     d = BenchSettings()
     p.add_argument("--controller", choices=("mrise", "rise"), default=d.controller)
-    p.add_argument("--stop-time", type=_positive_float, default=d.stop_time,
+    p.add_argument("--stop-time", type=positive_float, default=d.stop_time,
                    help="simulated time per run [s]")
-    p.add_argument("--step", type=_positive_float, default=d.step,
+    p.add_argument("--step", type=positive_float, default=d.step,
                    help="communication step [s]")
-    p.add_argument("--repeats", type=_positive_int, default=d.repeats)
-    p.add_argument("--workers", type=_positive_int, default=None,
+    p.add_argument("--repeats", type=positive_int, default=d.repeats)
+    p.add_argument("--workers", type=positive_int, default=None,
                    help="sweep pool size (default: all cores)")
-    p.add_argument("--sweep-runs", type=_positive_int, default=None,
+    p.add_argument("--sweep-runs", type=positive_int, default=None,
                    help="sample size for the sweep estimate (default: 2 per worker)")
-    p.add_argument("--sweep-stop-time", type=_positive_float, default=d.sweep_stop_time,
+    p.add_argument("--sweep-stop-time", type=positive_float, default=d.sweep_stop_time,
                    help="horizon of the sample runs [s]")
     p.add_argument("--no-sweep", action="store_true", help="skip the sweep estimate")
     p.add_argument("--no-libcosim", action="store_true", help="skip libcosim")

@@ -9,6 +9,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from .cli_args import positive_int
 from .executors import ExecutorError, ExecutorSettings, make_executor
 from .runs_table import SweepDirError
 from .sweep import (
@@ -53,16 +54,6 @@ def parse_floats(text: str) -> tuple[float, ...]:
 
 def parse_names(text: str) -> tuple[str, ...]:
     return tuple(p.strip().lower() for p in text.split(",") if p.strip())
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
