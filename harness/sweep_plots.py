@@ -13,6 +13,7 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
+from .plots import COLOURS
 from .runs_table import Row
 from .sweep_stats import (
     GROUP_LABELS,
@@ -23,7 +24,8 @@ from .sweep_stats import (
     label,
 )
 
-COLORS = {"mrise": "#1f77b4", "rise": "#d62728"}
+# The letter's colours, as in Fig. 1-3 (harness.plots): MRISE red, RISE blue.
+COLORS = {name.lower(): colour for name, colour in COLOURS.items()}
 
 
 def fig4(rows: Sequence[Row], window: str = "rms") -> Figure:
@@ -115,9 +117,14 @@ def heatmaps(rows: Sequence[Row], window: str = "rms_after_disturbance") -> Figu
             ax.set_ylabel("unc")
             ax.set_title(f"{title}: {GROUP_LABELS[g]}", fontsize=9)
             bar = fig.colorbar(im, ax=ax, shrink=0.85)
-            # Plain numbers on the (log) colour bars: 0.95, not 9.5 x 10^-1.
-            for axis_fmt in (bar.ax.yaxis.set_major_formatter, bar.ax.yaxis.set_minor_formatter):
-                axis_fmt(FuncFormatter(lambda v, _pos: f"{v:.3g}"))
+            # Plain numbers on the (log) colour bars: 0.95, not 9.5 x 10^-1. Over
+            # more than a factor 3 the minor ticks are labelled at 1, 2, 5 only, so
+            # that a decade's labels do not overlap.
+            wide = nrm.vmax > 3 * nrm.vmin
+            bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:.3g}"))
+            bar.ax.yaxis.set_minor_formatter(FuncFormatter(
+                lambda v, _pos, wide=wide: f"{v:.3g}"
+                if not wide or f"{v:.0e}"[0] in "125" else ""))
     fig.suptitle(f"RMS error {WINDOWS[window]}, over (unc, i)")
     return fig
 
