@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
 CORE_PACKAGE = ROOT / "mrise_fmu"
 BASE_MODULE = "mrise_slave_base"
-DEFAULT_OUT = Path("build") / "fmus"
+DEFAULT_OUT = ROOT / "build" / "fmus"  # one place: build, master and tests use it
 
 # One registry drives the build, ensure_fmus and the contract tests.
 FMU_SCRIPTS: dict[str, str] = {

@@ -49,13 +49,12 @@ from numpy.lib.recfunctions import repack_fields
 
 from harness.master import Master
 from harness.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
-from harness.wiring import PROJECT_ROOT, default_locator, resolve, value_problems
+from harness.wiring import DEFAULT_FMU_DIR, default_locator, resolve, value_problems
 from mrise_fmu import interface
 from mrise_fmu.controllers import Gains
 from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
 
 LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
-DEFAULT_FMU_DIR = PROJECT_ROOT / "build" / "fmus"
 CONTROLLERS = {"mrise": "MriseController", "rise": "RiseController"}
 DISTURBANCE_INPUTS = tuple(n for n, _, _ in interface.DISTURBANCES)
 

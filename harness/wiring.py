@@ -24,12 +24,10 @@ import numpy as np
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from harness.build import DEFAULT_OUT as DEFAULT_FMU_DIR
 from harness.inputs import load_signals
 from harness.system import Connection, System, SystemDescriptionError
 from mrise_fmu.interface import COMPONENTS
-
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_FMU_DIR = PROJECT_ROOT / "build" / "fmus"
 
 _PY_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
 
