@@ -24,6 +24,7 @@ import numpy as np
 from . import interface
 from .controllers import Gains, make_controller
 from .disturbances import make_disturbance
+from .dynamics import QuadrotorDynamics
 from .errors import DomainError, ParameterError
 from .params import QuadrotorParams
 from .references import make_reference
@@ -92,8 +93,6 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
     n = n_steps(sc.start_time, sc.stop_time, sc.step)
     if sc.output_every < 1:
         raise ParameterError("output_every", f"must be >= 1, got {sc.output_every!r}")
-    from .dynamics import QuadrotorDynamics
-
     plant = QuadrotorDynamics(sc.true_plant(), sc.substeps)
     controller = make_controller(sc.controller, sc.gains, sc.nominal)
     reference = make_reference(sc.trajectory, sc.speed)
