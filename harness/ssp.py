@@ -15,6 +15,13 @@ ssp_parser reads the first parameter set of each component from such a file
 connected variable is declared as a connector, since libcosim resolves
 connections through the component's connectors.
 
+Every .ssv carries the same ParameterSet name, `PARAMETER_SET`: ecos groups
+the parameter sets of all components by that name and applies only the one
+named on its command line (``ecos simulate --parameterSet initial``), so one
+shared name parameterises the whole system at once (with a name per
+component it would apply one component's values and leave the others at
+their defaults). libcosim does not look at the name.
+
 External input files are not part of SSP 1.0's system structure; a system
 with external inputs is refused (run it with `mrise run` instead).
 """
@@ -34,6 +41,9 @@ SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 for prefix, uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
     ET.register_namespace(prefix, uri)
+
+# The one parameter set of the archive (see the module docstring).
+PARAMETER_SET = "initial"
 
 _SSV_TYPE = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String"}
 
@@ -95,7 +105,7 @@ def system_structure(wiring: Wiring, name: str = "mrise") -> ET.ElementTree:
 def parameter_set(wiring: Wiring, fmu: str) -> ET.ElementTree:
     """The .ssv document with the parameter and start values of one instance."""
     spec, info = wiring.system.fmu(fmu), wiring.fmu(fmu)
-    root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=f"{fmu}-values")
+    root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=PARAMETER_SET)
     parameters = ET.SubElement(root, _q(SSV, "Parameters"))
     for name, value in {**spec.start, **spec.parameters}.items():
         var = info.variables[name]
