@@ -457,28 +457,15 @@ def test_mrise_env_prints_a_loadable_libpython_and_a_numpy_path():
     assert (Path(lines["PYTHONHOME"].split(":")[0]) / "lib").is_dir()
 
 
-def _ecos_binary() -> Path | None:
-    if os.environ.get("ECOS_BIN"):
-        return Path(os.environ["ECOS_BIN"])
-    import importlib.util
-
-    spec = importlib.util.find_spec("ecospy")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    return Path(next(iter(spec.submodule_search_locations))) / "binaries" / "ecos"
-
-
 def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
     """The C++ ``ecos`` (PyPI ecospy) runs each FMU with the lines of ``mrise env``."""
-    import ctypes.util
+    from harness import ecos_run
 
-    ecos = _ecos_binary()
-    if ecos is None or not ecos.exists():
-        pytest.skip("ecos not installed (pip install ecospy, or set ECOS_BIN)")
-    if ctypes.util.find_library("tbb") is None:
-        pytest.skip("ecos needs Debian's libtbb12 (apt-get install -y libtbb12)")
-    runnable = tmp_path / "ecos"
-    runnable.write_bytes(ecos.read_bytes())  # the wheel installs it without the exec bit
+    reason = ecos_run.missing_requirement()
+    if reason is not None:
+        pytest.skip(reason)
+    runnable = tmp_path / "ecos"  # the wheel installs it without the exec bit
+    runnable.write_bytes(ecos_run.ecos_binary().read_bytes())
     runnable.chmod(0o755)
     env = {**os.environ, **host_environment()}
     for name, path in built_fmus.items():
