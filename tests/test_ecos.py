@@ -58,6 +58,9 @@ def test_ecos_runs_the_closed_loop_ssp_like_our_jacobi_master(letter_ssp, tmp_pa
         a, b = ours.table[name], theirs.table[name]
         scale = max(1.0, float(np.abs(a).max()))
         np.testing.assert_allclose(b, a, rtol=0, atol=PRINTED + 1e-12 * scale, err_msg=name)
+        # Tighter still: ecos printed exactly what our value prints as. Only a
+        # value within round-off (~1e-16) of a rounding boundary could differ.
+        assert [f"{v:f}" for v in b] == [f"{v:f}" for v in a], name
 
     # The parameter set was applied: the disturbance starts at t_on = 0.2 s,
     # not at the FMU's default 25 s, and the hover command heads the table.
