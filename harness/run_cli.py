@@ -143,7 +143,9 @@ def cmd_ssp(args: argparse.Namespace) -> int:
     except SystemDescriptionError as exc:
         print(f"mrise ssp: {exc}", file=sys.stderr)
         return 2
-    print(f"wrote {path} (run it with libcosimpy: CosimExecution.from_ssp_file)")
+    print(f"wrote {path} (run it with libcosimpy: CosimExecution.from_ssp_file, or with "
+          f"ecos: ecos simulate --path {path} --parameterSet initial --stepSize H "
+          f"--stopTime T+H/2, in the environment of `mrise env`)")
     return 0
 
 
