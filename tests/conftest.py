@@ -22,3 +22,13 @@ def small_fmus(tmp_path_factory) -> dict[str, Path]:
     from small_fmus import build_all
 
     return build_all(tmp_path_factory.mktemp("small_fmus"))
+
+
+@pytest.fixture(scope="session")
+def dask_cluster():
+    """A local dask.distributed cluster on loopback: 2 worker processes, 1 thread each."""
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", dashboard_address=None)
+    yield cluster
+    cluster.close()

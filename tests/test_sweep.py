@@ -254,15 +254,6 @@ def test_process_pool_and_serial_give_the_same_rows(tmp_path):
     assert table(tmp_path / "pool") == table(tmp_path / "serial")
 
 
-@pytest.fixture(scope="module")
-def dask_cluster():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None)
-    yield cluster
-    cluster.close()
-
-
 def test_dask_gives_the_same_rows_as_the_process_pool(tmp_path, dask_cluster):
     factory = FakeFactory(fail_magnitude=2.0, diverge_unc=0.1)
     run_sweep(SMALL, tmp_path / "pool", ProcessExecutor(factory, 2), progress=False)

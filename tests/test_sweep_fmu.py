@@ -14,8 +14,6 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 from harness.cli import build_parser
 from harness.executors import DaskExecutor, SerialExecutor
 from harness.runs_table import RUNS_FILE, read_runs
@@ -57,15 +55,6 @@ def alive(pid: int) -> bool:
     except (FileNotFoundError, IndexError):
         return False
     return state != "Z"
-
-
-@pytest.fixture(scope="module")
-def dask_cluster():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None)
-    yield cluster
-    cluster.close()
 
 
 def test_killed_sweep_resumes_to_the_dask_table(tmp_path, dask_cluster):
