@@ -98,3 +98,20 @@ def test_bad_scenario_values_are_named():
         simulate(Scenario(magnitude=-1.0, stop_time=0.1))
     with pytest.raises(ParameterError, match="unc"):
         simulate(Scenario(unc=-1.0, stop_time=0.1))
+
+
+@pytest.mark.parametrize("controller", ["mrise", "rise"])
+def test_a_light_low_authority_vehicle_flips_in_the_initial_transient(controller):
+    # Draw 3 of `mrise sweep --monte-carlo 20 --seed 1 --unc 0.3`: outside the letter's
+    # uncertainty model (all parameters scaled up together). Pinned, and reported in the
+    # README, because the tuned preset does not cover it.
+    from mrise_fmu.params import QuadrotorParams
+
+    plant = QuadrotorParams(m=1.417, l=0.3128, c=0.04868, J=(0.1996, 0.1923, 0.2424),
+                            K1=(0.0100, 0.0106, 0.0106), K2=(0.0100, 0.0141, 0.0136))
+    r = simulate(Scenario(controller=controller, plant=plant, unc=0.0, stop_time=2.0))
+    assert r.status == "diverged"
+    assert 0.1 < r.diverged_at < 0.3
+    lone = simulate(Scenario(controller=controller, plant=QuadrotorParams().scaled({"m": 0.7}),
+                             unc=0.0, stop_time=2.0))
+    assert lone.status == "ok"
