@@ -68,31 +68,21 @@ def test_an_input_without_source(tmp_path, small_fmus):
         write_system(tmp_path, small_fmus, integrator=""))
 
 
-def test_unit_mismatch(tmp_path, small_fmus):
+@pytest.mark.parametrize("output, expected", [
     # TestSine.y is in m/s, TestGain.x in m.
+    ("y", "sine.y -> gain.x: unit mismatch ('m/s' -> 'm')"),
+    ("count", "type mismatch (Integer -> Real)"),
+], ids=["unit", "type"])
+def test_incompatible_connection(tmp_path, small_fmus, output, expected):
     body = f"""
         [[fmu]]
         name = "sine"
         source = "{small_fmus['TestSine']}"
         [[connection]]
-        from = "sine.y"
+        from = "sine.{output}"
         to = "gain.x"
         """
-    assert "sine.y -> gain.x: unit mismatch ('m/s' -> 'm')" in problems_of(
-        write_system(tmp_path, small_fmus, body))
-
-
-def test_type_mismatch(tmp_path, small_fmus):
-    body = f"""
-        [[fmu]]
-        name = "sine"
-        source = "{small_fmus['TestSine']}"
-        [[connection]]
-        from = "sine.count"
-        to = "gain.x"
-        """
-    assert "type mismatch (Integer -> Real)" in problems_of(
-        write_system(tmp_path, small_fmus, body))
+    assert expected in problems_of(write_system(tmp_path, small_fmus, body))
 
 
 def test_ambiguous_default_connection(tmp_path, small_fmus):
