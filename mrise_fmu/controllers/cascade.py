@@ -7,8 +7,12 @@ Inner loop (III-B): attitude errors e3 (18) -> law -> angular acceleration u2;
 torques from the nominal parameters, U2 = G2_nom^-1 J_nom u2 (eq. 8).
 
 Sampled-data contract: ``update(t, h, measurement, reference)`` reads the plant
-outputs and the reference at t and returns the command to hold over [t, t+h];
-the laws' integrators and the command filter advance to t + h.
+outputs and the reference at t and returns the command to hold over [t, t+h].
+The laws' states are u(t), integrated up to t from the samples at t and at the
+previous call (``sampled_law``); the command filter then advances to t + h with
+its input held. Every acceleration the laws read is the one just before t: the
+plant's (produced by the command held over the step that ends at t), the
+reference's (continuous) and the command filter's (``CommandFilter.accel``).
 """
 
 from __future__ import annotations
@@ -52,12 +56,14 @@ class CascadeController:
         self.filters = (CommandFilter(g.omega_f), CommandFilter(g.omega_f))
         J1, J2, J3 = nominal.J
         self._torque = (J1 / nominal.l, J2 / nominal.l, J3 / nominal.c)
+        self.t_prev = 0.0
 
     def reset(self) -> None:
         self.outer.reset()
         self.inner.reset()
         for f in self.filters:
             f.reset()
+        self.t_prev = 0.0
 
     def initial_output(self) -> tuple[float, ...]:
         """Outputs before the first update: the hover command (U1 = m g, no torque)."""
@@ -73,22 +79,25 @@ class CascadeController:
         (xd, yd, zd, psid, xd_dot, yd_dot, zd_dot, psid_dot,
          xd_dd, yd_dd, zd_dd, psid_dd) = reference
 
+        elapsed = t - self.t_prev  # since the previous sample; unused on the first call
+        self.t_prev = t
         u1 = self.outer.command((x - xd, y - yd, z - zd),
                                 (vx - xd_dot, vy - yd_dot, vz - zd_dot),
-                                (ax - xd_dd, ay - yd_dd, az - zd_dd), h)
+                                (ax - xd_dd, ay - yd_dd, az - zd_dd), elapsed)
         U1, phi_c, theta_c = desired_attitude(u1[0], u1[1], u1[2], psid,
                                               self.nominal.m, self.nominal.g)
 
         f_phi, f_theta = self.filters
-        if not f_phi.started:  # start the filters on the first command: no start-up transient
-            f_phi.value, f_theta.value, f_phi.started, f_theta.started = phi_c, theta_c, True, True
+        if not f_phi.started:  # start on the first command: no start-up transient
+            f_phi.start(phi_c)
+            f_theta.start(theta_c)
         phi_d, theta_d = f_phi.value, f_theta.value
         phi_d_dot, theta_d_dot = f_phi.rate, f_theta.rate
         u2 = self.inner.command(
             (phi - phi_d, theta - theta_d, psi - psid),
             (phi_dot - phi_d_dot, theta_dot - theta_d_dot, psi_dot - psid_dot),
-            (phi_dd - f_phi.accel(phi_c), theta_dd - f_theta.accel(theta_c), psi_dd - psid_dd),
-            h)
+            (phi_dd - f_phi.accel(), theta_dd - f_theta.accel(), psi_dd - psid_dd),
+            elapsed)
         f_phi.advance(phi_c, h)
         f_theta.advance(theta_c, h)
 
@@ -98,7 +107,7 @@ class CascadeController:
 
     def get_state(self) -> list[float]:
         return [*self.outer.get_state(), *self.inner.get_state(),
-                *self.filters[0].get_state(), *self.filters[1].get_state()]
+                *self.filters[0].get_state(), *self.filters[1].get_state(), self.t_prev]
 
     def set_state(self, values: Sequence[float]) -> None:
         values = list(values)
@@ -107,5 +116,7 @@ class CascadeController:
         self.outer.set_state(values[:n_outer])
         self.inner.set_state(values[n_outer:n_outer + n_inner])
         rest = values[n_outer + n_inner:]
-        self.filters[0].set_state(rest[0:3])
-        self.filters[1].set_state(rest[3:6])
+        n_filter = len(self.filters[0].get_state())
+        self.filters[0].set_state(rest[0:n_filter])
+        self.filters[1].set_state(rest[n_filter:2 * n_filter])
+        self.t_prev = float(rest[2 * n_filter])

@@ -5,6 +5,12 @@
 The inner loop needs phi_d, theta_d and their derivatives (eq. 22-23), which
 eq. (19)-(20) only give as values. The filter is discretised exactly for an
 input held over the step, so it is stable for any step and omega.
+
+Sampled-data semantics: the command given to ``advance`` at t is held over
+[t, t+h]. ``value`` and ``rate`` at t are continuous; the acceleration jumps
+where the held command changes, and ``accel`` returns its value just before
+t (with the command held over the step that ends at t), the same instant at
+which a plant's acceleration output is read.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ import math
 
 
 class CommandFilter:
-    """One filtered channel: ``value``, ``rate``, ``accel`` at the current time."""
+    """One filtered channel: ``value``, ``rate`` and ``accel()`` at the current time."""
 
     def __init__(self, omega: float) -> None:
         self.omega = omega
@@ -23,11 +29,16 @@ class CommandFilter:
     def reset(self) -> None:
         self.value = 0.0
         self.rate = 0.0
+        self.command = 0.0  # the command held over the step that ended now
         self.started = False
 
-    def accel(self, command: float) -> float:
+    def start(self, value: float) -> None:
+        """Rest at ``value`` (no start-up transient from 0)."""
+        self.value, self.rate, self.command, self.started = value, 0.0, value, True
+
+    def accel(self) -> float:
         w = self.omega
-        return w * w * (command - self.value) - 2.0 * w * self.rate
+        return w * w * (self.command - self.value) - 2.0 * w * self.rate
 
     def advance(self, command: float, h: float) -> None:
         """Move the filter state from t to t + h with ``command`` held."""
@@ -39,9 +50,11 @@ class CommandFilter:
         k = (v + w * ex) * h
         self.value = command + (ex + k) * E
         self.rate = (v - w * k) * E
+        self.command = command
 
     def get_state(self) -> list[float]:
-        return [self.value, self.rate, float(self.started)]
+        return [self.value, self.rate, self.command, float(self.started)]
 
     def set_state(self, values: list[float]) -> None:
-        self.value, self.rate, self.started = float(values[0]), float(values[1]), bool(values[2])
+        self.value, self.rate, self.command = (float(v) for v in values[:3])
+        self.started = bool(values[3])
