@@ -51,9 +51,12 @@ def _rms(values: np.ndarray) -> float:
     return float(math.sqrt(np.mean(values))) if values.size else float("nan")
 
 
-def compute_metrics(table: np.ndarray, t_on: float | None = None) -> dict:
+def compute_metrics(table: np.ndarray, t_on: float | None = None,
+                    hover_thrust: float | None = None) -> dict:
     """RMS of X1..X4 over the whole run and from ``t_on`` on, per-axis RMS, the
-    largest position error and the control effort (RMS of U1 and of ||U2||).
+    largest position error and the control effort per window (``control_effort``,
+    ``control_effort_after_disturbance``): RMS of U1, of ||U2|| and, given the
+    true vehicle's ``hover_thrust`` m g, of U1 - m g (the thrust the task costs).
 
     An empty window (a run that stopped before t_on) gives None, never NaN.
     """
@@ -67,13 +70,24 @@ def compute_metrics(table: np.ndarray, t_on: float | None = None) -> dict:
         if not mask.any():
             metrics[key] = None
             metrics[key + "_per_axis"] = None
+            metrics[_EFFORT[key]] = None
             continue
         metrics[key] = {group: _rms(sum(errors[n][mask] ** 2 for n, _, _ in cols))
                         for group, cols in ERROR_GROUPS.items()}
         metrics[key + "_per_axis"] = {name: _rms(errors[name][mask] ** 2)
                                       for name in ERROR_COLUMNS}
+        metrics[_EFFORT[key]] = _effort(table[mask], hover_thrust)
     position_error = np.sqrt(errors["e_x"] ** 2 + errors["e_y"] ** 2 + errors["e_z"] ** 2)
     metrics["max_position_error"] = float(position_error.max()) if time.size else None
-    U2 = table["U2_phi"] ** 2 + table["U2_theta"] ** 2 + table["U2_psi"] ** 2
-    metrics["control_effort"] = {"U1_rms": _rms(table["U1"] ** 2), "U2_rms": _rms(U2)}
     return metrics
+
+
+_EFFORT = {"rms": "control_effort", "rms_after_disturbance": "control_effort_after_disturbance"}
+
+
+def _effort(table: np.ndarray, hover_thrust: float | None) -> dict[str, float]:
+    U2 = table["U2_phi"] ** 2 + table["U2_theta"] ** 2 + table["U2_psi"] ** 2
+    effort = {"U1_rms": _rms(table["U1"] ** 2), "U2_rms": _rms(U2)}
+    if hover_thrust is not None:
+        effort["U1_hover_dev_rms"] = _rms((table["U1"] - hover_thrust) ** 2)
+    return effort

@@ -28,6 +28,7 @@ from .dynamics import QuadrotorDynamics
 from .errors import DomainError, ParameterError
 from .params import QuadrotorParams
 from .references import make_reference
+from .uncertainty import true_plant
 
 COLUMNS: tuple[str, ...] = (
     ("time",)
@@ -47,8 +48,10 @@ class Scenario:
     controller: str = "mrise"
     gains: Gains = field(default_factory=lambda: Gains.preset("tuned"))
     unc: float = 0.2
+    uncertainty: str = "letter"  # how unc perturbs the plant: mrise_fmu.uncertainty.MODELS
+    seed: int = 0  # the draw of the "independent" model
     nominal: QuadrotorParams = field(default_factory=QuadrotorParams)
-    plant: QuadrotorParams | None = None  # true parameters; default nominal*(1+unc)
+    plant: QuadrotorParams | None = None  # true parameters; default from unc and uncertainty
     trajectory: str = "helix"
     speed: float = 1.0
     disturbance: str = "sinusoid"
@@ -62,7 +65,9 @@ class Scenario:
     error_bound: float = 100.0  # position error [m] beyond which the run counts as diverged
 
     def true_plant(self) -> QuadrotorParams:
-        return self.plant if self.plant is not None else self.nominal.with_uncertainty(self.unc)
+        if self.plant is not None:
+            return self.plant
+        return true_plant(self.nominal, self.unc, self.uncertainty, self.seed)
 
 
 @dataclass
