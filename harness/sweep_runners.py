@@ -20,6 +20,7 @@ from mrise_fmu.simulate import simulate
 from .sweep import Case, Outcome
 
 Scalar = float | int | str | bool
+LETTER_OUTPUT_INTERVAL = 0.01  # s, experiment.output_interval of harness/systems/letter.toml
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,10 @@ class CoreRunner:
             controller=case.controller, gains=Gains.preset(case.preset), unc=case.plant_unc,
             plant=plant, trajectory=sc.trajectory, speed=sc.speed,
             disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
-            stop_time=case.stop_time, step=case.step))
+            stop_time=case.stop_time, step=case.step,
+            # The FMU engine's recording interval (the letter's system), so both engines
+            # compute the metrics from the same samples.
+            output_every=max(1, round(LETTER_OUTPUT_INTERVAL / case.step))))
         return Outcome(result.status, result.diverged_at, result.message,
                        compute_metrics(result.table, sc.t_on))
 
