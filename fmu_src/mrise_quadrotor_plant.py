@@ -1,6 +1,7 @@
 """QuadrotorPlant FMU: eq. (1)-(2) of the MRISE letter, RK4 with inputs held over the step.
 
 Parameters are the nominal Table I values; the true plant is nominal*(1+unc).
+``mixer`` = x or + adds the rotor model of mrise_fmu.actuation (T_max, tau_motor).
 After do_step(t, h) the outputs are the state at t + h.
 """
 
@@ -10,6 +11,7 @@ from typing import Any
 
 from mrise_slave_base import CoreSlave, pin_module_globals
 
+from mrise_fmu.actuation import make_actuation
 from mrise_fmu.dynamics import QuadrotorDynamics
 from mrise_fmu.params import QuadrotorParams
 
@@ -21,14 +23,17 @@ class QuadrotorPlant(CoreSlave):
 
     def build_core(self, p: dict[str, Any]) -> QuadrotorDynamics:
         nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES})
-        plant = QuadrotorDynamics(nominal.with_uncertainty(p["unc"]), substeps=p["substeps"],
-                                  initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
+        true = nominal.with_uncertainty(p["unc"])
+        rotors = make_actuation(p["mixer"], p["T_max"], p["tau_motor"], true.m * true.g)
+        plant = QuadrotorDynamics(true, substeps=p["substeps"],
+                                  initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]),
+                                  actuation=rotors)
         plant.time = self._start_time  # so that a DomainError reports the simulation time
         return plant
 
     def initial_outputs(self) -> tuple[float, ...]:
-        return self._core.outputs()
+        return self._core.outputs() + self._core.actuation_outputs()
 
     def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
         self._core.step(h, inputs[:4], inputs[4:])  # (U1, U2_*), (d_*) in contract order
-        return self._core.outputs()
+        return self._core.outputs() + self._core.actuation_outputs()

@@ -43,6 +43,8 @@ FMU_SCRIPTS: dict[str, str] = {
     "RiseController": "mrise_rise_controller.py",
     "TrajectoryGenerator": "mrise_trajectory_generator.py",
     "DisturbanceGenerator": "mrise_disturbance_generator.py",
+    "SE3Controller": "mrise_se3_controller.py",
+    "ImuSensor": "mrise_imu_sensor.py",
 }
 
 

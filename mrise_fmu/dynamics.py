@@ -21,6 +21,7 @@ import math
 from collections.abc import Sequence
 from math import cos, sin  # one lookup, not two, in the 30 calls per step
 
+from .actuation import NO_STEP, RotorActuation
 from .errors import DomainError, ParameterError
 from .params import QuadrotorParams
 
@@ -56,15 +57,20 @@ class QuadrotorDynamics:
     """Plant state and a fixed-step RK4 integrator with inputs held over the step.
 
     ``params`` are the *true* plant parameters (nominal*(1+unc) in Section V).
+    ``actuation`` (optional, see mrise_fmu.actuation) turns the commands into
+    the (U1, U2) of the rotors it models before each step; None is the
+    letter's ideal actuation.
     """
 
     def __init__(self, params: QuadrotorParams, substeps: int = 1,
-                 initial: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> None:
+                 initial: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+                 actuation: RotorActuation | None = None) -> None:
         if int(substeps) != substeps or substeps < 1:
             raise ParameterError("substeps", f"must be an integer >= 1, got {substeps!r}")
         self.params = params
         self.substeps = int(substeps)
         self.initial = tuple(float(v) for v in initial)
+        self.actuation = actuation
         J1, J2, J3 = params.J
         inv_m = 1.0 / params.m
         # Coefficients of eq. (1)-(2) divided through by m and J once, not per evaluation.
@@ -81,6 +87,8 @@ class QuadrotorDynamics:
         # first step is zero, not the free-fall value of an unpowered vehicle.
         self.accel: tuple[float, ...] = (0.0,) * 6
         self.time = 0.0
+        if self.actuation is not None:
+            self.actuation.reset()
 
     def _input_terms(self, U: Sequence[float], d: Sequence[float]) -> tuple[float, ...]:
         """The terms of eq. (1)-(2) that depend on the inputs only, pre-divided by m and J:
@@ -124,6 +132,8 @@ class QuadrotorDynamics:
         # RK4 unrolled on scalars: the kinematic half of the state (positions,
         # angles) has the velocities as derivatives, so only the accelerations
         # are evaluated per stage. This is the co-simulation's hot path.
+        if self.actuation is not None:
+            commands = self.actuation.apply(h, commands)
         acc, c = self._accelerations, self._input_terms(commands, disturbance)
         hs = h / self.substeps
         h2, h6 = 0.5 * hs, hs / 6.0
@@ -172,11 +182,20 @@ class QuadrotorDynamics:
         return (s[0], s[1], s[2], s[3], s[4], s[5], a[0], a[1], a[2],
                 s[6], s[7], s[8], s[9], s[10], s[11], a[3], a[4], a[5])
 
+    def actuation_outputs(self) -> tuple[float, ...]:
+        """interface.ACTUATION: saturation flag of the last step and rotor thrusts T1..T4
+        (zeros without a rotor model)."""
+        return NO_STEP if self.actuation is None else self.actuation.outputs()
+
     def get_state(self) -> list[float]:
-        return [*self.state, *self.accel, self.time]
+        rotors = [] if self.actuation is None else self.actuation.get_state()
+        return [*self.state, *self.accel, self.time, *rotors]
 
     def set_state(self, values: Sequence[float]) -> None:
         values = [float(v) for v in values]
-        if len(values) != N_STATE + 7:
-            raise ValueError(f"plant state needs {N_STATE + 7} values, got {len(values)}")
+        n = N_STATE + 7 + (0 if self.actuation is None else 6)
+        if len(values) != n:
+            raise ValueError(f"plant state needs {n} values, got {len(values)}")
         self.state, self.accel, self.time = values[:12], tuple(values[12:18]), values[18]
+        if self.actuation is not None:
+            self.actuation.set_state(values[19:])

@@ -100,6 +100,16 @@ PLANT_STATE = [
     ("psi_ddot", "rad/s2", "Yaw acceleration (dX4/dt, eq. 6)"),
 ]
 
+# Plant outputs of the optional rotor model (mrise_fmu.actuation); zero without it.
+ACTUATION = [
+    ("saturated", "1", "1 if a rotor thrust command was clipped to [0, T_max] in the last step, "
+     "else 0"),
+    ("T1", "N", "Thrust of rotor 1 at the end of the last step (0 without rotor model)"),
+    ("T2", "N", "Thrust of rotor 2 at the end of the last step (0 without rotor model)"),
+    ("T3", "N", "Thrust of rotor 3 at the end of the last step (0 without rotor model)"),
+    ("T4", "N", "Thrust of rotor 4 at the end of the last step (0 without rotor model)"),
+]
+
 COMMANDS = [
     ("U1", "N", "Total thrust U1 (eq. 1, 21)"),
     ("U2_phi", "N", "Roll input u_phi, enters as l*U2_phi (G2, eq. 2)"),
@@ -170,6 +180,36 @@ PLANT_PARAMETERS = NOMINAL_BODY + DAMPING + (
     _fixed("z_0", "m", "Initial z", 0.0),
     _fixed("psi_0", "rad", "Initial yaw", 0.0),
     _fixed("substeps", "1", "RK4 sub-steps per communication step", 1, "Integer"),
+    _fixed("mixer", "", "Rotor model: none (the letter's ideal U1, U2), x or + (four rotors)",
+           "none", "String"),
+    _fixed("T_max", "N", "Largest thrust per rotor (rotor model only)", 9.81),
+    _fixed("tau_motor", "s", "First-order lag of the rotor thrust (rotor model only)", 0.02),
+)
+
+# Literal copies of sensors.ImuParams' defaults (a test checks they agree).
+IMU_PARAMETERS = (
+    _fixed("accel_noise", "m/s2", "Accelerometer white noise, std per sample", 0.0),
+    _fixed("gyro_noise", "rad/s", "Gyro white noise, std per sample", 0.0),
+    _fixed("accel_bias_x", "m/s2", "Accelerometer bias x at the start", 0.0),
+    _fixed("accel_bias_y", "m/s2", "Accelerometer bias y at the start", 0.0),
+    _fixed("accel_bias_z", "m/s2", "Accelerometer bias z at the start", 0.0),
+    _fixed("gyro_bias_phi", "rad/s", "Gyro bias, roll rate, at the start", 0.0),
+    _fixed("gyro_bias_theta", "rad/s", "Gyro bias, pitch rate, at the start", 0.0),
+    _fixed("gyro_bias_psi", "rad/s", "Gyro bias, yaw rate, at the start", 0.0),
+    _fixed("accel_bias_walk", "m/s2", "Accelerometer bias random walk, std over 1 s", 0.0),
+    _fixed("gyro_bias_walk", "rad/s", "Gyro bias random walk, std over 1 s", 0.0),
+    _fixed("accel_tau", "s", "Time constant of the accelerometer's first-order filter; "
+           "0: none", 0.0),
+    _fixed("ang_accel", "", "Angular acceleration: difference (filtered gyro difference) or "
+           "true (the plant's, an ideal sensor)", "difference", "String"),
+    _fixed("ang_accel_tau", "s", "Time constant of the gyro difference's first-order filter; "
+           "0: none", 0.0),
+    _fixed("sample_rate", "1/s", "Sample rate in Hz, zero-order hold between samples; "
+           "0: every communication point", 0.0),
+    _fixed("pos_noise", "m", "Position white noise, std per sample", 0.0),
+    _fixed("vel_noise", "m/s", "Velocity white noise, std per sample", 0.0),
+    _fixed("angle_noise", "rad", "Euler angle white noise, std per sample", 0.0),
+    _fixed("seed", "1", "Seed of the noise generator (numpy PCG64)", 0, "Integer"),
 )
 
 # The tuned preset's values are the defaults; gains.PRESETS holds both sets.
@@ -192,6 +232,20 @@ GAIN_PARAMETERS = (
 )
 
 CONTROLLER_PARAMETERS = GAIN_PARAMETERS + NOMINAL_BODY
+
+# Literal copies of controllers.se3.SE3Gains' defaults (a test checks they agree).
+SE3_GAIN_PARAMETERS = (
+    _fixed("k_pos", "1/s2", "Position gain k_pos per unit mass (SE(3) law)", 12.5),
+    _fixed("k_vel", "1/s", "Velocity gain k_vel per unit mass (SE(3) law)", 7.5),
+    _fixed("k_R", "1/s2", "Attitude gain k_R per unit inertia (SE(3) law)", 1007.0),
+    _fixed("k_Omega", "1/s", "Angular rate gain k_Omega per unit inertia (SE(3) law)", 53.0),
+    _fixed("omega_f", "rad/s", "Natural frequency of the critically damped command filter "
+           "for phi_d, theta_d", 40.0),
+    _fixed("k_I_pos", "1/s3", "Gain on the integral of the position error (0: Lee et al. "
+           "2010)", 0.0),
+    _fixed("k_I_R", "1/s3", "Gain on the integral of the attitude error e_R (0: Lee et al. "
+           "2010)", 4770.0),
+)
 
 TRAJECTORY_PARAMETERS = (
     _fixed("trajectory", "", "Reference: helix (eq. 46), figure8 or hover", "helix", "String"),
@@ -218,7 +272,7 @@ QUADROTOR_PLANT = Component(
     "Quadrotor rigid body, eq. (1)-(2) of the MRISE letter with corrected G1, "
     "fixed-step RK4 with inputs held over the step",
     _signals("input", COMMANDS) + _signals("input", DISTURBANCES)
-    + _signals("output", PLANT_STATE) + PLANT_PARAMETERS,
+    + _signals("output", PLANT_STATE) + _signals("output", ACTUATION) + PLANT_PARAMETERS,
 )
 
 MRISE_CONTROLLER = Component(
@@ -245,7 +299,27 @@ DISTURBANCE_GENERATOR = Component(
     _signals("output", DISTURBANCES) + DISTURBANCE_PARAMETERS,
 )
 
+SE3_CONTROLLER = Component(
+    "SE3Controller",
+    "Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010) with an attitude "
+    "integral, gains matched to the tuned cascade",
+    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + SE3_GAIN_PARAMETERS + NOMINAL_BODY,
+)
+
+# An FMU's variables need unique names: the sensor's outputs carry the plant's
+# names (what the controllers read), its inputs the suffix _true.
+IMU_TRUTH = [(f"{n}_true", u, f"True value from the plant: {d}") for n, u, d in PLANT_STATE]
+
+IMU_SENSOR = Component(
+    "ImuSensor",
+    "IMU between plant and controller: the plant's outputs sampled, with accelerometer and "
+    "gyro noise, bias and filters; angular acceleration from the gyro",
+    _signals("input", IMU_TRUTH) + _signals("output", PLANT_STATE, "discrete")
+    + IMU_PARAMETERS,
+)
+
 COMPONENTS: dict[str, Component] = {
     c.name: c for c in (QUADROTOR_PLANT, MRISE_CONTROLLER, RISE_CONTROLLER,
-                        TRAJECTORY_GENERATOR, DISTURBANCE_GENERATOR)
+                        TRAJECTORY_GENERATOR, DISTURBANCE_GENERATOR, SE3_CONTROLLER,
+                        IMU_SENSOR)
 }

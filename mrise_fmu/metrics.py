@@ -11,6 +11,11 @@ outputs). Errors follow the letter's convention e = actual - desired:
 
 RMS of a group is sqrt(mean over samples of the squared error norm); groups
 are reported separately because they mix metres and radians.
+
+Saturation time: a row at t_n carries the plant's ``saturated`` flag of the
+step [t_(n-1), t_n], so the saturated time is the sum of t_n - t_(n-1) over
+the flagged rows (exact when every step is recorded, else the recorded
+steps stand for the interval since the previous row).
 """
 
 from __future__ import annotations
@@ -76,4 +81,17 @@ def compute_metrics(table: np.ndarray, t_on: float | None = None) -> dict:
     metrics["max_position_error"] = float(position_error.max()) if time.size else None
     U2 = table["U2_phi"] ** 2 + table["U2_theta"] ** 2 + table["U2_psi"] ** 2
     metrics["control_effort"] = {"U1_rms": _rms(table["U1"] ** 2), "U2_rms": _rms(U2)}
+    if "saturated" in table.dtype.names:
+        metrics["saturation"] = saturation_time(table, t_on)
     return metrics
+
+
+def saturation_time(table: np.ndarray, t_on: float | None = None) -> dict[str, float]:
+    """Seconds with a rotor command clipped: over the run and, with t_on, from t_on on."""
+    time = table["time"]
+    span = np.diff(time, prepend=time[:1])  # the first row closes no step
+    flagged = table["saturated"] > 0.5
+    out = {"saturated_s": float(span[flagged].sum())}
+    if t_on is not None:
+        out["saturated_after_disturbance_s"] = float(span[flagged & (time > t_on)].sum())
+    return out

@@ -4,13 +4,17 @@ It has exactly the sampled-data semantics of the co-simulation (and is the
 reference the FMU co-simulation is checked against):
 
     for n = 0, 1, ...:  t_n = t0 + n h
-        command_n = controller.update(t_n, h, plant outputs at t_n, reference at t_n)
+        measured_n = sensor.update(t_n, h, plant outputs at t_n)  # the outputs themselves
+                                                                  # without a sensor
+        command_n = controller.update(t_n, h, measured_n, reference at t_n)
         plant.step(h, command_n, disturbance at t_n)          # inputs held over the step
 
 A table row at t_n holds the plant outputs, reference and disturbance at t_n
 and the controller outputs visible at t_n, i.e. the command held over
 [t_(n-1), t_n] (the hover command in the first row), which is what a
-co-simulation master sees at that communication point.
+co-simulation master sees at that communication point. The plant columns
+are the true outputs (what the errors are measured on), with or without a
+sensor; the ACTUATION columns are zero without a rotor model.
 """
 
 from __future__ import annotations
@@ -22,16 +26,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import interface
-from .controllers import Gains, make_controller
+from .actuation import RotorActuation, RotorParams
+from .controllers import Gains, SE3Gains, make_controller
 from .disturbances import make_disturbance
 from .dynamics import QuadrotorDynamics
 from .errors import DomainError, ParameterError
 from .params import QuadrotorParams
 from .references import make_reference
+from .sensors import ImuParams, ImuSensor
 
 COLUMNS: tuple[str, ...] = (
     ("time",)
     + tuple(n for n, _, _ in interface.PLANT_STATE)
+    + tuple(n for n, _, _ in interface.ACTUATION)
     + tuple(n for n, _, _ in interface.REFERENCE)
     + tuple(n for n, _, _ in interface.COMMANDS)
     + tuple(n for n, _, _ in interface.CONTROLLER_DIAGNOSTICS)
@@ -44,8 +51,8 @@ TABLE_DTYPE = np.dtype([(name, "f8") for name in COLUMNS])
 class Scenario:
     """One closed-loop experiment; the defaults are the letter's Fig. 1-3 case."""
 
-    controller: str = "mrise"
-    gains: Gains = field(default_factory=lambda: Gains.preset("tuned"))
+    controller: str = "mrise"  # or rise, se3
+    gains: Gains | SE3Gains = field(default_factory=lambda: Gains.preset("tuned"))
     unc: float = 0.2
     nominal: QuadrotorParams = field(default_factory=QuadrotorParams)
     plant: QuadrotorParams | None = None  # true parameters; default nominal*(1+unc)
@@ -60,6 +67,8 @@ class Scenario:
     substeps: int = 1
     output_every: int = 1  # record every n-th communication point
     error_bound: float = 100.0  # position error [m] beyond which the run counts as diverged
+    rotors: RotorParams | None = None  # rotor limits and lag; None: the letter's ideal actuation
+    sensor: ImuParams | None = None  # IMU between plant and controller; None: the true outputs
 
     def true_plant(self) -> QuadrotorParams:
         return self.plant if self.plant is not None else self.nominal.with_uncertainty(self.unc)
@@ -93,7 +102,10 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
     n = n_steps(sc.start_time, sc.stop_time, sc.step)
     if sc.output_every < 1:
         raise ParameterError("output_every", f"must be >= 1, got {sc.output_every!r}")
-    plant = QuadrotorDynamics(sc.true_plant(), sc.substeps)
+    true = sc.true_plant()
+    rotors = None if sc.rotors is None else RotorActuation(sc.rotors, true.m * true.g)
+    plant = QuadrotorDynamics(true, sc.substeps, actuation=rotors)
+    sensor = None if sc.sensor is None else ImuSensor(sc.sensor)
     controller = make_controller(sc.controller, sc.gains, sc.nominal)
     reference = make_reference(sc.trajectory, sc.speed)
     disturbance = make_disturbance(sc.disturbance, sc.magnitude, sc.t_on)
@@ -101,12 +113,14 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
     h, t0, every, bound2 = sc.step, sc.start_time, sc.output_every, sc.error_bound ** 2
     rows = np.empty((n // every + 1, len(COLUMNS)))
     y, ref, d = plant.outputs(), reference.evaluate(t0), disturbance.evaluate(t0)
-    rows[0] = (t0, *y, *ref, *controller.initial_output(), *d)
+    rows[0] = (t0, *y, *plant.actuation_outputs(), *ref, *controller.initial_output(), *d)
     n_rows, status, diverged_at, message = 1, "ok", None, ""
     start = _time.perf_counter()
     plant.time = t0
     for k in range(n):
-        command = controller.update(t0 + k * h, h, y, ref)
+        tk = t0 + k * h
+        measured = y if sensor is None else sensor.update(tk, h, y)
+        command = controller.update(tk, h, measured, ref)
         t = t0 + (k + 1) * h
         try:
             plant.step(h, command, d)
@@ -120,7 +134,7 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
             message = f"t = {t:.6g} s: position error exceeds {sc.error_bound:g} m (diverged)"
             break
         if (k + 1) % every == 0:
-            rows[n_rows] = (t, *y, *ref, *command, *d)
+            rows[n_rows] = (t, *y, *plant.actuation_outputs(), *ref, *command, *d)
             n_rows += 1
     wall = _time.perf_counter() - start
     table = np.ascontiguousarray(rows[:n_rows]).view(TABLE_DTYPE).reshape(n_rows)

@@ -35,7 +35,7 @@ __all__ = ["NAMES", "WITH_INPUTS", "FMICallException", "Fmu", "built_fmus", "unp
 
 @pytest.fixture(scope="session")
 def built_fmus() -> dict[str, Path]:
-    """The five FMUs, built once (reused across sessions while the sources are unchanged)."""
+    """The FMUs, built once (reused across sessions while the sources are unchanged)."""
     return ensure_fmus(BUILD_DIR)
 
 

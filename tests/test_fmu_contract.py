@@ -1,4 +1,4 @@
-"""Contract tests of the five built FMUs, parametrised over one registry (harness.build)."""
+"""Contract tests of the built FMUs, parametrised over one registry (harness.build)."""
 
 from __future__ import annotations
 
@@ -25,11 +25,13 @@ from harness.model_description import (
     ports_table,
 )
 from mrise_fmu import interface
-from mrise_fmu.controllers import Gains, make_controller
+from mrise_fmu.actuation import make_actuation
+from mrise_fmu.controllers import Gains, SE3Gains, make_controller
 from mrise_fmu.disturbances import make_disturbance
 from mrise_fmu.dynamics import QuadrotorDynamics
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import make_reference
+from mrise_fmu.sensors import ImuParams, ImuSensor
 from mrise_fmu.simulate import Scenario, simulate
 
 __all__ = ["built_fmus", "unpacked"]  # fixtures used by name below
@@ -37,12 +39,19 @@ __all__ = ["built_fmus", "unpacked"]  # fixtures used by name below
 H = DEFAULT_EXPERIMENT["stepSize"]
 
 # A parameter set that differs from the defaults, and one invalid parameter, per FMU.
+# The plant's variant runs its rotor model (T_max below the largest rotor command
+# of input_sequence, so that clipping and the lag are exercised); the IMU's has
+# noise, bias walks, filters and a sample rate that is not the step's.
 VARIANT = {
-    "QuadrotorPlant": {"unc": 0.2, "y_0": 1.0},
+    "QuadrotorPlant": {"unc": 0.2, "y_0": 1.0, "mixer": "x", "T_max": 5.42, "tau_motor": 0.01},
     "MriseController": {"k_s1": 3.0, "m": 2.2},
     "RiseController": {"k_s1": 3.0, "m": 2.2},
     "TrajectoryGenerator": {"speed": 2.0, "trajectory": "figure8"},
     "DisturbanceGenerator": {"t_on": 0.0, "magnitude": 3.0},
+    "SE3Controller": {"k_pos": 9.0, "k_I_R": 100.0, "m": 2.2},
+    "ImuSensor": {"accel_noise": 0.3, "gyro_noise": 0.01, "gyro_bias_walk": 0.02,
+                  "accel_bias_z": 0.1, "accel_tau": 0.005, "ang_accel_tau": 0.01,
+                  "sample_rate": 400.0, "pos_noise": 0.01, "seed": 7},
 }
 BAD_PARAMETER = {
     "QuadrotorPlant": ("J2", -0.16),
@@ -50,7 +59,11 @@ BAD_PARAMETER = {
     "RiseController": ("eps", -1.0),
     "TrajectoryGenerator": ("trajectory", "spiral"),
     "DisturbanceGenerator": ("magnitude", float("nan")),
+    "SE3Controller": ("k_R", 0.0),
+    "ImuSensor": ("gyro_noise", -0.1),
 }
+# A value other than the default for each String parameter.
+OTHER_STRING = {"trajectory": "figure8", "kind": "step", "mixer": "x", "ang_accel": "true"}
 
 
 def recorded_loop(n: int, h: float = H) -> np.ndarray:
@@ -68,7 +81,7 @@ def input_sequence(name: str, n: int) -> list[list[float]]:
                  0.02 * math.cos(4 * k * H), 0.05, 0.1 * math.sin(k * H), 0.1, -0.1,
                  0.01, 0.0, -0.01 * math.cos(k * H)] for k in range(n)]
     table = recorded_loop(n)
-    names = [p.name for p in component.inputs]
+    names = [p.name.removesuffix("_true") for p in component.inputs]  # the IMU's truth
     return [[float(row[c]) for c in names] for row in table[:n]]
 
 
@@ -96,11 +109,13 @@ def core_run(name: str, params: dict, steps: list[float], t0: float = 0.0) -> np
     out = []
     if name == "QuadrotorPlant":
         nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES})
-        plant = QuadrotorDynamics(nominal.with_uncertainty(p["unc"]), p["substeps"],
-                                  (p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
+        true = nominal.with_uncertainty(p["unc"])
+        plant = QuadrotorDynamics(true, p["substeps"], (p["x_0"], p["y_0"], p["z_0"], p["psi_0"]),
+                                  make_actuation(p["mixer"], p["T_max"], p["tau_motor"],
+                                                 true.m * true.g))
         for h, u in zip(steps, inputs):
             plant.step(h, u[:4], u[4:])
-            out.append(plant.outputs())
+            out.append(plant.outputs() + plant.actuation_outputs())
     elif name in ("MriseController", "RiseController"):
         gains = Gains.from_mapping({g.name: p[g.name] for g in interface.GAIN_PARAMETERS})
         nominal = QuadrotorParams.from_mapping({b.name: p[b.name]
@@ -108,6 +123,24 @@ def core_run(name: str, params: dict, steps: list[float], t0: float = 0.0) -> np
         ctrl = make_controller("mrise" if name == "MriseController" else "rise", gains, nominal)
         for t, h, u in zip(times(steps, t0), steps, inputs):
             out.append(ctrl.update(t, h, u[:18], u[18:]))
+    elif name == "SE3Controller":
+        gains = SE3Gains(**{g.name: p[g.name] for g in interface.SE3_GAIN_PARAMETERS})
+        nominal = QuadrotorParams.from_mapping({b.name: p[b.name]
+                                                for b in interface.NOMINAL_BODY})
+        ctrl = make_controller("se3", gains, nominal)
+        for t, h, u in zip(times(steps, t0), steps, inputs):
+            out.append(ctrl.update(t, h, u[:18], u[18:]))
+    elif name == "ImuSensor":
+        scalars = {k: p[k] for k in ("accel_noise", "gyro_noise", "accel_bias_walk",
+                                     "gyro_bias_walk", "accel_tau", "ang_accel",
+                                     "ang_accel_tau", "sample_rate", "pos_noise", "vel_noise",
+                                     "angle_noise", "seed")}
+        imu = ImuSensor(ImuParams(
+            accel_bias=(p["accel_bias_x"], p["accel_bias_y"], p["accel_bias_z"]),
+            gyro_bias=(p["gyro_bias_phi"], p["gyro_bias_theta"], p["gyro_bias_psi"]),
+            **scalars))
+        for t, h, u in zip(times(steps, t0), steps, inputs):
+            out.append(imu.update(t, h, u))
     else:
         if name == "TrajectoryGenerator":
             core = make_reference(p["trajectory"], p["speed"], p["radius"], p["climb_rate"],
@@ -309,7 +342,7 @@ def test_initial_outputs_depend_only_on_the_declared_parameters(new, name):
     changes: list[dict] = [{p.name: 1.5 for p in component.inputs}] if component.inputs else []
     for p in component.parameters:
         if p.type == "String":
-            other = {"trajectory": "figure8", "kind": "step"}[p.name]
+            other = OTHER_STRING[p.name]
         else:
             other = p.start + 1 if p.type == "Integer" else p.start * 1.1 + 0.1
         changes.append({p.name: other})

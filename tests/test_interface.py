@@ -3,8 +3,10 @@
 import pytest
 
 from mrise_fmu import interface
-from mrise_fmu.controllers import Gains
+from mrise_fmu.actuation import RotorParams
+from mrise_fmu.controllers import SE3_FROM_CASCADE, Gains, SE3Gains
 from mrise_fmu.params import QuadrotorParams
+from mrise_fmu.sensors import ImuParams
 
 
 def test_controller_defaults_are_the_tuned_preset():
@@ -29,9 +31,42 @@ def test_every_port_has_unit_description_and_unique_name(component):
             assert p.start is not None
 
 
-def test_controller_inputs_are_plant_outputs_and_reference():
+def test_se3_defaults_are_the_gains_matched_to_the_tuned_cascade():
+    defaults = {p.name: p.start for p in interface.SE3_GAIN_PARAMETERS}
+    assert defaults == SE3_FROM_CASCADE.to_mapping() == SE3Gains().to_mapping()
+    assert SE3Gains.from_cascade(Gains.preset("tuned")) == SE3_FROM_CASCADE
+
+
+def test_imu_and_rotor_defaults_are_the_cores():
+    imu = {p.name: p.start for p in interface.IMU_PARAMETERS}
+    core = ImuParams()
+    assert (imu["accel_bias_x"], imu["accel_bias_y"], imu["accel_bias_z"]) == core.accel_bias
+    assert (imu["gyro_bias_phi"], imu["gyro_bias_theta"], imu["gyro_bias_psi"]) == core.gyro_bias
+    scalars = {k: v for k, v in imu.items() if "_bias_" not in k or k.endswith("_walk")}
+    assert scalars == {k: getattr(core, k) for k in scalars}
+    plant = {p.name: p.start for p in interface.PLANT_PARAMETERS}
+    assert (plant["T_max"], plant["tau_motor"]) == (RotorParams().T_max, RotorParams().tau_motor)
+    assert plant["mixer"] == "none"  # the letter's ideal actuation unless asked for
+
+
+def test_controller_inputs_are_plant_state_and_reference():
     plant_out = [p.name for p in interface.QUADROTOR_PLANT.outputs]
+    state = [n for n, _, _ in interface.PLANT_STATE]
+    assert plant_out == state + [n for n, _, _ in interface.ACTUATION]
     ref_out = [p.name for p in interface.TRAJECTORY_GENERATOR.outputs]
-    for ctrl in (interface.MRISE_CONTROLLER, interface.RISE_CONTROLLER):
-        assert [p.name for p in ctrl.inputs] == plant_out + ref_out
+    for ctrl in (interface.MRISE_CONTROLLER, interface.RISE_CONTROLLER,
+                 interface.SE3_CONTROLLER):
+        assert [p.name for p in ctrl.inputs] == state + ref_out
+        assert [p.name for p in ctrl.outputs] == [p.name for p in
+                                                  interface.MRISE_CONTROLLER.outputs]
         assert all(p.variability == "discrete" for p in ctrl.outputs)
+
+
+def test_imu_sensor_drops_in_between_plant_and_controller():
+    imu = interface.IMU_SENSOR
+    state = [n for n, _, _ in interface.PLANT_STATE]
+    assert [p.name for p in imu.outputs] == state  # what the controllers read
+    assert [p.name for p in imu.inputs] == [f"{n}_true" for n in state]
+    units = [interface.QUADROTOR_PLANT.port(n).unit for n in state]
+    assert [p.unit for p in imu.outputs] == [p.unit for p in imu.inputs] == units
+    assert all(p.variability == "discrete" for p in imu.outputs)

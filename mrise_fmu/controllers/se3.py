@@ -1,0 +1,226 @@
+"""Geometric tracking control on SE(3) (Lee, Leok, McClamroch, CDC 2010), on the letter's plant.
+
+Position loop (z up, e_x = X1 - X1d, e_v = X2 - X2d as eq. 10):
+
+    a_c = -k_pos e_x - k_vel e_v + X1d_ddot          (the virtual acceleration u1, eq. 7)
+    F_d = m (a_c + g e3),   b3d = F_d / |F_d|,   U1 = F_d . R e3
+
+(R e3 = G1 of eq. 1: the thrust is the desired force projected on the actual
+body axis). As in the cascade, a_c,z + g is kept >= MIN_LIFT_FRACTION g.
+
+Desired attitude. Lee et al. complete b3d with a heading b1d; here the
+desired rotation is R_d = Rz(psi_d) Ry(theta_d) Rx(phi_d), the plant's
+Z-Y-X convention (G1 is its third column), whose heading is the letter's
+psi_d. Its phi_d, theta_d for the direction b3d are eq. (19)-(20), which
+``desired_attitude`` computes; they pass through the cascade's critically
+damped command filter, whose rates and accelerations with psi_d's give the
+desired body rate Omega_d = W(phi_d, theta_d) X3d_dot and its derivative.
+
+Attitude loop (SO(3)):
+
+    e_R = 1/2 (R_d^T R - R^T R_d)^v,   e_W = Omega - R^T R_d Omega_d
+    Omega_dot_c = -k_R e_R - k_Omega e_W - Omega^ R^T R_d Omega_d + R^T R_d Omega_d_dot
+
+which is Lee et al.'s moment M divided through by J (their Omega x J Omega
+cancels the rigid body's own gyroscopic term). The letter's plant (eq. 2)
+integrates Euler angles, J Gamma_ddot = G2 U2 + ...: with the body rate
+Omega = W(phi, theta) Gamma_dot (Z-Y-X), Gamma_ddot = W^-1 (Omega_dot_c -
+W_dot Gamma_dot) gives the commanded body angular acceleration exactly, and
+U2 = G2^-1 J Gamma_ddot with the nominal l, c, J (the cascade's eq. 8 map).
+
+Integral terms (optional, zero in Lee et al. 2010): a_c gains
+-k_I_pos int(e_x) dt and Omega_dot_c gains -k_I_R int(e_R) dt, the integral of
+the attitude error of the geometric PID (Goodarzi, Lee, Lee, ECC 2013).
+
+Gains (``SE3Gains.from_cascade``), matched to the tuned cascade's linearised
+loops (mrise_fmu.analysis: MRISE's s^3 + K s^2 + K(a+b) s + K a b, K = k_s + 1
++ beta/eps):
+
+- attitude: the PID on SO(3) linearises to s^3 + k_Omega s^2 + k_R s + k_I_R,
+  so k_Omega = K2, k_R = K2 (alpha3 + alpha4), k_I_R = K2 alpha3 alpha4 give the
+  cascade's inner poles exactly (53 1/s, 1007 1/s2, 4770 1/s3 for the tuned set;
+  poles -6.94, -23.0 +/- 12.5j). The loop starts with no error, so these gains
+  cost no thrust; without the integral the letter's 10 N m torque leaves an
+  attitude error of about 0.6 rad.
+- position: a static law cannot take the cascade's full gains, which it can
+  only afford because its u1 is an integrator state starting from hover: from
+  the letter's 4 m initial error k_pos = 48.75 1/s2 commands ~195 m/s2 and the
+  vehicle flips. The PD keeps the cascade's target error dynamics r1 = 0
+  instead (RISE/MRISE drive r1 = e_ddot + (alpha1 + alpha2) e_dot + alpha1
+  alpha2 e to zero): k_pos = alpha1 alpha2 = 12.5 1/s2, k_vel = alpha1 + alpha2
+  = 7.5 1/s (poles -2.5, -5; the cascade's slowest is -2.05), no integral, as
+  Lee et al. This keeps the thrust envelope near the cascade's.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from ..params import QuadrotorParams, require_nonnegative, require_positive
+from .attitude import desired_attitude
+from .cascade import MIN_LIFT_FRACTION
+from .command_filter import CommandFilter
+from .gains import TUNED, Gains
+
+
+@dataclass(frozen=True)
+class SE3Gains:
+    """k_pos [1/s2], k_vel [1/s], k_R [1/s2], k_Omega [1/s], k_I_pos, k_I_R [1/s3] (per unit
+    mass and inertia) and the command filter's omega_f [rad/s]. The defaults are
+    ``from_cascade(TUNED)`` (module doc; a test checks it)."""
+
+    k_pos: float = 12.5
+    k_vel: float = 7.5
+    k_R: float = 1007.0
+    k_Omega: float = 53.0
+    omega_f: float = 40.0
+    k_I_pos: float = 0.0
+    k_I_R: float = 4770.0
+
+    _MAY_BE_ZERO = ("k_I_pos", "k_I_R")
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check = require_nonnegative if f.name in self._MAY_BE_ZERO else require_positive
+            object.__setattr__(self, f.name, check(f.name, getattr(self, f.name)))
+
+    @classmethod
+    def from_cascade(cls, cascade: Gains) -> SE3Gains:
+        """The PD gains with the cascade's target error dynamics r = 0 (module doc)."""
+        c = cascade
+        K2 = c.k_s2 + 1.0 + c.beta2 / c.eps
+        return cls(k_pos=c.alpha1 * c.alpha2, k_vel=c.alpha1 + c.alpha2,
+                   k_R=K2 * (c.alpha3 + c.alpha4), k_Omega=K2, omega_f=c.omega_f,
+                   k_I_pos=0.0, k_I_R=K2 * c.alpha3 * c.alpha4)
+
+    def to_mapping(self) -> dict[str, float]:
+        return asdict(self)
+
+
+SE3_FROM_CASCADE = SE3Gains.from_cascade(TUNED)
+
+
+def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R = Rz(psi) Ry(theta) Rx(phi): body to inertial; R e3 is G1 of eq. (1)."""
+    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta),
+                              math.sin(theta), math.cos(psi), math.sin(psi))
+    return np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+                     [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+                     [-st, ct * sf, ct * cf]])
+
+
+def body_rates(phi: float, theta: float, rates: Sequence[float]) -> np.ndarray:
+    """Omega = W(phi, theta) Gamma_dot for Z-Y-X Euler angles."""
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    dphi, dth, dpsi = rates
+    return np.array([dphi - st * dpsi, cf * dth + sf * ct * dpsi, -sf * dth + cf * ct * dpsi])
+
+
+def rates_coupling(phi: float, theta: float, rates: Sequence[float]) -> np.ndarray:
+    """W_dot Gamma_dot: the part of Omega_dot not due to Gamma_ddot."""
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    dphi, dth, dpsi = rates
+    return np.array([-ct * dth * dpsi,
+                     -sf * dphi * dth + (cf * ct * dphi - sf * st * dth) * dpsi,
+                     -cf * dphi * dth - (sf * ct * dphi + cf * st * dth) * dpsi])
+
+
+def euler_accelerations(phi: float, theta: float, b: np.ndarray) -> tuple[float, float, float]:
+    """Solve W(phi, theta) x = b (W is invertible for |theta| < pi/2)."""
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    x3 = (sf * b[1] + cf * b[2]) / ct
+    return float(b[0] + st * x3), float(cf * b[1] - sf * b[2]), float(x3)
+
+
+def _vee(S: np.ndarray) -> np.ndarray:
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+class SE3Controller:
+    """Lee et al.'s geometric controller with the cascade controllers' interface
+    (``update`` -> (U1, U2_phi, U2_theta, U2_psi, phi_d, theta_d, phi_d_dot,
+    theta_d_dot, u1_x, u1_y, u1_z)); the command filter is its only state."""
+
+    def __init__(self, gains: SE3Gains | None = None,
+                 nominal: QuadrotorParams | None = None) -> None:
+        self.gains = gains or SE3_FROM_CASCADE
+        self.nominal = nominal or QuadrotorParams()
+        self.filters = (CommandFilter(self.gains.omega_f), CommandFilter(self.gains.omega_f))
+        J1, J2, J3 = self.nominal.J
+        self._torque = (J1 / self.nominal.l, J2 / self.nominal.l, J3 / self.nominal.c)
+        self._z_floor = (MIN_LIFT_FRACTION - 1.0) * self.nominal.g
+        self.reset()
+
+    def reset(self) -> None:
+        for f in self.filters:
+            f.reset()
+        self.int_x = [0.0, 0.0, 0.0]  # integral of e_x
+        self.int_R = [0.0, 0.0, 0.0]  # integral of e_R
+
+    def initial_output(self) -> tuple[float, ...]:
+        """The hover command before the first update, as the cascade's."""
+        return (self.nominal.m * self.nominal.g,) + (0.0,) * 10
+
+    def update(self, t: float, h: float, measurement: Sequence[float],
+               reference: Sequence[float]) -> tuple[float, ...]:
+        g, nom = self.gains, self.nominal
+        (x, y, z, vx, vy, vz, _ax, _ay, _az, phi, theta, psi,
+         phi_dot, theta_dot, psi_dot, _pdd, _tdd, _sdd) = measurement
+        (xd, yd, zd, psid, xd_dot, yd_dot, zd_dot, psid_dot,
+         xd_dd, yd_dd, zd_dd, psid_dd) = reference
+
+        e_x = (x - xd, y - yd, z - zd)
+        ix = self.int_x
+        a_c = [-g.k_pos * e_x[0] - g.k_vel * (vx - xd_dot) - g.k_I_pos * ix[0] + xd_dd,
+               -g.k_pos * e_x[1] - g.k_vel * (vy - yd_dot) - g.k_I_pos * ix[1] + yd_dd,
+               max(-g.k_pos * e_x[2] - g.k_vel * (vz - zd_dot) - g.k_I_pos * ix[2] + zd_dd,
+                   self._z_floor)]
+        _, phi_c, theta_c = desired_attitude(a_c[0], a_c[1], a_c[2], psid, nom.m, nom.g)
+
+        R = rotation_zyx(phi, theta, psi)
+        F_d = nom.m * np.array([a_c[0], a_c[1], a_c[2] + nom.g])
+        U1 = float(F_d @ R[:, 2])
+
+        f_phi, f_theta = self.filters
+        if not f_phi.started:  # start from the vehicle's attitude: no step in R_d
+            f_phi.value, f_theta.value, f_phi.started, f_theta.started = phi, theta, True, True
+        phi_d, theta_d = f_phi.value, f_theta.value
+        rates_d = (f_phi.rate, f_theta.rate, psid_dot)
+        accels_d = (f_phi.accel(phi_c), f_theta.accel(theta_c), psid_dd)
+        R_d = rotation_zyx(phi_d, theta_d, psid)
+        W_d = body_rates(phi_d, theta_d, accels_d)  # W_d X3d_ddot
+        Omega_d = body_rates(phi_d, theta_d, rates_d)
+        Omega_d_dot = W_d + rates_coupling(phi_d, theta_d, rates_d)
+
+        rates = (phi_dot, theta_dot, psi_dot)
+        Omega = body_rates(phi, theta, rates)
+        RtRd = R.T @ R_d
+        e_R = 0.5 * _vee(R_d.T @ R - R.T @ R_d)
+        Omega_d_body = RtRd @ Omega_d
+        e_W = Omega - Omega_d_body
+        Omega_dot_c = (-g.k_R * e_R - g.k_Omega * e_W - g.k_I_R * np.array(self.int_R)
+                       - np.cross(Omega, Omega_d_body) + RtRd @ Omega_d_dot)
+        u2 = euler_accelerations(phi, theta, Omega_dot_c - rates_coupling(phi, theta, rates))
+
+        f_phi.advance(phi_c, h)
+        f_theta.advance(theta_c, h)
+        for i in range(3):
+            ix[i] += h * e_x[i]
+            self.int_R[i] += h * float(e_R[i])
+        kt = self._torque
+        return (U1, kt[0] * u2[0], kt[1] * u2[1], kt[2] * u2[2],
+                phi_d, theta_d, rates_d[0], rates_d[1], a_c[0], a_c[1], a_c[2])
+
+    def get_state(self) -> list[float]:
+        return [*self.filters[0].get_state(), *self.filters[1].get_state(),
+                *self.int_x, *self.int_R]
+
+    def set_state(self, values: Sequence[float]) -> None:
+        values = [float(v) for v in values]
+        self.filters[0].set_state(values[0:3])
+        self.filters[1].set_state(values[3:6])
+        self.int_x, self.int_R = values[6:9], values[9:12]

@@ -1,0 +1,218 @@
+"""An IMU between the plant and a controller: sampled, noisy, biased measurements.
+
+The letter's controllers read the plant's true outputs, including the
+accelerations dX2/dt (eq. 4) and dX4/dt (eq. 6) that MRISE's r1, r2 need
+(eq. 11, 22). ``ImuSensor`` maps those true outputs (interface.PLANT_STATE
+order) to measured ones of the same names and order:
+
+- accelerometer (ax, ay, az): true + bias + white noise, then an optional
+  first-order low-pass (time constant ``accel_tau``);
+- gyro (phi_dot, theta_dot, psi_dot): true + bias + white noise;
+- angular acceleration (phi_ddot, ...): ``ang_accel = "difference"`` estimates
+  it from successive gyro samples, (w_k - w_(k-1)) / dt_k, low-passed with
+  time constant ``ang_accel_tau``; ``"true"`` passes the plant's value through
+  (an ideal angular-acceleration sensor, as in the letter);
+- positions, velocities, angles pass through, each with optional white noise
+  (off by default).
+
+Modelling choices. The plant's acceleration outputs are inertial and its
+rates are Euler-angle rates (eq. 1-2), which is what the controllers consume;
+the IMU perturbs those signals directly, i.e. it stands for an IMU plus the
+attitude/gravity compensation that turns specific force and body rates into
+them. White noise is given as a standard deviation per sample (a datasheet
+density N per sqrt(Hz) at sample rate f_s is std = N sqrt(f_s)). A bias is a
+constant start value plus a random walk whose increment over dt has standard
+deviation ``*_bias_walk`` * sqrt(dt). A first-order filter with time constant
+tau is discretised exactly for its input held between samples:
+y_k = y_(k-1) + (1 - exp(-dt/tau)) (u_k - y_(k-1)); tau = 0 passes u_k.
+
+Sampling. ``sample_rate`` f_s > 0 takes samples at t_0 + k / f_s (t_0 the
+first update), each at the first communication point at or after its instant,
+and holds the measurement in between (zero-order hold); ``sample_rate = 0``
+samples at every communication point. dt_k is the time between the samples
+actually taken. Noise comes from one numpy Generator (PCG64, ``seed``); its
+state is part of ``get_state`` so a restored run continues bit-identically.
+
+With every noise and bias zero, both filters off, ``ang_accel = "true"`` and
+a sample per step the outputs equal the inputs exactly (the ideal sensor).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ParameterError
+from .params import require_nonnegative
+
+N_SIGNALS = 18  # interface.PLANT_STATE
+ANG_ACCEL_MODES = ("difference", "true")
+# Slices of the PLANT_STATE order.
+POS, VEL, ACC, ANG, RATE, ANG_ACC = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12),
+                                     slice(12, 15), slice(15, 18))
+# Standard normals drawn per sample: white noise on pos, vel, acc, angles, rates
+# (15), then the two bias random walks (6). Always all of them, so that one
+# channel's setting never shifts another channel's noise.
+N_DRAWS = 21
+_WORD = 2 ** 32
+
+
+@dataclass(frozen=True)
+class ImuParams:
+    """IMU settings; the defaults are a noiseless, bias-free IMU sampled every step
+    whose angular acceleration is the filtered gyro difference."""
+
+    accel_noise: float = 0.0  # m/s2, std per sample
+    gyro_noise: float = 0.0  # rad/s, std per sample
+    accel_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s2, at the start
+    gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s, at the start
+    accel_bias_walk: float = 0.0  # m/s2 per sqrt(s)
+    gyro_bias_walk: float = 0.0  # rad/s per sqrt(s)
+    accel_tau: float = 0.0  # s, first-order filter of the accelerometer; 0: none
+    ang_accel: str = "difference"  # or "true"
+    ang_accel_tau: float = 0.0  # s, first-order filter of the gyro difference; 0: none
+    sample_rate: float = 0.0  # Hz; 0: every communication point
+    pos_noise: float = 0.0  # m, std per sample
+    vel_noise: float = 0.0  # m/s, std per sample
+    angle_noise: float = 0.0  # rad, std per sample
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("accel_noise", "gyro_noise", "accel_bias_walk", "gyro_bias_walk",
+                     "accel_tau", "ang_accel_tau", "sample_rate", "pos_noise", "vel_noise",
+                     "angle_noise"):
+            object.__setattr__(self, name, require_nonnegative(name, getattr(self, name)))
+        for name in ("accel_bias", "gyro_bias"):
+            values = tuple(float(v) for v in getattr(self, name))
+            if len(values) != 3 or not all(map(math.isfinite, values)):
+                raise ParameterError(name, f"needs 3 finite values, got {values!r}")
+            object.__setattr__(self, name, values)
+        if self.ang_accel not in ANG_ACCEL_MODES:
+            raise ParameterError("ang_accel", f"must be one of {', '.join(ANG_ACCEL_MODES)}, "
+                                 f"got {self.ang_accel!r}")
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise ParameterError("seed", f"must be an integer >= 0, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+
+    @property
+    def stochastic(self) -> bool:
+        return any((self.accel_noise, self.gyro_noise, self.accel_bias_walk,
+                    self.gyro_bias_walk, self.pos_noise, self.vel_noise, self.angle_noise))
+
+
+def _smoothing(dt: float, tau: float) -> float:
+    """Gain of the exact first-order filter over dt (1: no filter)."""
+    return 1.0 if tau == 0.0 else -math.expm1(-dt / tau)
+
+
+def _low_pass(y: list[float], u: list[float], k: float) -> list[float]:
+    """One step of the first-order filter; k = 1 returns u itself (bit-exact pass-through)."""
+    return list(u) if k == 1.0 else [a + k * (b - a) for a, b in zip(y, u)]
+
+
+class ImuSensor:
+    """True plant outputs in, measured outputs out (interface.PLANT_STATE order).
+
+    ``update(t, h, truth)`` reads the true outputs at t and returns the
+    measurement held over [t, t + h] (a sample is taken when one is due).
+    """
+
+    def __init__(self, params: ImuParams | None = None) -> None:
+        self.params = params or ImuParams()
+        p = self.params
+        self._period = 1.0 / p.sample_rate if p.sample_rate > 0.0 else 0.0
+        # Per-sample standard deviations of the 15 white-noise channels.
+        self._std = np.repeat([p.pos_noise, p.vel_noise, p.accel_noise, p.angle_noise,
+                               p.gyro_noise], 3)
+        self.reset()
+
+    def reset(self) -> None:
+        self.rng = np.random.Generator(np.random.PCG64(self.params.seed))
+        self.held = [0.0] * N_SIGNALS  # before the first sample: the hover at rest
+        self.bias = [*self.params.accel_bias, *self.params.gyro_bias]
+        self.accel = [0.0, 0.0, 0.0]  # filtered accelerometer
+        self.gyro = [0.0, 0.0, 0.0]  # last gyro sample
+        self.ang_accel = [0.0, 0.0, 0.0]  # filtered gyro difference
+        self.t0 = 0.0
+        self.t_last = 0.0
+        self.n_samples = 0  # samples taken; the next is due at t0 + n_samples / f_s
+
+    def initial_output(self) -> tuple[float, ...]:
+        return tuple(self.held)
+
+    def _due(self, t: float) -> bool:
+        if self.n_samples == 0 or self._period == 0.0:
+            return True
+        # Relative slack: t0 + k T computed in floating point may land a hair past t.
+        return t >= self.t0 + (self.n_samples - 1e-9) * self._period
+
+    def update(self, t: float, h: float, truth: Sequence[float]) -> tuple[float, ...]:
+        if self._due(t):
+            self._sample(t, truth)
+        return tuple(self.held)
+
+    def _sample(self, t: float, truth: Sequence[float]) -> None:
+        p = self.params
+        first = self.n_samples == 0
+        dt = 0.0 if first else t - self.t_last
+        if first:
+            self.t0 = t
+        out = [float(v) for v in truth]
+        if p.stochastic:
+            z = self.rng.standard_normal(N_DRAWS)
+            white = (self._std * z[:15]).tolist()
+            walk = math.sqrt(dt)
+            for i in range(6):
+                self.bias[i] += walk * (p.accel_bias_walk if i < 3 else p.gyro_bias_walk) \
+                    * float(z[15 + i])
+            for i in range(15):
+                if white[i] != 0.0:
+                    out[i] += white[i]
+        for i in range(3):
+            out[6 + i] += self.bias[i]
+            out[12 + i] += self.bias[3 + i]
+
+        measured = out[ACC]
+        self.accel = measured if first else _low_pass(self.accel, measured,
+                                                      _smoothing(dt, p.accel_tau))
+        out[ACC] = self.accel
+
+        gyro = out[RATE]
+        if p.ang_accel == "difference":
+            if not first:
+                raw = [(w - w_prev) / dt for w, w_prev in zip(gyro, self.gyro)]
+                self.ang_accel = _low_pass(self.ang_accel, raw, _smoothing(dt, p.ang_accel_tau))
+            out[ANG_ACC] = self.ang_accel
+        self.gyro = gyro
+
+        self.held = out
+        self.t_last = t
+        self.n_samples += 1
+
+    # -- state --------------------------------------------------------------
+
+    def get_state(self) -> list[float]:
+        """Everything hidden, as floats (the generator's 128-bit words in 32-bit pieces)."""
+        g = self.rng.bit_generator.state
+        words = []
+        for value in (g["state"]["state"], g["state"]["inc"]):
+            words += [float((value >> (32 * k)) % _WORD) for k in range(4)]
+        return [*self.held, *self.bias, *self.accel, *self.gyro, *self.ang_accel,
+                self.t0, self.t_last, float(self.n_samples), *words,
+                float(g["has_uint32"]), float(g["uinteger"])]
+
+    def set_state(self, values: Sequence[float]) -> None:
+        v = [float(x) for x in values]
+        if len(v) != N_SIGNALS + 15 + 3 + 10:
+            raise ValueError(f"IMU state needs {N_SIGNALS + 28} values, got {len(v)}")
+        self.held = v[:18]
+        self.bias, self.accel, self.gyro, self.ang_accel = v[18:24], v[24:27], v[27:30], v[30:33]
+        self.t0, self.t_last, self.n_samples = v[33], v[34], int(v[35])
+        state, inc = (sum(int(w) << (32 * k) for k, w in enumerate(v[i:i + 4]))
+                      for i in (36, 40))
+        self.rng.bit_generator.state = {"bit_generator": "PCG64",
+                                        "state": {"state": state, "inc": inc},
+                                        "has_uint32": int(v[44]), "uinteger": int(v[45])}
