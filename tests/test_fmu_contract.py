@@ -448,7 +448,7 @@ def test_libcosim_runs_a_plant_controller_reference_loop(built_fmus):
     refs = {name: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
             for name, index in slaves.items()}
     links = [("QuadrotorPlant", "MriseController", p.name)
-             for p in interface.QUADROTOR_PLANT.outputs]
+             for p in interface.QUADROTOR_PLANT.outputs if p.name in refs["MriseController"]]
     links += [("TrajectoryGenerator", "MriseController", p.name)
               for p in interface.TRAJECTORY_GENERATOR.outputs]
     links += [("MriseController", "QuadrotorPlant", p.name)
@@ -459,7 +459,7 @@ def test_libcosim_runs_a_plant_controller_reference_loop(built_fmus):
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     assert execution.step(step_count=n)
-    plant_names = [p.name for p in interface.QUADROTOR_PLANT.outputs]
+    plant_names = [n for n, _, _ in interface.PLANT_STATE]
     got = observer.last_real_values(slaves["QuadrotorPlant"],
                                     [refs["QuadrotorPlant"][v] for v in plant_names])
     assert CosimVariableType.REAL  # the enum imported above is libcosim's own
