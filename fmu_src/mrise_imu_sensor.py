@@ -19,20 +19,12 @@ from mrise_fmu.sensors import ImuSensor as ImuCore
 
 pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
-_SCALARS = ("accel_noise", "gyro_noise", "accel_bias_walk", "gyro_bias_walk", "accel_tau",
-            "ang_accel", "ang_accel_tau", "sample_rate", "pos_noise", "vel_noise",
-            "angle_noise", "seed")
-
 
 class ImuSensor(CoreSlave):
     component_name = "ImuSensor"
 
     def build_core(self, p: dict[str, Any]) -> ImuCore:
-        params = ImuParams(
-            accel_bias=(p["accel_bias_x"], p["accel_bias_y"], p["accel_bias_z"]),
-            gyro_bias=(p["gyro_bias_phi"], p["gyro_bias_theta"], p["gyro_bias_psi"]),
-            **{k: p[k] for k in _SCALARS})
-        return ImuCore(params)
+        return ImuCore(ImuParams.from_mapping(p))
 
     def initial_outputs(self) -> tuple[float, ...]:
         return self._core.initial_output()

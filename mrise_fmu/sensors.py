@@ -40,8 +40,9 @@ a sample per step the outputs equal the inputs exactly (the ideal sensor).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -96,6 +97,23 @@ class ImuParams:
         if int(self.seed) != self.seed or self.seed < 0:
             raise ParameterError("seed", f"must be an integer >= 0, got {self.seed!r}")
         object.__setattr__(self, "seed", int(self.seed))
+
+    FLAT_BIASES = {"accel_bias": ("accel_bias_x", "accel_bias_y", "accel_bias_z"),
+                   "gyro_bias": ("gyro_bias_phi", "gyro_bias_theta", "gyro_bias_psi")}
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> ImuParams:
+        """From the flat FMU parameter names (interface.IMU_PARAMETERS); missing names
+        keep their defaults."""
+        flat = dict(values)
+        vectors = {}
+        for name, parts in cls.FLAT_BIASES.items():
+            default = getattr(cls, name)
+            vectors[name] = tuple(flat.pop(k, d) for k, d in zip(parts, default))
+        unknown = set(flat) - {f.name for f in fields(cls)}
+        if unknown:
+            raise ParameterError(sorted(unknown)[0], "is not an IMU parameter")
+        return cls(**flat, **vectors)
 
     @property
     def stochastic(self) -> bool:

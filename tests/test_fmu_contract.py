@@ -131,14 +131,8 @@ def core_run(name: str, params: dict, steps: list[float], t0: float = 0.0) -> np
         for t, h, u in zip(times(steps, t0), steps, inputs):
             out.append(ctrl.update(t, h, u[:18], u[18:]))
     elif name == "ImuSensor":
-        scalars = {k: p[k] for k in ("accel_noise", "gyro_noise", "accel_bias_walk",
-                                     "gyro_bias_walk", "accel_tau", "ang_accel",
-                                     "ang_accel_tau", "sample_rate", "pos_noise", "vel_noise",
-                                     "angle_noise", "seed")}
-        imu = ImuSensor(ImuParams(
-            accel_bias=(p["accel_bias_x"], p["accel_bias_y"], p["accel_bias_z"]),
-            gyro_bias=(p["gyro_bias_phi"], p["gyro_bias_theta"], p["gyro_bias_psi"]),
-            **scalars))
+        imu = ImuSensor(ImuParams.from_mapping(
+            {q.name: p[q.name] for q in interface.IMU_PARAMETERS}))
         for t, h, u in zip(times(steps, t0), steps, inputs):
             out.append(imu.update(t, h, u))
     else:

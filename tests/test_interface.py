@@ -39,11 +39,8 @@ def test_se3_defaults_are_the_gains_matched_to_the_tuned_cascade():
 
 def test_imu_and_rotor_defaults_are_the_cores():
     imu = {p.name: p.start for p in interface.IMU_PARAMETERS}
-    core = ImuParams()
-    assert (imu["accel_bias_x"], imu["accel_bias_y"], imu["accel_bias_z"]) == core.accel_bias
-    assert (imu["gyro_bias_phi"], imu["gyro_bias_theta"], imu["gyro_bias_psi"]) == core.gyro_bias
-    scalars = {k: v for k, v in imu.items() if "_bias_" not in k or k.endswith("_walk")}
-    assert scalars == {k: getattr(core, k) for k in scalars}
+    assert ImuParams.from_mapping(imu) == ImuParams()
+    assert ImuParams.from_mapping({"accel_bias_y": 0.5}).accel_bias == (0.0, 0.5, 0.0)
     plant = {p.name: p.start for p in interface.PLANT_PARAMETERS}
     assert (plant["T_max"], plant["tau_motor"]) == (RotorParams().T_max, RotorParams().tau_motor)
     assert plant["mixer"] == "none"  # the letter's ideal actuation unless asked for
