@@ -140,6 +140,13 @@ def _vee(S: np.ndarray) -> np.ndarray:
     return np.array([S[2, 1], S[0, 2], S[1, 0]])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross costs more than the rest of update() together for one pair of 3-vectors.
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 class SE3Controller:
     """Lee et al.'s geometric controller with the cascade controllers' interface
     (``update`` -> (U1, U2_phi, U2_theta, U2_psi, phi_d, theta_d, phi_d_dot,
@@ -203,7 +210,7 @@ class SE3Controller:
         Omega_d_body = RtRd @ Omega_d
         e_W = Omega - Omega_d_body
         Omega_dot_c = (-g.k_R * e_R - g.k_Omega * e_W - g.k_I_R * np.array(self.int_R)
-                       - np.cross(Omega, Omega_d_body) + RtRd @ Omega_d_dot)
+                       - _cross(Omega, Omega_d_body) + RtRd @ Omega_d_dot)
         u2 = euler_accelerations(phi, theta, Omega_dot_c - rates_coupling(phi, theta, rates))
 
         f_phi.advance(phi_c, h)
