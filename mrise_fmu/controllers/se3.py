@@ -228,6 +228,7 @@ class SE3Controller:
 
     def set_state(self, values: Sequence[float]) -> None:
         values = [float(v) for v in values]
-        self.filters[0].set_state(values[0:3])
-        self.filters[1].set_state(values[3:6])
-        self.int_x, self.int_R = values[6:9], values[9:12]
+        n = len(self.filters[0].get_state())
+        self.filters[0].set_state(values[:n])
+        self.filters[1].set_state(values[n:2 * n])
+        self.int_x, self.int_R = values[2 * n:2 * n + 3], values[2 * n + 3:2 * n + 6]
