@@ -11,6 +11,11 @@ outputs). Errors follow the letter's convention e = actual - desired:
 
 RMS of a group is sqrt(mean over samples of the squared error norm); groups
 are reported separately because they mix metres and radians.
+
+Saturation time: a row at t_n carries the plant's ``saturated`` flag of the
+step [t_(n-1), t_n], so the saturated time is the sum of t_n - t_(n-1) over
+the flagged rows (exact when every step is recorded, else the recorded
+steps stand for the interval since the previous row).
 """
 
 from __future__ import annotations
@@ -79,6 +84,8 @@ def compute_metrics(table: np.ndarray, t_on: float | None = None,
         metrics[_EFFORT[key]] = _effort(table[mask], hover_thrust)
     position_error = np.sqrt(errors["e_x"] ** 2 + errors["e_y"] ** 2 + errors["e_z"] ** 2)
     metrics["max_position_error"] = float(position_error.max()) if time.size else None
+    if "saturated" in table.dtype.names:
+        metrics["saturation"] = saturation_time(table, t_on)
     return metrics
 
 
@@ -91,3 +98,14 @@ def _effort(table: np.ndarray, hover_thrust: float | None) -> dict[str, float]:
     if hover_thrust is not None:
         effort["U1_hover_dev_rms"] = _rms((table["U1"] - hover_thrust) ** 2)
     return effort
+
+
+def saturation_time(table: np.ndarray, t_on: float | None = None) -> dict[str, float]:
+    """Seconds with a rotor command clipped: over the run and, with t_on, from t_on on."""
+    time = table["time"]
+    span = np.diff(time, prepend=time[:1])  # the first row closes no step
+    flagged = table["saturated"] > 0.5
+    out = {"saturated_s": float(span[flagged].sum())}
+    if t_on is not None:
+        out["saturated_after_disturbance_s"] = float(span[flagged & (time > t_on)].sum())
+    return out

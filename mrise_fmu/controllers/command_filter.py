@@ -36,9 +36,12 @@ class CommandFilter:
         """Rest at ``value`` (no start-up transient from 0)."""
         self.value, self.rate, self.command, self.started = value, 0.0, value, True
 
-    def accel(self) -> float:
+    def accel(self, command: float | None = None) -> float:
+        """The acceleration at t just before it (default), or just after it with ``command``
+        held from t on (a feedforward for the coming step)."""
         w = self.omega
-        return w * w * (self.command - self.value) - 2.0 * w * self.rate
+        held = self.command if command is None else command
+        return w * w * (held - self.value) - 2.0 * w * self.rate
 
     def advance(self, command: float, h: float) -> None:
         """Move the filter state from t to t + h with ``command`` held."""
