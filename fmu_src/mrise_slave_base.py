@@ -12,7 +12,7 @@ A slave subclass names its component (``component_name``, a key of
 Everything FMI-specific lives here once: registration, error reporting, FMU
 state, and the hot path of fmi2GetReal/fmi2SetReal/fmi2DoStep (see
 ``CoreSlave.get_real``). In a built FMU this module and ``mrise_fmu`` are bundled under names
-unique to that FMU (see harness/build.py), so five FMUs in one process never
+unique to that FMU (see harness/fmus/build.py), so five FMUs in one process never
 share or shadow each other's code.
 """
 

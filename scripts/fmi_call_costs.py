@@ -30,8 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "fmu_src"))  # the slave scripts import mrise_slave_base
 
-from harness.build import FMU_SCRIPTS  # noqa: E402
-from harness.fmus import ensure_fmus  # noqa: E402
+from harness.fmus.build import FMU_SCRIPTS  # noqa: E402
+from harness.fmus.cache import ensure_fmus  # noqa: E402
 
 EMPTY_SLAVE = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
@@ -75,7 +75,7 @@ def fmi_costs(path: Path, name: str, n: int) -> dict[str, tuple[int, float]]:
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    # Called as harness.master calls them: untyped prototypes, ctypes arguments made once.
+    # Called as harness.cosim.master calls them: untyped prototypes, ctypes arguments made once.
     do, get, set_ = (CFUNCTYPE(c_int)((name, fmu.dll))
                      for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
     c, t, step = c_void_p(fmu.component), c_double(), c_double(1e-3)

@@ -22,8 +22,8 @@ from fmpy.fmi2 import (
     free,
 )
 
-from harness.build import FMU_SCRIPTS, ROOT
-from harness.fmus import ensure_fmus
+from harness.fmus.build import FMU_SCRIPTS, ROOT
+from harness.fmus.cache import ensure_fmus
 from mrise_fmu import interface
 
 NAMES = list(FMU_SCRIPTS)

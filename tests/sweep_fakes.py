@@ -13,7 +13,7 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.sweep import Case, Outcome
+from harness.studies.sweep import Case, Outcome
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from harness.gains_report import report
+from harness.studies.gains_report import report
 from mrise_fmu.analysis import characteristic_polynomial, gain_conditions, loop_poles, warnings_for
 from mrise_fmu.controllers import Gains
 

@@ -8,10 +8,10 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from harness import ecos_run
-from harness.experiment import LetterCase, letter_system, run_experiment
-from harness.ssp import PARAMETER_SET, write_ssp
-from harness.wiring import resolve
+from harness.cosim.experiment import LetterCase, letter_system, run_experiment
+from harness.cosim.wiring import resolve
+from harness.interop import ecos_run
+from harness.interop.ssp import PARAMETER_SET, write_ssp
 
 # Every step recorded, so each of ecos's rows has its counterpart; the
 # disturbance switched on inside the horizon so that its parameters matter.
@@ -24,8 +24,8 @@ PRINTED = 5e-7
 
 @pytest.fixture(scope="module")
 def letter_ssp(tmp_path_factory):
-    from harness.experiment import DEFAULT_FMU_DIR
-    from harness.fmus import ensure_fmus
+    from harness.cosim.experiment import DEFAULT_FMU_DIR
+    from harness.fmus.cache import ensure_fmus
 
     ensure_fmus(DEFAULT_FMU_DIR)
     return write_ssp(resolve(letter_system(CASE)), tmp_path_factory.mktemp("ssp") / "letter.ssp")

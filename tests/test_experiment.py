@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.experiment import ExperimentRunner, LetterCase, letter_system, run_experiment
-from harness.system import SystemDescriptionError
+from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system, run_experiment
+from harness.cosim.system import SystemDescriptionError
 from mrise_fmu.controllers import Gains
 from mrise_fmu.disturbances import make_disturbance
 from mrise_fmu.simulate import Scenario, simulate

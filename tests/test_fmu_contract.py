@@ -1,4 +1,4 @@
-"""Contract tests of the five built FMUs, parametrised over one registry (harness.build)."""
+"""Contract tests of the five built FMUs, parametrised over one registry (harness.fmus.build)."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ import pytest
 from fmpy.validation import validate_fmu
 from fmu_fixtures import NAMES, WITH_INPUTS, FMICallException, Fmu, built_fmus, unpacked
 
-from harness.build import FMU_SCRIPTS, ROOT, host_environment
-from harness.model_description import (
+from harness.fmus.build import FMU_SCRIPTS, ROOT, host_environment
+from harness.fmus.model_description import (
     CAPABILITIES,
     DEFAULT_EXPERIMENT,
     initial_dependencies,
@@ -447,7 +447,7 @@ def test_libcosim_runs_a_plant_controller_reference_loop(built_fmus):
 
 
 def test_mrise_env_prints_a_loadable_libpython_and_a_numpy_path():
-    done = subprocess.run([sys.executable, "-m", "harness.build", "env"], capture_output=True,
+    done = subprocess.run([sys.executable, "-m", "harness.fmus.build", "env"], capture_output=True,
                           text=True, cwd=ROOT, check=True)
     lines = dict(re.fullmatch(r"export (\w+)=(.*)", line).groups()
                  for line in done.stdout.splitlines())
@@ -459,7 +459,7 @@ def test_mrise_env_prints_a_loadable_libpython_and_a_numpy_path():
 
 def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
     """The C++ ``ecos`` (PyPI ecospy) runs each FMU with the lines of ``mrise env``."""
-    from harness import ecos_run
+    from harness.interop import ecos_run
 
     reason = ecos_run.missing_requirement()
     if reason is not None:

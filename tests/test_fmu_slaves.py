@@ -16,8 +16,14 @@ from pathlib import Path
 import pytest
 from fmu_fixtures import NAMES
 
-from harness.build import FMU_SCRIPTS, FMU_SRC, bundle_names, check_no_dev_imports, rewrite_imports
-from harness.fmus import STAMP, is_current, sources_hash
+from harness.fmus.build import (
+    FMU_SCRIPTS,
+    FMU_SRC,
+    bundle_names,
+    check_no_dev_imports,
+    rewrite_imports,
+)
+from harness.fmus.cache import STAMP, is_current, sources_hash
 from mrise_fmu import interface
 
 sys.path.insert(0, str(FMU_SRC))  # the scripts import mrise_slave_base

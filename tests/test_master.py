@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.master import Master
-from harness.system import Experiment, FmuSpec, InputSpec, System
-from harness.wiring import resolve
+from harness.cosim.master import Master
+from harness.cosim.system import Experiment, FmuSpec, InputSpec, System
+from harness.cosim.wiring import resolve
 
 
 def loop_system(fmus, algorithm="gauss-seidel", k=2.0, x0=1.0, stop=1.0, step=0.01,

@@ -7,8 +7,8 @@ import json
 import numpy as np
 
 from harness.cli import main
-from harness.plots import FIGURES
-from harness.run_cli import read_result
+from harness.cli.run import read_result
+from harness.results.plots import FIGURES
 
 SHORT = ["--stop-time", "0.5", "--output-interval", "0.01", "--no-progress"]
 
@@ -56,8 +56,8 @@ def test_ssp_export(tmp_path, capsys):
 
 def test_a_system_file_keeps_its_values_unless_an_option_is_given(tmp_path):
     from harness.cli import build_parser
-    from harness.experiment import LETTER_SYSTEM
-    from harness.run_cli import _system
+    from harness.cli.run import _system
+    from harness.cosim.experiment import LETTER_SYSTEM
 
     text = LETTER_SYSTEM.read_text().replace("parameters = { unc = 0.2 }",
                                              "parameters = { unc = 0.05 }")

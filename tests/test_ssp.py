@@ -9,19 +9,19 @@ import pytest
 import xmlschema
 from pyssp_standard.standard import ModelicaStandard
 
-from harness.experiment import LetterCase, letter_system, run_experiment
-from harness.libcosim_run import run_ssp
-from harness.ssp import write_ssp
-from harness.system import SystemDescriptionError
-from harness.wiring import resolve
+from harness.cosim.experiment import LetterCase, letter_system, run_experiment
+from harness.cosim.system import SystemDescriptionError
+from harness.cosim.wiring import resolve
+from harness.interop.libcosim_run import run_ssp
+from harness.interop.ssp import write_ssp
 
 CASE = LetterCase(stop_time=0.5, output_interval=0.01, algorithm="jacobi", t_on=0.2)
 
 
 @pytest.fixture(scope="module")
 def letter_ssp(tmp_path_factory):
-    from harness.experiment import DEFAULT_FMU_DIR
-    from harness.fmus import ensure_fmus
+    from harness.cosim.experiment import DEFAULT_FMU_DIR
+    from harness.fmus.cache import ensure_fmus
 
     ensure_fmus(DEFAULT_FMU_DIR)
     return write_ssp(resolve(letter_system(CASE)), tmp_path_factory.mktemp("ssp") / "letter.ssp")

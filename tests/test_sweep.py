@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from sweep_fakes import FakeFactory
 
-from harness.executors import (
+from harness.studies.executors import (
     CRASH_MESSAGE,
     DaskExecutor,
     ExecutorSettings,
@@ -18,8 +18,8 @@ from harness.executors import (
     SerialExecutor,
     make_executor,
 )
-from harness.runs_table import RUNS_FILE, RunsTable, SweepDirError, read_runs
-from harness.sweep import (
+from harness.studies.runs_table import RUNS_FILE, RunsTable, SweepDirError, read_runs
+from harness.studies.sweep import (
     LETTER_MAGNITUDES,
     LETTER_UNC,
     MC_PARAMETERS,

@@ -11,12 +11,12 @@ import pytest
 from sweep_fakes import FakeFactory
 
 from harness.cli import main
-from harness.executors import SerialExecutor
-from harness.report import write_report
-from harness.runs_table import read_runs
-from harness.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
-from harness.sweep_cli import parse_floats
-from harness.sweep_runners import CoreRunnerFactory
+from harness.cli.sweep import parse_floats
+from harness.results.report import write_report
+from harness.studies.executors import SerialExecutor
+from harness.studies.runs_table import read_runs
+from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
+from harness.studies.sweep_runners import CoreRunnerFactory
 
 
 @pytest.mark.parametrize("text, expected", [
@@ -115,7 +115,7 @@ def test_report_of_an_unfinished_monte_carlo_sweep(tmp_path, capsys):
 
 
 def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    from harness.executors import DaskExecutor
+    from harness.studies.executors import DaskExecutor
 
     monkeypatch.setattr(DaskExecutor, "connect_timeout", "1s")
     code = main(["sweep", "--engine", "core", "--controllers", "mrise", "--unc", "0",

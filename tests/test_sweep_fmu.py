@@ -15,10 +15,10 @@ import time
 from pathlib import Path
 
 from harness.cli import build_parser
-from harness.executors import DaskExecutor, SerialExecutor
-from harness.runs_table import RUNS_FILE, read_runs
-from harness.sweep import Case, make_cases, run_sweep
-from harness.sweep_cli import runner_factory, spec_from_args
+from harness.cli.sweep import runner_factory, spec_from_args
+from harness.studies.executors import DaskExecutor, SerialExecutor
+from harness.studies.runs_table import RUNS_FILE, read_runs
+from harness.studies.sweep import Case, make_cases, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from small_fmus import set_units
 
-from harness.system import SystemDescriptionError, load_system
-from harness.wiring import resolve
+from harness.cosim.system import SystemDescriptionError, load_system
+from harness.cosim.wiring import resolve
 
 
 def write_system(tmp_path: Path, fmus: dict[str, Path], body: str = "",
@@ -173,7 +173,7 @@ def test_unknown_keys_and_bad_references(tmp_path, small_fmus):
 def test_missing_fmu_file_suggests_build(tmp_path, small_fmus):
     path = tmp_path / "s.toml"
     path.write_text('[[fmu]]\nname = "plant"\nsource = "QuadrotorPlant"\n')
-    from harness.wiring import default_locator
+    from harness.cosim.wiring import default_locator
 
     with pytest.raises(SystemDescriptionError, match="run `mrise build`"):
         resolve(load_system(path), default_locator(tmp_path / "nofmus"))

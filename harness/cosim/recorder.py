@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from fmpy.simulation import Input
 
-from harness.system import Experiment
+from harness.cosim.system import Experiment
 
 if TYPE_CHECKING:
-    from harness.master import Master
+    from harness.cosim.master import Master
 
 
 class Recorder:

@@ -47,9 +47,9 @@ from typing import Any
 import numpy as np
 from numpy.lib.recfunctions import repack_fields
 
-from harness.master import Master
-from harness.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
-from harness.wiring import DEFAULT_FMU_DIR, default_locator, resolve, value_problems
+from harness.cosim.master import Master
+from harness.cosim.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
+from harness.cosim.wiring import DEFAULT_FMU_DIR, default_locator, resolve, value_problems
 from mrise_fmu import interface
 from mrise_fmu.controllers import Gains
 from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
@@ -83,7 +83,7 @@ class LetterCase:
 
 
 def letter_system(case: LetterCase | None = None, base: System | None = None) -> System:
-    """The letter's system (harness/systems/letter.toml, or `base`) adjusted by `case`."""
+    """The letter's system (harness/cosim/systems/letter.toml, or `base`) adjusted by `case`."""
     case = LetterCase() if case is None else case
     system = load_system(LETTER_SYSTEM) if base is None else base
     return adjust_system(system, **asdict(case))
@@ -94,7 +94,7 @@ def adjust_system(system: System, **changes: Any) -> System:
 
     Only what is given changes, so a user's system file keeps its own values
     for everything else. Roles: ``plant``, ``controller``, ``reference``,
-    ``disturbance`` (the instance names of harness/systems/letter.toml).
+    ``disturbance`` (the instance names of harness/cosim/systems/letter.toml).
     """
     given = {k: v for k, v in changes.items() if v is not None}
     unknown = sorted(set(given) - {f.name for f in fields(LetterCase)})
@@ -157,7 +157,7 @@ class ExperimentRunner:
                  t_on: float | None = None, error_bound: float = 100.0):
         fmu_dir = DEFAULT_FMU_DIR if fmu_dir is None else Path(fmu_dir)
         if any(f.source in interface.COMPONENTS for f in system.fmus):
-            from harness.fmus import ensure_fmus
+            from harness.fmus.cache import ensure_fmus
 
             ensure_fmus(fmu_dir)
         self.system = system

@@ -16,9 +16,9 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from .runs_table import Row, read_manifest, read_runs
-from .sweep_plots import fig4, heatmaps, monte_carlo_spread
-from .sweep_stats import (
+from harness.studies.runs_table import Row, read_manifest, read_runs
+from harness.results.sweep_plots import fig4, heatmaps, monte_carlo_spread
+from harness.results.sweep_stats import (
     GROUP_LABELS,
     GROUPS,
     WINDOWS,

@@ -13,9 +13,9 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-from .plots import COLOURS
-from .runs_table import Row
-from .sweep_stats import (
+from harness.results.plots import COLOURS
+from harness.studies.runs_table import Row
+from harness.results.sweep_stats import (
     GROUP_LABELS,
     GROUPS,
     WINDOWS,
@@ -24,7 +24,7 @@ from .sweep_stats import (
     label,
 )
 
-# The letter's colours, as in Fig. 1-3 (harness.plots): MRISE red, RISE blue.
+# The letter's colours, as in Fig. 1-3 (harness.results.plots): MRISE red, RISE blue.
 COLORS = {name.lower(): colour for name, colour in COLOURS.items()}
 
 
@@ -32,7 +32,7 @@ def fig4(rows: Sequence[Row], window: str = "rms") -> Figure:
     """Fig. 4: mean RMS error of X1..X4 per uncertainty level, controllers as grouped bars.
 
     One panel per state group, since their units differ. Bars are paired means (see
-    :mod:`harness.sweep_stats`); the number of runs that were not ok is written on top.
+    :mod:`harness.results.sweep_stats`); the number of runs that were not ok is written on top.
     """
     data = fig4_data(rows, window)
     fig = Figure(figsize=(10, 6.5), layout="constrained")

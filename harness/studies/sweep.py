@@ -7,8 +7,8 @@ of it, so a sweep started on a laptop can be finished on a cluster.
 
 Each :class:`Case` has a stable id derived from its defining inputs only. Resuming a sweep
 skips the ids already in ``runs.csv``; ``sweep.json`` guards against resuming with other
-arguments. See :mod:`harness.runs_table` for the crash-safety of the files and
-:mod:`harness.executors` for where the runs execute.
+arguments. See :mod:`harness.studies.runs_table` for the crash-safety of the files and
+:mod:`harness.studies.executors` for where the runs execute.
 """
 
 from __future__ import annotations
@@ -26,17 +26,16 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mrise_fmu.disturbances import KINDS as DISTURBANCES
-from mrise_fmu.interface import DAMPING, NOMINAL_BODY
-from mrise_fmu.references import TRAJECTORIES
-
-from .runs_table import (
+from harness.studies.runs_table import (
     RUNS_FILE,
     Row,
     RunsTable,
     check_or_write_manifest,
     exclusive,
 )
+from mrise_fmu.disturbances import KINDS as DISTURBANCES
+from mrise_fmu.interface import DAMPING, NOMINAL_BODY
+from mrise_fmu.references import TRAJECTORIES
 
 CONTROLLERS = ("mrise", "rise")
 PRESETS = ("tuned", "paper")

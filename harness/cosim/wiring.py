@@ -24,9 +24,9 @@ import numpy as np
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from harness.build import DEFAULT_OUT as DEFAULT_FMU_DIR
-from harness.inputs import load_signals
-from harness.system import Connection, System, SystemDescriptionError
+from harness.cosim.inputs import load_signals
+from harness.cosim.system import Connection, System, SystemDescriptionError
+from harness.fmus.build import DEFAULT_OUT as DEFAULT_FMU_DIR
 from mrise_fmu.interface import COMPONENTS
 
 _PY_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}

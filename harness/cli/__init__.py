@@ -11,11 +11,11 @@ import importlib
 import sys
 
 COMMAND_MODULES = (
-    "harness.gains_report",
-    "harness.sweep_cli",
-    "harness.build",
+    "harness.studies.gains_report",
+    "harness.cli.sweep",
+    "harness.fmus.build",
     "harness.bench",
-    "harness.run_cli",
+    "harness.cli.run",
 )
 
 

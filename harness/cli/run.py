@@ -19,15 +19,15 @@ from typing import Any
 
 import numpy as np
 
-from harness.experiment import (
+from harness.cosim.experiment import (
     LETTER_SYSTEM,
     ExperimentRunner,
     LetterCase,
     RunResult,
     adjust_system,
 )
-from harness.plots import write_figures
-from harness.system import SystemDescriptionError, load_system
+from harness.cosim.system import SystemDescriptionError, load_system
+from harness.results.plots import write_figures
 
 LABELS = {"mrise": "MRISE", "rise": "RISE"}
 _CASE_OPTIONS = ("controller", "preset", "unc", "magnitude", "t_on", "speed", "trajectory",
@@ -132,9 +132,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_ssp(args: argparse.Namespace) -> int:
-    from harness.fmus import ensure_fmus
-    from harness.ssp import write_ssp
-    from harness.wiring import resolve
+    from harness.cosim.wiring import resolve
+    from harness.fmus.cache import ensure_fmus
+    from harness.interop.ssp import write_ssp
 
     try:
         system, _ = _system(args)

@@ -3,7 +3,7 @@
 The stepping loop (`Master._loop`) is the whole algorithm. At t_n = t0 + n*h
 (never t += h, so the grid does not drift):
 
-- Gauss-Seidel, in the order of `harness.wiring` (consumers of continuous
+- Gauss-Seidel, in the order of `harness.cosim.wiring` (consumers of continuous
   outputs before their producers, producers of discrete outputs before their
   consumers): each FMU gathers its inputs from the current outputs, gets its
   external signals at t_n, steps [t_n, t_n+1] and publishes its outputs.
@@ -52,10 +52,10 @@ from fmpy.fmi2 import (
 )
 from fmpy.simulation import Input
 
-from harness.inputs import make_input
-from harness.recorder import Recorder
-from harness.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
-from harness.wiring import FmuInfo, Wiring
+from harness.cosim.inputs import make_input
+from harness.cosim.recorder import Recorder
+from harness.cosim.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
+from harness.cosim.wiring import FmuInfo, Wiring
 
 _DIVERGED = re.compile(r"domain|diverg", re.IGNORECASE)
 _FAILED = 1  # statuses above fmi2Warning mean the call failed

@@ -17,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .build import DEFAULT_OUT, FMU_SCRIPTS, ROOT, source_files
+from harness.fmus.build import DEFAULT_OUT, FMU_SCRIPTS, ROOT, source_files
 
 STAMP = "BUILD-HASH"
 
@@ -51,8 +51,8 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not is_current(out_dir):
             (out_dir / STAMP).unlink(missing_ok=True)
-            # The child writes the stamp (see harness.build._cmd_build).
-            subprocess.run([sys.executable, "-m", "harness.build", "build", "--out",
+            # The child writes the stamp (see harness.fmus.build._cmd_build).
+            subprocess.run([sys.executable, "-m", "harness.fmus.build", "build", "--out",
                             str(out_dir)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
     return fmu_paths(out_dir)
 

@@ -1,10 +1,10 @@
 """Where a sweep's runs execute: in this process, a local process pool, or a Dask cluster.
 
 All executors take a *runner factory*: a picklable, hashable, zero-argument callable (a frozen
-dataclass) that builds a :class:`~harness.sweep.CaseRunner`. Building it is the expensive part
+dataclass) that builds a :class:`~.sweep.CaseRunner`. Building it is the expensive part
 (extracting and instantiating the FMU set), so every worker process builds it once and reuses
 it for all the cases it gets (the runner resets its FMUs between runs). Every run goes through
-:func:`harness.sweep.run_case`, so a given case gives the same row whichever executor ran it.
+:func:`.sweep.run_case`, so a given case gives the same row whichever executor ran it.
 
 Failures never stop a sweep: an exception in a run, a runner that cannot be built, or a worker
 process that dies in native code each become an ``error`` row for the case concerned.
@@ -26,7 +26,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
-from .sweep import Case, CaseRunner, Executor, Row, error_row, run_case
+from harness.studies.sweep import Case, CaseRunner, Executor, Row, error_row, run_case
 
 RunnerFactory = Callable[[], CaseRunner]
 

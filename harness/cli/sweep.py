@@ -9,10 +9,10 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from .cli_args import positive_int
-from .executors import ExecutorError, ExecutorSettings, make_executor
-from .runs_table import SweepDirError
-from .sweep import (
+from harness.cli.args import positive_int
+from harness.studies.executors import ExecutorError, ExecutorSettings, make_executor
+from harness.studies.runs_table import SweepDirError
+from harness.studies.sweep import (
     CONTROLLERS,
     DISTURBANCES,
     ENGINES,
@@ -114,10 +114,10 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 
 def runner_factory(spec: SweepSpec) -> Callable[[], object]:
     if spec.engine == "core":
-        from .sweep_runners import CoreRunnerFactory
+        from harness.studies.sweep_runners import CoreRunnerFactory
 
         return CoreRunnerFactory()
-    from .sweep_runners import FmuRunnerFactory
+    from harness.studies.sweep_runners import FmuRunnerFactory
 
     return FmuRunnerFactory.prepare()
 
@@ -155,7 +155,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .report import write_report
+    from harness.results.report import write_report
 
     try:
         path = write_report(args.dir, args.out)

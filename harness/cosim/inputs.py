@@ -20,7 +20,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.model_description import ScalarVariable
 from fmpy.simulation import Input
 
-from harness.system import InputSpec
+from harness.cosim.system import InputSpec
 
 
 def read_csv(path: Path) -> np.ndarray:

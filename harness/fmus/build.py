@@ -26,11 +26,10 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from harness.fmus.model_description import CAPABILITIES, patch_model_description
 from mrise_fmu import interface
 
-from .model_description import CAPABILITIES, patch_model_description
-
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 FMU_SRC = ROOT / "fmu_src"
 CORE_PACKAGE = ROOT / "mrise_fmu"
 BASE_MODULE = "mrise_slave_base"
@@ -47,7 +46,7 @@ FMU_SCRIPTS: dict[str, str] = {
 
 
 def source_files() -> list[Path]:
-    """Everything a built FMU is made from (the staleness key of harness.fmus)."""
+    """Everything a built FMU is made from (the staleness key of harness.fmus.cache)."""
     files = sorted(FMU_SRC.glob("*.py")) + sorted(CORE_PACKAGE.rglob("*.py"))
     here = Path(__file__).resolve().parent
     return files + [here / "build.py", here / "model_description.py"]
@@ -159,7 +158,7 @@ def host_environment() -> dict[str, str]:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from .fmus import write_stamp
+    from harness.fmus.cache import write_stamp
 
     out_dir = Path(args.out)
     for name, path in build_all(out_dir, args.only or None).items():
@@ -186,8 +185,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m harness.build``: the build alone, without the CLI's other modules."""
-    parser = argparse.ArgumentParser(prog="python -m harness.build")
+    """``python -m harness.fmus.build``: the build alone, without the CLI's other modules."""
+    parser = argparse.ArgumentParser(prog="python -m harness.fmus.build")
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
     return args.func(args)

@@ -4,10 +4,10 @@ One process runs the letter's scenario (helix, unc 0.2, i = 10 from 25 s,
 tuned gains, 1 ms, recorded every 10 ms) side by side with
 
 - (a) ``in_process``: the core's closed loop (``mrise_fmu.simulate``), no FMI;
-- (b) ``gauss_seidel`` and ``jacobi``: our master (``harness.master``) over the
+- (b) ``gauss_seidel`` and ``jacobi``: our master (``harness.cosim.master``) over the
   four FMUs;
 - (c) ``libcosim``: libcosim (libcosimpy) over the same FMUs, from the SSP
-  export (``harness.ssp``) when it is available, otherwise wired directly
+  export (``harness.interop.ssp``) when it is available, otherwise wired directly
   from the same system; libcosim's fixed-step algorithm is Jacobi. It steps
   the whole horizon in one call with a last-value observer, its fastest way.
 
@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from harness.cli_args import positive_float, positive_int
+from harness.cli.args import positive_float, positive_int
 
 VARIANTS = ("in_process", "gauss_seidel", "jacobi", "libcosim")
 LABELS = {
@@ -135,7 +135,7 @@ class _Libcosim:
         self.ssp: Path | None = None
         self.source = "direct"
         try:
-            from harness.ssp import write_ssp
+            from harness.interop.ssp import write_ssp
 
             self.ssp = write_ssp(wiring, workdir / "letter.ssp")
             self.source = "ssp"
@@ -211,7 +211,7 @@ def _measure(run: Callable[[], Outcome], timing: Timing) -> None:
 def run_bench(settings: BenchSettings | None = None,
               log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
     """Run the benchmark; return the report (what ``--json`` prints)."""
-    from harness.experiment import ExperimentRunner, LetterCase, letter_system
+    from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
 
     s = settings or BenchSettings()
     system = letter_system(LetterCase(controller=s.controller, stop_time=s.stop_time,
@@ -257,9 +257,9 @@ def run_bench(settings: BenchSettings | None = None,
 def estimate_sweep(s: BenchSettings, log: Callable[[str], None] = lambda _: None
                    ) -> dict[str, Any]:
     """Time a sample of the default sweep grid on the process pool; extrapolate to the grid."""
-    from harness.executors import ExecutorSettings, default_workers, make_executor
-    from harness.sweep import SweepSpec, make_cases
-    from harness.sweep_runners import FmuRunnerFactory
+    from harness.studies.executors import ExecutorSettings, default_workers, make_executor
+    from harness.studies.sweep import SweepSpec, make_cases
+    from harness.studies.sweep_runners import FmuRunnerFactory
 
     spec = SweepSpec()  # what `mrise sweep --out DIR` runs
     cases = make_cases(spec)
@@ -425,7 +425,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from harness.system import SystemDescriptionError
+    from harness.cosim.system import SystemDescriptionError
 
     settings = BenchSettings(controller=args.controller, stop_time=args.stop_time,
                              step=args.step, repeats=args.repeats,

@@ -32,8 +32,8 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from harness.system import Scalar, SystemDescriptionError
-from harness.wiring import Wiring, unit_of
+from harness.cosim.system import Scalar, SystemDescriptionError
+from harness.cosim.wiring import Wiring, unit_of
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"

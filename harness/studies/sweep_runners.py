@@ -1,4 +1,4 @@
-"""Case runners for sweeps: turn a :class:`~harness.sweep.Case` into one run and its metrics.
+"""Case runners for sweeps: turn a :class:`~.sweep.Case` into one run and its metrics.
 
 Each factory is a frozen dataclass (picklable and hashable, as the executors need) whose call
 builds the expensive part once per worker process; the runner it returns is then called once
@@ -11,13 +11,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from harness.studies.sweep import Case, Outcome
 from mrise_fmu.controllers import Gains
 from mrise_fmu.metrics import compute_metrics
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.simulate import Scenario as CoreScenario
 from mrise_fmu.simulate import simulate
-
-from .sweep import Case, Outcome
 
 Scalar = float | int | str | bool
 
@@ -61,7 +60,7 @@ def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
 
 @dataclass(frozen=True)
 class FmuRunnerFactory:
-    """The FMU co-simulation of the letter's system (``harness/systems/letter.toml``, or
+    """The FMU co-simulation of the letter's system (``harness/cosim/systems/letter.toml``, or
     ``system_file`` with the same instance names); its recording interval is kept, so the
     metrics are those ``mrise run`` reports."""
 
@@ -72,8 +71,8 @@ class FmuRunnerFactory:
     def prepare(cls, system_file: str | Path | None = None) -> FmuRunnerFactory:
         """Build the FMUs if their sources changed, here, once, before any worker starts
         (N workers must not each try to build them)."""
-        from .experiment import DEFAULT_FMU_DIR
-        from .fmus import ensure_fmus
+        from harness.cosim.experiment import DEFAULT_FMU_DIR
+        from harness.fmus.cache import ensure_fmus
 
         ensure_fmus(DEFAULT_FMU_DIR)
         return cls(None if system_file is None else str(Path(system_file).resolve()),
@@ -92,8 +91,8 @@ class FmuRunner:
 
     def _runner(self, controller: str) -> Any:
         if controller not in self._runners:
-            from .experiment import ExperimentRunner, LetterCase, letter_system
-            from .system import load_system
+            from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+            from harness.cosim.system import load_system
 
             base = (None if self.factory.system_file is None
                     else load_system(self.factory.system_file))

@@ -29,7 +29,7 @@ A system is plain data (frozen dataclasses) loaded from a TOML file::
 By default every input of every FMU is connected to the output of the same
 name of exactly one other FMU. An explicit connection or an external input
 replaces the default for that input. Checking a system against the FMUs'
-model descriptions is the job of :mod:`harness.wiring`; this module checks only
+model descriptions is the job of :mod:`harness.cosim.wiring`; this module checks only
 what it can without them (names, the time grid).
 """
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .runs_table import Row, finite_or_none
+from harness.studies.runs_table import Row, finite_or_none
 
 GROUPS = ("X1", "X2", "X3", "X4")
 GROUP_LABELS = {"X1": "X1 position [m]", "X2": "X2 velocity [m/s]",

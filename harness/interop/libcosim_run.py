@@ -7,7 +7,7 @@ libcosim; the step must be a whole number of nanoseconds.
 
 The result is a structured array, ``time`` first, one column per Real output
 of every component (``component.variable`` where names repeat), one row per
-output interval from t0 + h on, with the row convention of harness.recorder
+output interval from t0 + h on, with the row convention of harness.cosim.recorder
 (values at the communication point, before the step from it). The row at t0
 is missing: libcosim initialises in its first step and its observer only sees
 values after a step.

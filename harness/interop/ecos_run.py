@@ -1,10 +1,10 @@
 """Run an SSP archive with the ``ecos`` command line (PyPI ecospy) and read its CSV.
 
 ecos is a C++ co-simulation host, so the pythonfmu FMUs need the environment
-of ``mrise env`` (harness.build.host_environment: libpython preloaded, the
+of ``mrise env`` (harness.fmus.build.host_environment: libpython preloaded, the
 interpreter's home and numpy's path). It reads ``mrise ssp``'s archive as is;
 the parameter values are applied only for the parameter set named on the
-command line, ``--parameterSet initial`` (harness.ssp.PARAMETER_SET).
+command line, ``--parameterSet initial`` (harness.interop.ssp.PARAMETER_SET).
 
 ecos's fixed-step algorithm is Jacobi (all instances step from the values of
 the previous communication point, then every connection transfers), so it is
@@ -20,7 +20,7 @@ shape what is run and recorded:
   and a comparison can be no tighter than 5e-7 (half the last printed digit).
 
 Unlike libcosim, ecos writes a row after initialisation, so the table starts
-at t0 like ours. It has the row convention of harness.recorder: one row per
+at t0 like ours. It has the row convention of harness.cosim.recorder: one row per
 communication point, Real outputs only, named ``variable`` or
 ``instance.variable`` where two instances share a name.
 """
@@ -41,8 +41,8 @@ from xml.etree import ElementTree as ET
 import numpy as np
 from fmpy import read_model_description
 
-from harness.build import host_environment
-from harness.ssp import PARAMETER_SET, SSD
+from harness.fmus.build import host_environment
+from harness.interop.ssp import PARAMETER_SET, SSD
 
 
 @dataclass

@@ -1,0 +1,1 @@
+"""FMUs from the slaves: the build, the modelDescription patch, the on-demand cache."""

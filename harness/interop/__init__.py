@@ -1,0 +1,1 @@
+"""Other FMI hosts and formats: SSP export, libcosim and ecos runs of the same system."""
