@@ -447,7 +447,7 @@ def test_libcosim_runs_a_plant_controller_reference_loop(built_fmus):
 
 
 def test_mrise_env_prints_a_loadable_libpython_and_a_numpy_path():
-    done = subprocess.run([sys.executable, "-m", "harness.fmus.build", "env"], capture_output=True,
+    done = subprocess.run([sys.executable, "-m", "harness.cli", "env"], capture_output=True,
                           text=True, cwd=ROOT, check=True)
     lines = dict(re.fullmatch(r"export (\w+)=(.*)", line).groups()
                  for line in done.stdout.splitlines())

@@ -11,10 +11,10 @@ import importlib
 import sys
 
 COMMAND_MODULES = (
-    "harness.studies.gains_report",
+    "harness.cli.gains",
     "harness.cli.sweep",
-    "harness.fmus.build",
-    "harness.bench",
+    "harness.cli.build",
+    "harness.cli.bench",
     "harness.cli.run",
 )
 

@@ -256,7 +256,8 @@ class Master:
         t_wall = wallclock.perf_counter()
         self.signals[:] = 0.0
         self._replace_dead()
-        recorder = Recorder(self, exp)
+        recorder = Recorder(self.index, self.signals, self.wiring.externals, exp)
+        self.steps_done = 0
         try:
             self._initialize(overrides or {}, exp)
         except StepFailedError as exc:
@@ -322,7 +323,7 @@ class Master:
                         s.set_inputs(t)
                         s.do_step(t, h)
                         s.get_outputs(t)
-                rec.steps_done = n + 1
+                self.steps_done = n + 1
                 if not isfinite(total(signals)):  # one sum catches any NaN or inf
                     self._raise_non_finite(t0 + (n + 1) * h, "diverged")
                 if check is not None and (reason := check(signals)) is not None:
@@ -352,15 +353,15 @@ class Master:
             logged = [m.message for m in self.log if m.status > _FAILED and m.instance == exc.fmu]
             text = "; ".join(logged) or exc.reason
             # The failed step is the one after the last completed: it ends at t_n+1.
-            when = exp.start + (rec.steps_done + 1) * exp.step
+            when = exp.start + (self.steps_done + 1) * exp.step
         diverged = not initializing and (exc.fmu == "check" or bool(_DIVERGED.search(text)))
         where = ("initialisation" if initializing
-                 else f"the step from t = {exp.start + rec.steps_done * exp.step:g} s")
+                 else f"the step from t = {exp.start + self.steps_done * exp.step:g} s")
         if exc.detected and not initializing:
             where = f"t = {t:g} s"
         return MasterResult("diverged" if diverged else "error", rec.table(),
                             when if diverged else None, f"{exc.fmu} failed in {where}: {text}",
-                            exc.fmu, rec.steps_done, list(self.log),
+                            exc.fmu, self.steps_done, list(self.log),
                             wallclock.perf_counter() - t_wall)
 
     def close(self) -> None:

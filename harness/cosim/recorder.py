@@ -13,26 +13,29 @@ Column names are the Real output names, then the externally fed inputs, or
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 from fmpy.simulation import Input
 
 from harness.cosim.system import Experiment
-
-if TYPE_CHECKING:
-    from harness.cosim.master import Master
+from harness.cosim.wiring import ExternalInput
 
 
 class Recorder:
-    """Samples a Master's output vector and its external signals into preallocated rows."""
+    """Samples an output vector and external input signals into preallocated rows.
 
-    def __init__(self, master: Master, experiment: Experiment):
-        wiring = master.wiring
-        self.signals = master.signals
-        entries = list(master.index)  # (fmu, output) in signal-vector order
+    `index` maps (fmu, output) to its position in `signals`, the vector the
+    master writes the outputs into (read, never written, here).
+    """
+
+    def __init__(self, index: Mapping[tuple[str, str], int], signals: np.ndarray,
+                 externals: Iterable[ExternalInput], experiment: Experiment):
+        self.signals = signals
+        entries = list(index)  # (fmu, output) in signal-vector order
+        self.n_outputs = len(entries)
         self.externals = []  # (time grid, table) per external input, fmpy's layout
-        for ext in wiring.externals:
+        for ext in externals:
             names = ext.signals.dtype.names
             entries += [(ext.fmu, n) for n in names[1:]]
             self.externals.append((ext.signals["time"],
@@ -42,11 +45,9 @@ class Recorder:
             counts[var] = counts.get(var, 0) + 1
         self.names = ["time"] + [var if counts[var] == 1 else f"{fmu}.{var}"
                                  for fmu, var in entries]
-        self.n_outputs = len(master.index)
         every, n = experiment.steps_per_output, experiment.n_steps
         self.data = np.empty((n // every + (2 if n % every else 1), len(self.names)))
         self.row = 0
-        self.steps_done = 0
 
     def sample(self, t: float) -> None:
         """Record the communication point t (call before any FMU steps from t)."""

@@ -26,7 +26,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from harness.cosim.inputs import load_signals
 from harness.cosim.system import Connection, System, SystemDescriptionError
-from harness.fmus.build import DEFAULT_OUT as DEFAULT_FMU_DIR
+from harness.fmus import DEFAULT_DIR as DEFAULT_FMU_DIR
 from mrise_fmu.interface import COMPONENTS
 
 _PY_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}

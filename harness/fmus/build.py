@@ -11,12 +11,11 @@ as ``mrise_quadrotor_plant_core`` and the slave base as
 ``mrise_quadrotor_plant_base``, with the import statements rewritten. No two
 FMUs share a module, and no FMU can pick up the host's ``mrise_fmu``.
 
-``mrise env`` prints the environment a non-Python host needs to load them.
+``host_environment`` is what a non-Python host needs to load them (``mrise env``).
 """
 
 from __future__ import annotations
 
-import argparse
 import ast
 import re
 import shutil
@@ -33,7 +32,6 @@ ROOT = Path(__file__).resolve().parents[2]
 FMU_SRC = ROOT / "fmu_src"
 CORE_PACKAGE = ROOT / "mrise_fmu"
 BASE_MODULE = "mrise_slave_base"
-DEFAULT_OUT = ROOT / "build" / "fmus"  # one place: build, master and tests use it
 
 # One registry drives the build, ensure_fmus and the contract tests.
 FMU_SCRIPTS: dict[str, str] = {
@@ -155,42 +153,3 @@ def host_environment() -> dict[str, str]:
         f"{sys.base_prefix}:{sys.base_exec_prefix}"
     return {"LD_PRELOAD": str(libpython), "PYTHONHOME": home,
             "PYTHONPATH": str(Path(numpy.__file__).resolve().parent.parent)}
-
-
-def _cmd_build(args: argparse.Namespace) -> int:
-    from harness.fmus.cache import write_stamp
-
-    out_dir = Path(args.out)
-    for name, path in build_all(out_dir, args.only or None).items():
-        print(f"{name}: {path}")
-    if not args.only:
-        write_stamp(out_dir)  # ensure_fmus reuses this build
-    return 0
-
-
-def _cmd_env(args: argparse.Namespace) -> int:
-    for key, value in host_environment().items():
-        print(f"export {key}={value}")
-    return 0
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("build", help="build the five FMUs into build/fmus/")
-    p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default %(default)s)")
-    p.add_argument("--only", nargs="*", choices=list(FMU_SCRIPTS), help="build only these")
-    p.set_defaults(func=_cmd_build)
-    p = subparsers.add_parser("env", help="print the environment lines a non-Python host "
-                                          "(ecos, a C++ master) needs to run the FMUs")
-    p.set_defaults(func=_cmd_env)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m harness.fmus.build``: the build alone, without the CLI's other modules."""
-    parser = argparse.ArgumentParser(prog="python -m harness.fmus.build")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

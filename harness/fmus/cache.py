@@ -17,7 +17,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from harness.fmus.build import DEFAULT_OUT, FMU_SCRIPTS, ROOT, source_files
+from harness.fmus import DEFAULT_DIR
+from harness.fmus.build import FMU_SCRIPTS, ROOT, build_all, source_files
 
 STAMP = "BUILD-HASH"
 
@@ -42,7 +43,7 @@ def is_current(out_dir: Path) -> bool:
             and all(p.exists() for p in fmu_paths(out_dir).values()))
 
 
-def ensure_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
+def ensure_fmus(out_dir: Path | str = DEFAULT_DIR) -> dict[str, Path]:
     """Paths of the five FMUs in ``out_dir``, (re)building them first if needed."""
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -51,12 +52,24 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_OUT) -> dict[str, Path]:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not is_current(out_dir):
             (out_dir / STAMP).unlink(missing_ok=True)
-            # The child writes the stamp (see harness.fmus.build._cmd_build).
-            subprocess.run([sys.executable, "-m", "harness.fmus.build", "build", "--out",
-                            str(out_dir)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+            # The child writes the stamp (see build_current).
+            subprocess.run([sys.executable, "-m", "harness.fmus.cache", str(out_dir)],
+                           cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
     return fmu_paths(out_dir)
 
 
 def write_stamp(out_dir: Path) -> None:
     """Record that ``out_dir`` holds a complete build of the current sources."""
     (Path(out_dir) / STAMP).write_text(sources_hash() + "\n")
+
+
+def build_current(out_dir: Path, names: list[str] | None = None) -> dict[str, Path]:
+    """Build the FMUs (all, or `names`) into `out_dir`; a complete build is stamped current."""
+    built = build_all(Path(out_dir), names)
+    if not names:
+        write_stamp(out_dir)  # ensure_fmus reuses this build
+    return built
+
+
+if __name__ == "__main__":  # ensure_fmus's child process
+    build_current(Path(sys.argv[1]))

@@ -184,6 +184,7 @@ class ProcessExecutor:
     def _one_pool(self, cases: list[Case], marks: Path
                   ) -> Iterator[Row]:  # generator returning (unfinished, crashed)
         ctx = multiprocessing.get_context("spawn")
+        before = set(multiprocessing.active_children())  # the pool's workers are the new ones
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(cases)), mp_context=ctx,
                                    initializer=_init_worker,
                                    initargs=(self.factory, str(marks)))
@@ -206,7 +207,7 @@ class ProcessExecutor:
                 if broken:
                     break
         finally:
-            _stop(pool)
+            _stop(pool, before)
         if not broken:
             return [], []
         crashed_ids = {p.read_text() for p in marks.iterdir() if p.is_file()}
@@ -217,10 +218,14 @@ class ProcessExecutor:
         return unfinished, crashed
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
+def _stop(pool: ProcessPoolExecutor, before: set[multiprocessing.process.BaseProcess]) -> None:
     """Shut the pool down now: cancel queued runs and end the running ones (on Ctrl-C the
-    user wants the prompt back, and an unfinished run is simply redone on resume)."""
-    processes = list(getattr(pool, "_processes", {}) .values())  # no public API before 3.14
+    user wants the prompt back, and an unfinished run is simply redone on resume).
+
+    The pool's workers are this process's children that were not there `before` it
+    (``multiprocessing.active_children``; the pool has no public list before 3.14).
+    """
+    processes = [p for p in multiprocessing.active_children() if p not in before]
     pool.shutdown(wait=False, cancel_futures=True)
     for p in processes:
         with contextlib.suppress(Exception):

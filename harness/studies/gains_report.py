@@ -1,11 +1,9 @@
-"""``mrise gains``: linearised poles, damping and the letter's gain conditions for a preset."""
+"""The gains report (`mrise gains`): linearised poles, damping, the letter's gain conditions."""
 
 from __future__ import annotations
 
-import argparse
-
 from mrise_fmu.analysis import gain_conditions, loop_poles, warnings_for
-from mrise_fmu.controllers import PRESETS, Gains
+from mrise_fmu.controllers import Gains
 
 
 def _fmt(p: complex) -> str:
@@ -43,21 +41,3 @@ def report(gains: Gains, magnitude: float = 10.0, unc: float = 0.2) -> tuple[str
     if not gc.beta2_ok:
         warnings.append("beta2 is below the disturbance bound of (35)")
     return "\n".join(lines), warnings
-
-
-def _run(args: argparse.Namespace) -> int:
-    text, warnings = report(Gains.preset(args.preset), args.magnitude, args.unc)
-    print(f"preset: {args.preset}")
-    print(text)
-    for w in warnings:
-        print(f"warning: {w}")
-    return 0
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("gains", help="poles, damping and gain conditions of a preset",
-                              description=__doc__)
-    p.add_argument("--preset", choices=sorted(PRESETS), default="tuned")
-    p.add_argument("--magnitude", type=float, default=10.0, help="disturbance magnitude i")
-    p.add_argument("--unc", type=float, default=0.2, help="parametric uncertainty")
-    p.set_defaults(func=_run)

@@ -1,0 +1,131 @@
+"""The benchmark's report: ratios, targets, the JSON object and its text form."""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+from dataclasses import asdict
+from typing import Any
+
+from harness.bench.settings import VARIANTS, BenchSettings, Timing
+
+LABELS = {
+    "in_process": "(a) in-process core loop",
+    "gauss_seidel": "(b) our master, Gauss-Seidel",
+    "jacobi": "(b) our master, Jacobi",
+    "libcosim": "(c) libcosim, Jacobi",
+}
+# Issue 6's targets for this machine.
+TARGET_REALTIME = 25.0  # our master (Gauss-Seidel) at least 25x real time at 1 ms
+TARGET_FMI_OVERHEAD = 1.5  # (b) / (a) at most
+TARGET_SWEEP_S = 600.0  # the default sweep grid in under 10 minutes
+
+
+
+def make_report(s: BenchSettings, timings: dict[str, Timing], n_steps: int,
+                sweep: dict[str, Any] | None) -> dict[str, Any]:
+    """The JSON report from the measurements."""
+    runs = {v: timings[v].summary(s.stop_time, n_steps) for v in VARIANTS}
+
+    def ratio(num: str, den: str) -> float | None:
+        a, b = runs[num]["wall_s"], runs[den]["wall_s"]
+        return a / b if a is not None and b else None
+
+    def distance(a: str, b: str) -> float | None:
+        pa, pb = timings[a].final_position, timings[b].final_position
+        return None if pa is None or pb is None else math.dist(pa, pb)
+
+    rtf = {v: runs[v]["realtime_factor"] for v in VARIANTS}
+    fmi_overhead = ratio("gauss_seidel", "in_process")
+    libcosim_over_ours = ratio("libcosim", "gauss_seidel")
+    estimate = sweep["estimate_s"] if sweep else None
+    targets = {
+        "gauss_seidel_realtime_factor": _target(rtf["gauss_seidel"], ">=", TARGET_REALTIME),
+        "fmi_overhead": _target(fmi_overhead, "<=", TARGET_FMI_OVERHEAD),
+        "libcosim_over_ours": _target(libcosim_over_ours, ">", 1.0),
+        "sweep_estimate_s": _target(estimate, "<", TARGET_SWEEP_S),
+    }
+    return {
+        "scenario": {"controller": s.controller, "trajectory": "helix", "unc": 0.2,
+                     "magnitude": 10.0, "stop_time_s": s.stop_time, "step_s": s.step,
+                     "macro_steps": n_steps, "repeats": s.repeats},
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "platform": platform.platform()},
+        "runs": runs,
+        "realtime_factor": rtf,
+        "fmi_overhead": fmi_overhead,
+        "libcosim_over_ours": libcosim_over_ours,
+        "libcosim_over_jacobi": ratio("libcosim", "jacobi"),
+        # The same system must give the same answer, or the timings compare different work.
+        "final_position_distance_m": {
+            "gauss_seidel_vs_in_process": distance("gauss_seidel", "in_process"),
+            "libcosim_vs_jacobi": distance("libcosim", "jacobi"),
+        },
+        "sweep": sweep,
+        "sweep_estimate_s": estimate,
+        "targets": targets,
+        "settings": asdict(s),
+    }
+
+
+def _target(value: float | None, op: str, bound: float) -> dict[str, Any]:
+    met = None if value is None else {">=": value >= bound, "<=": value <= bound,
+                                      ">": value > bound, "<": value < bound}[op]
+    return {"value": value, "target": f"{op} {bound:g}", "met": met}
+
+
+# Output -----------------------------------------------------------------------------
+
+
+def format_report(r: dict[str, Any]) -> str:
+    """The human-readable table."""
+    sc = r["scenario"]
+    lines = [f"mrise bench: the letter's case ({sc['controller'].upper()}, helix, unc "
+             f"{sc['unc']:g}, i = {sc['magnitude']:g}), {sc['stop_time_s']:g} s at "
+             f"{sc['step_s'] * 1e3:g} ms = {sc['macro_steps']} macro steps; median of "
+             f"{sc['repeats']} interleaved repeats; {r['machine']['cpus']} cores",
+             "",
+             f"| {'variant':<30} | wall [s] | cpu [s] | steps/s | x real time |",
+             f"| {'-' * 30} | ---: | ---: | ---: | ---: |"]
+    for v in VARIANTS:
+        run = r["runs"][v]
+        if run["wall_s"] is None:
+            lines.append(f"| {LABELS[v]:<30} | - | - | - | - |")
+            continue
+        lines.append(f"| {LABELS[v]:<30} | {run['wall_s']:.3f} | {run['cpu_s']:.3f} | "
+                     f"{run['steps_per_s']:,.0f} | {run['realtime_factor']:.1f} |")
+    lines.append("")
+    notes = [f"{LABELS[v]}: {r['runs'][v]['status']}, {r['runs'][v]['note']}"
+             for v in VARIANTS if r["runs"][v]["note"] or r["runs"][v]["status"] != "ok"]
+    lines += notes
+    d = r["final_position_distance_m"]
+    lines.append("final position, Gauss-Seidel vs in-process: "
+                 f"{_num(d['gauss_seidel_vs_in_process'])} m; libcosim vs our Jacobi: "
+                 f"{_num(d['libcosim_vs_jacobi'])} m")
+    lines.append(f"FMI overhead (b Gauss-Seidel / a): {_x(r['fmi_overhead'])}")
+    lines.append(f"libcosim / our master (c / b Gauss-Seidel): {_x(r['libcosim_over_ours'])}; "
+                 f"c / b Jacobi: {_x(r['libcosim_over_jacobi'])}")
+    sw = r["sweep"]
+    if sw:
+        lines.append(f"default sweep ({sw['grid_runs']} runs x {sw['grid_stop_time_s']:g} s, "
+                     f"{sw['workers']} workers): {sw['estimate_s']:.0f} s estimated from "
+                     f"{sw['sample_runs']} runs of {sw['sample_stop_time_s']:g} s "
+                     f"({sw['mean_run_s']:.2f} s per 50 s run, pool start-up "
+                     f"{sw['startup_s']:.1f} s; {sw['sample_statuses']})")
+    lines.append("")
+    lines.append("targets:")
+    for name, t in r["targets"].items():
+        met = {True: "met", False: "NOT met", None: "not measured"}[t["met"]]
+        lines.append(f"  {name} {t['target']}: {_num(t['value'])} -> {met}")
+    return "\n".join(lines)
+
+
+def _num(value: float | None) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.3g}" if abs(value) >= 1e-3 or value == 0 else f"{value:.1e}"
+
+
+def _x(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}x"

@@ -1,0 +1,237 @@
+"""The benchmark's variants: how fast the letter's closed loop runs in-process, on our master,
+on libcosim.
+
+One process runs the letter's scenario (helix, unc 0.2, i = 10 from 25 s,
+tuned gains, 1 ms, recorded every 10 ms) side by side with
+
+- (a) ``in_process``: the core's closed loop (``mrise_fmu.simulate``), no FMI;
+- (b) ``gauss_seidel`` and ``jacobi``: our master (``harness.cosim.master``) over the
+  four FMUs;
+- (c) ``libcosim``: libcosim (libcosimpy) over the same FMUs, from the SSP
+  export (``harness.interop.ssp``) when it is available, otherwise wired directly
+  from the same system; libcosim's fixed-step algorithm is Jacobi. It steps
+  the whole horizon in one call with a last-value observer, its fastest way.
+
+Each variant is set up once (FMUs instantiated, outside the timing) and then
+run ``repeats`` times; the repeats are interleaved and their order rotates, so
+that noise from other processes hits every variant alike, and medians are
+reported. Wall and CPU time are both measured: on a shared machine the CPU
+time says how much of the wall time was ours.
+
+The sweep estimate runs a sample of the default ``mrise sweep`` grid (2
+controllers x 7 uncertainties x 10 magnitudes, 50 s each) on the process
+pool with all cores, and extrapolates: pool start-up + grid runs x mean run
+time / workers.
+
+Ratios: ``fmi_overhead`` = wall (b, Gauss-Seidel) / wall (a);
+``libcosim_over_ours`` = wall (c) / wall (b, Gauss-Seidel) (> 1: ours is
+faster); ``libcosim_over_jacobi`` compares the same algorithm.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from harness.bench.report import make_report
+from harness.bench.settings import VARIANTS, BenchSettings, Timing
+
+Outcome = tuple[str, tuple[float, float, float] | None]  # status, final (x, y, z)
+
+
+# The variants: set up once, then run() per repeat ------------------------------------
+
+
+def _in_process(s: BenchSettings, every: int) -> Callable[[], Outcome]:
+    from mrise_fmu.simulate import Scenario, simulate
+
+    # Recorded every `every` steps, as the letter's system file records the co-simulation.
+    scenario = Scenario(controller=s.controller, stop_time=s.stop_time, step=s.step,
+                        output_every=every)
+
+    def run() -> Outcome:
+        r = simulate(scenario)
+        last = r.table[-1]
+        return r.status, (float(last["x"]), float(last["y"]), float(last["z"]))
+
+    return run
+
+
+def _master(runner: Any, s: BenchSettings, algorithm: str) -> Callable[[], Outcome]:
+    def run() -> Outcome:
+        r = runner.run(stop_time=s.stop_time, step=s.step, algorithm=algorithm)
+        last = r.table[-1]
+        return r.status, (float(last["x"]), float(last["y"]), float(last["z"]))
+
+    return run
+
+
+class _Libcosim:
+    """A fresh libcosim execution per run (it cannot be reset), built outside the timing."""
+
+    def __init__(self, wiring: Any, s: BenchSettings, workdir: Path, runs: int) -> None:
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+        log_output_level(CosimLogLevel.ERROR)  # its debug log goes to stderr otherwise
+        self.wiring, self.settings = wiring, s
+        self.n_steps = round(s.stop_time / s.step)
+        self.step_ns = round(s.step * 1e9)
+        self.ssp: Path | None = None
+        self.source = "direct"
+        try:
+            from harness.interop.ssp import write_ssp
+
+            self.ssp = write_ssp(wiring, workdir / "letter.ssp")
+            self.source = "ssp"
+        except Exception as exc:  # noqa: BLE001 - the export is optional here
+            self.source = f"direct (SSP export unavailable: {type(exc).__name__}: {exc})"
+        self._left = runs
+        self._next = self._build()
+
+    def _build(self) -> tuple[Any, Any, int, list[int]]:
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimObserver import CosimObserver
+
+        if self.ssp is not None:
+            ex = CosimExecution.from_ssp_file(str(self.ssp), step_size=self.step_ns)
+            index = {i.name.decode(): i.index for i in ex.slave_infos()}
+        else:
+            ex, index = self._build_direct()
+        observer = CosimObserver.create_last_value()
+        ex.add_observer(observer)
+        plant = self.wiring.fmu("plant").variables
+        return ex, observer, index["plant"], [plant[n].valueReference for n in ("x", "y", "z")]
+
+    def _build_direct(self) -> tuple[Any, dict[str, int]]:
+        """The same system without the SSP: FMUs, connections, start values, parameters."""
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimSlave import CosimLocalSlave
+
+        w = self.wiring
+        ex = CosimExecution.from_step_size(step_size=self.step_ns)
+        index = {f.name: ex.add_local_slave(CosimLocalSlave(fmu_path=str(f.path),
+                                                            instance_name=f.name))
+                 for f in w.fmus}
+        for c in w.connections:
+            if ex.connect_real_variables(
+                    index[c.src_fmu], w.fmu(c.src_fmu).variables[c.src_var].valueReference,
+                    index[c.dst_fmu], w.fmu(c.dst_fmu).variables[c.dst_var].valueReference) != 0:
+                raise RuntimeError(f"libcosim refused {c.src_fmu}.{c.src_var} -> "
+                                   f"{c.dst_fmu}.{c.dst_var}")
+        setters = {"Real": ex.real_initial_value, "Integer": ex.integer_initial_value,
+                   "Boolean": ex.boolean_initial_value, "String": ex.string_initial_value}
+        for spec in w.system.fmus:
+            variables = w.fmu(spec.name).variables
+            for name, value in {**spec.start, **spec.parameters}.items():
+                v = variables[name]
+                if not setters[v.type](index[spec.name], v.valueReference, value):
+                    raise RuntimeError(f"libcosim refused {spec.name}.{name} = {value!r}")
+        return ex, index
+
+    def run(self) -> Outcome:
+        ex, observer, plant, refs = self._next
+        ok = ex.step(step_count=self.n_steps)
+        position = tuple(observer.last_real_values(plant, refs)) if ok else None
+        self._left -= 1
+        # The next repeat's execution, built outside its timing.
+        self._next = self._build() if self._left > 0 else None
+        return ("ok" if ok else "error"), position
+
+    def close(self) -> None:
+        self._next = None
+
+
+# Running ----------------------------------------------------------------------------
+
+
+def _measure(run: Callable[[], Outcome], timing: Timing) -> None:
+    wall, cpu = time.perf_counter(), time.process_time()
+    status, position = run()
+    timing.walls.append(time.perf_counter() - wall)
+    timing.cpus.append(time.process_time() - cpu)
+    timing.status, timing.final_position = status, position
+
+
+def run_bench(settings: BenchSettings | None = None,
+              log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
+    """Run the benchmark; return the report (what ``--json`` prints)."""
+    from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+
+    s = settings or BenchSettings()
+    system = letter_system(LetterCase(controller=s.controller, stop_time=s.stop_time,
+                                      step=s.step))
+    n_steps = round(s.stop_time / s.step)
+    interval = system.experiment.output_interval
+    every = max(1, round(interval / s.step)) if interval else 1
+    timings = {v: Timing() for v in VARIANTS}
+    runs: dict[str, Callable[[], Outcome]] = {}
+    closers: list[Callable[[], Any]] = []
+    with tempfile.TemporaryDirectory(prefix="mrise-bench-") as tmp:
+        try:
+            log("setting up the FMUs ...")
+            runs["in_process"] = _in_process(s, every)
+            runner = ExperimentRunner(system)
+            closers.append(runner.close)
+            runs["gauss_seidel"] = _master(runner, s, "gauss-seidel")
+            runs["jacobi"] = _master(runner, s, "jacobi")
+            if s.libcosim:
+                try:
+                    lc = _Libcosim(runner.wiring, s, Path(tmp), s.repeats)
+                    runs["libcosim"], timings["libcosim"].note = lc.run, lc.source
+                    closers.append(lc.close)
+                except Exception as exc:  # noqa: BLE001 - reported, the rest still runs
+                    timings["libcosim"].note = f"not run: {type(exc).__name__}: {exc}"
+            else:
+                timings["libcosim"].note = "not run (--no-libcosim)"
+            # Warm-up: first calls pay for imports and caches, not for the loop.
+            runner.run(stop_time=min(s.stop_time, 100 * s.step), step=s.step)
+            names = [v for v in VARIANTS if v in runs]
+            for rep in range(s.repeats):
+                order = names[rep % len(names):] + names[:rep % len(names)]
+                log(f"repeat {rep + 1}/{s.repeats}: {', '.join(order)}")
+                for name in order:
+                    _measure(runs[name], timings[name])
+        finally:
+            for close in reversed(closers):
+                close()
+        sweep = estimate_sweep(s, log) if s.sweep else None
+    return make_report(s, timings, n_steps, sweep)
+
+
+def estimate_sweep(s: BenchSettings, log: Callable[[str], None] = lambda _: None
+                   ) -> dict[str, Any]:
+    """Time a sample of the default sweep grid on the process pool; extrapolate to the grid."""
+    from harness.studies.executors import ExecutorSettings, default_workers, make_executor
+    from harness.studies.sweep import SweepSpec, make_cases
+    from harness.studies.sweep_runners import FmuRunnerFactory
+
+    spec = SweepSpec()  # what `mrise sweep --out DIR` runs
+    cases = make_cases(spec)
+    workers = s.workers or default_workers()
+    n = s.sweep_runs or 2 * workers
+    stride = max(1, len(cases) // n)  # spread over the grid: both controllers, all levels
+    sample = [replace(c, stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
+    log(f"sweep sample: {len(sample)} runs of {s.sweep_stop_time:g} s on {workers} workers ...")
+    executor = make_executor(ExecutorSettings(workers), FmuRunnerFactory.prepare())
+    t0 = time.perf_counter()
+    rows = list(executor.run(sample))
+    wall = time.perf_counter() - t0
+    run_walls = [float(r["wall_time_s"]) for r in rows]
+    mean_run = statistics.fmean(run_walls) * spec.stop_time / s.sweep_stop_time
+    busy = min(workers, len(sample))
+    # What the pool spent besides running cases (spawning, imports, FMU loading).
+    startup = max(0.0, wall - sum(run_walls) / busy)
+    estimate = startup + len(cases) * mean_run / workers
+    statuses = {st: sum(r["status"] == st for r in rows) for st in {r["status"] for r in rows}}
+    return {"grid_runs": len(cases), "grid_stop_time_s": spec.stop_time, "workers": workers,
+            "sample_runs": len(sample), "sample_stop_time_s": s.sweep_stop_time,
+            "sample_wall_s": wall, "sample_statuses": statuses, "startup_s": startup,
+            "mean_run_s": mean_run, "estimate_s": estimate}
+
+
+# CLI --------------------------------------------------------------------------------

@@ -1,0 +1,32 @@
+"""``mrise build`` and ``mrise env``: the five FMUs, and what a non-Python host needs for them."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from harness.fmus import DEFAULT_DIR
+from harness.fmus.build import FMU_SCRIPTS, host_environment
+from harness.fmus.cache import build_current
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    for name, path in build_current(Path(args.out), args.only or None).items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def cmd_env(args: argparse.Namespace) -> int:
+    for key, value in host_environment().items():
+        print(f"export {key}={value}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("build", help="build the five FMUs into build/fmus/")
+    p.add_argument("--out", default=str(DEFAULT_DIR), help="output folder (default %(default)s)")
+    p.add_argument("--only", nargs="*", choices=list(FMU_SCRIPTS), help="build only these")
+    p.set_defaults(func=cmd_build)
+    p = subparsers.add_parser("env", help="print the environment lines a non-Python host "
+                                          "(ecos, a C++ master) needs to run the FMUs")
+    p.set_defaults(func=cmd_env)
