@@ -1,6 +1,9 @@
 """The interface contract of every component: ports, units and descriptions.
 
-This is the single place where a port is declared. The FMU slaves register
+This is the single place where a port is declared, and (``FMUS``, ``fmus()``)
+where each FMU is: its component, its role in a system, its slave script; the
+controller FMUs come from the controller registry (mrise_fmu.controllers), one
+per law, with the same ports. The FMU slaves register
 their variables from it, the build patches ``modelDescription.xml`` from it,
 the master connects outputs to inputs of the same name with it, the README's
 ports table is generated from it and the contract tests check the built FMUs
@@ -15,6 +18,7 @@ at the step's start). The master's Gauss-Seidel order is derived from it.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -221,17 +225,11 @@ QUADROTOR_PLANT = Component(
     + _signals("output", PLANT_STATE) + PLANT_PARAMETERS,
 )
 
-MRISE_CONTROLLER = Component(
-    "MriseController",
-    "Modified RISE position and attitude controller, eq. (16) and (31)",
-    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + CONTROLLER_PARAMETERS,
-)
+def controller_component(name: str, description: str) -> Component:
+    """The component of a controller FMU: every law has the same ports."""
+    return Component(name, description,
+                     CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + CONTROLLER_PARAMETERS)
 
-RISE_CONTROLLER = Component(
-    "RiseController",
-    "Traditional RISE baseline (Xian et al. 2004) with the same gains as MRISE",
-    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + CONTROLLER_PARAMETERS,
-)
 
 TRAJECTORY_GENERATOR = Component(
     "TrajectoryGenerator",
@@ -245,7 +243,50 @@ DISTURBANCE_GENERATOR = Component(
     _signals("output", DISTURBANCES) + DISTURBANCE_PARAMETERS,
 )
 
-COMPONENTS: dict[str, Component] = {
-    c.name: c for c in (QUADROTOR_PLANT, MRISE_CONTROLLER, RISE_CONTROLLER,
-                        TRAJECTORY_GENERATOR, DISTURBANCE_GENERATOR)
-}
+Role = Literal["plant", "controller", "reference", "disturbance"]
+
+
+@dataclass(frozen=True)
+class Fmu:
+    """One FMU: its component, its role (the instance name in the letter's system) and the
+    slave script it is built from (fmu_src/; a controller's is generated for its law)."""
+
+    component: Component
+    role: Role
+    script: str
+    law: str = ""  # controllers: the name of their law in mrise_fmu.controllers.CONTROLLERS
+
+    @property
+    def name(self) -> str:
+        return self.component.name
+
+
+PLANT = Fmu(QUADROTOR_PLANT, "plant", "mrise_quadrotor_plant.py")
+REFERENCE_FMU = Fmu(TRAJECTORY_GENERATOR, "reference", "mrise_trajectory_generator.py")
+DISTURBANCE_FMU = Fmu(DISTURBANCE_GENERATOR, "disturbance", "mrise_disturbance_generator.py")
+
+
+def fmus() -> dict[str, Fmu]:
+    """Every FMU by name: the plant, one controller per registered law, the reference and
+    the disturbance generator (read when called, so a law registered later is in it)."""
+    from .controllers import CONTROLLERS  # the laws import nothing from here
+
+    controllers = [Fmu(controller_component(c.fmu, c.description), "controller",
+                       f"mrise_{c.name}_controller.py", c.name) for c in CONTROLLERS.values()]
+    return {f.name: f for f in (PLANT, *controllers, REFERENCE_FMU, DISTURBANCE_FMU)}
+
+
+class _Components(Mapping[str, Component]):
+    """FMU name -> component, a view of ``fmus()``."""
+
+    def __getitem__(self, name: str) -> Component:
+        return fmus()[name].component
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(fmus())
+
+    def __len__(self) -> int:
+        return len(fmus())
+
+
+COMPONENTS: Mapping[str, Component] = _Components()

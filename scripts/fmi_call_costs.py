@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "fmu_src"))  # the slave scripts import mrise_slave_base
 
-from harness.fmus.build import FMU_SCRIPTS  # noqa: E402
+from harness.fmus.build import fmu_names, write_script  # noqa: E402
 from harness.fmus.cache import ensure_fmus  # noqa: E402
 
 EMPTY_SLAVE = '''
@@ -137,9 +137,9 @@ def main() -> None:
         empty = FmuBuilder.build_FMU(script, dest=tmp)
         rows = {"EmptySlave": (fmi_costs(empty, "empty", args.calls),
                                python_costs(load_class(script, "EmptySlave"), args.calls))}
-        for name in FMU_SCRIPTS:
+        for name in fmu_names():
             rows[name] = (fmi_costs(fmus[name], name, args.calls),
-                          python_costs(load_class(ROOT / "fmu_src" / FMU_SCRIPTS[name], name),
+                          python_costs(load_class(write_script(name, Path(tmp)), name),
                                        args.calls))
 
     print("| FMU | call | values | via FMI [us] | slave in Python [us] | FMI layer [us] |")

@@ -22,11 +22,11 @@ from fmpy.fmi2 import (
     free,
 )
 
-from harness.fmus.build import FMU_SCRIPTS, ROOT
+from harness.fmus.build import ROOT, fmu_names
 from harness.fmus.cache import ensure_fmus
 from mrise_fmu import interface
 
-NAMES = list(FMU_SCRIPTS)
+NAMES = fmu_names()
 WITH_INPUTS = [n for n in NAMES if interface.COMPONENTS[n].inputs]
 BUILD_DIR = ROOT / "build" / "fmus"
 

@@ -122,4 +122,4 @@ def test_the_checker_sees_imports_inside_functions_and_relative_ones():
     assert "harness.cosim.master" in GRAPH["harness.cosim.experiment"]
     assert "mrise_fmu.params" in GRAPH["mrise_fmu.controllers"]  # from ..params import
     assert "harness.fmus.cache" in GRAPH["harness.cosim.experiment"]  # inside a method
-    assert "fmu_src.mrise_slave_base" in GRAPH["fmu_src.mrise_rise_controller"]
+    assert "fmu_src.mrise_slave_base" in GRAPH["fmu_src.mrise_quadrotor_plant"]

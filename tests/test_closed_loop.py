@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from mrise_fmu.controllers import Gains
+from mrise_fmu.controllers import CONTROLLERS, Gains
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.metrics import ERROR_COLUMNS, compute_metrics, with_errors
 from mrise_fmu.simulate import Scenario, n_steps, simulate
 
 
-@pytest.mark.parametrize("controller", ["mrise", "rise"])
+@pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_tuned_preset_converges_on_the_helix(controller):
     r = simulate(Scenario(controller=controller, stop_time=12.0, disturbance="none", unc=0.2))
     assert r.status == "ok", r.message
@@ -21,7 +21,7 @@ def test_tuned_preset_converges_on_the_helix(controller):
     assert err.max() < 0.1
 
 
-@pytest.mark.parametrize("controller", ["mrise", "rise"])
+@pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_paper_preset_is_reported_diverged_with_its_time(controller):
     r = simulate(Scenario(controller=controller, gains=Gains.preset("paper"), stop_time=10.0))
     assert r.status == "diverged"
@@ -100,7 +100,7 @@ def test_bad_scenario_values_are_named():
         simulate(Scenario(unc=-1.0, stop_time=0.1))
 
 
-@pytest.mark.parametrize("controller", ["mrise", "rise"])
+@pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_a_light_low_authority_vehicle_flips_in_the_initial_transient(controller):
     # Draw 3 of `mrise sweep --monte-carlo 20 --seed 1 --unc 0.3`: outside the letter's
     # uncertainty model (all parameters scaled up together). Pinned, and reported in the

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mrise_fmu.controllers import Gains, make_controller
+from mrise_fmu.controllers import CONTROLLERS, Gains, make_controller
 from mrise_fmu.controllers.attitude import desired_attitude
 from mrise_fmu.controllers.command_filter import CommandFilter
 from mrise_fmu.errors import ParameterError
@@ -43,7 +43,7 @@ def step_response(kind, measurement, reference=HOVER_REF, steps=20):
     return out
 
 
-@pytest.mark.parametrize("kind", ["mrise", "rise"])
+@pytest.mark.parametrize("kind", list(CONTROLLERS))
 @pytest.mark.parametrize("axis, sign_of_fix", [(0, "theta-"), (1, "phi+"), (2, "U1-")])
 def test_position_error_gives_corrective_command(kind, axis, sign_of_fix):
     meas = [0.0] * 18
@@ -57,7 +57,7 @@ def test_position_error_gives_corrective_command(kind, axis, sign_of_fix):
         assert P.m * P.g > U1
 
 
-@pytest.mark.parametrize("kind", ["mrise", "rise"])
+@pytest.mark.parametrize("kind", list(CONTROLLERS))
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_attitude_error_gives_corrective_torque(kind, axis):
     meas = [0.0] * 18
@@ -68,7 +68,7 @@ def test_attitude_error_gives_corrective_torque(kind, axis):
 
 
 def test_hover_reference_at_hover_gives_hover_command():
-    for kind in ("mrise", "rise"):
+    for kind in CONTROLLERS:
         out = step_response(kind, HOVER_MEAS)
         assert out[0] == pytest.approx(P.m * P.g, rel=1e-12)
         assert out[1:4] == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
@@ -79,7 +79,7 @@ def test_initial_output_is_hover():
     assert ctrl.initial_output()[:4] == (P.m * P.g, 0.0, 0.0, 0.0)
 
 
-@pytest.mark.parametrize("kind", ["mrise", "rise"])
+@pytest.mark.parametrize("kind", list(CONTROLLERS))
 def test_state_round_trip_continues_identically(kind):
     rng = np.random.default_rng(3)
     meas = [tuple(rng.normal(0, 0.1, 18)) for _ in range(40)]

@@ -16,7 +16,7 @@ import pytest
 from fmpy.validation import validate_fmu
 from fmu_fixtures import NAMES, WITH_INPUTS, FMICallException, Fmu, built_fmus, unpacked
 
-from harness.fmus.build import FMU_SCRIPTS, ROOT, host_environment
+from harness.fmus.build import ROOT, fmu_names, host_environment
 from harness.fmus.model_description import (
     CAPABILITIES,
     DEFAULT_EXPERIMENT,
@@ -25,7 +25,7 @@ from harness.fmus.model_description import (
     ports_table,
 )
 from mrise_fmu import interface
-from mrise_fmu.controllers import Gains, make_controller
+from mrise_fmu.controllers import CONTROLLERS, Gains, make_controller
 from mrise_fmu.disturbances import make_disturbance
 from mrise_fmu.dynamics import QuadrotorDynamics
 from mrise_fmu.params import QuadrotorParams
@@ -101,11 +101,11 @@ def core_run(name: str, params: dict, steps: list[float], t0: float = 0.0) -> np
         for h, u in zip(steps, inputs):
             plant.step(h, u[:4], u[4:])
             out.append(plant.outputs())
-    elif name in ("MriseController", "RiseController"):
+    elif (law := interface.fmus()[name].law):
         gains = Gains.from_mapping({g.name: p[g.name] for g in interface.GAIN_PARAMETERS})
         nominal = QuadrotorParams.from_mapping({b.name: p[b.name]
                                                 for b in interface.NOMINAL_BODY})
-        ctrl = make_controller("mrise" if name == "MriseController" else "rise", gains, nominal)
+        ctrl = make_controller(law, gains, nominal)
         for t, h, u in zip(times(steps, t0), steps, inputs):
             out.append(ctrl.update(t, h, u[:18], u[18:]))
     else:
@@ -136,8 +136,10 @@ def new(unpacked):
 # -- the description ------------------------------------------------------------
 
 def test_registry_covers_the_contract():
-    assert list(FMU_SCRIPTS) == list(interface.COMPONENTS)
-    assert len({Path(s).stem for s in FMU_SCRIPTS.values()}) == len(FMU_SCRIPTS)
+    fmus = interface.fmus()
+    assert fmu_names() == list(interface.COMPONENTS) == list(fmus)
+    assert len({Path(f.script).stem for f in fmus.values()}) == len(fmus)  # one module each
+    assert {f.law for f in fmus.values() if f.role == "controller"} == set(CONTROLLERS)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -419,7 +421,8 @@ def test_libcosim_runs_a_plant_controller_reference_loop(built_fmus):
     links += [("TrajectoryGenerator", "MriseController", p.name)
               for p in interface.TRAJECTORY_GENERATOR.outputs]
     links += [("MriseController", "QuadrotorPlant", p.name)
-              for p in interface.MRISE_CONTROLLER.outputs if p.name in refs["QuadrotorPlant"]]
+              for p in interface.COMPONENTS["MriseController"].outputs
+              if p.name in refs["QuadrotorPlant"]]
     for src, dst, var in links:
         assert execution.connect_real_variables(slaves[src], refs[src][var],
                                                 slaves[dst], refs[dst][var]) == 0  # success

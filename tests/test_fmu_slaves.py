@@ -7,21 +7,22 @@ process never holds a module named like a bundled one (mrise_quadrotor_plant
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import sys
+import types
 from pathlib import Path
 
 import pytest
 from fmu_fixtures import NAMES
 
 from harness.fmus.build import (
-    FMU_SCRIPTS,
     FMU_SRC,
     bundle_names,
     check_no_dev_imports,
+    fmu_names,
     rewrite_imports,
+    script_source,
 )
 from harness.fmus.cache import STAMP, is_current, sources_hash
 from mrise_fmu import interface
@@ -30,10 +31,9 @@ sys.path.insert(0, str(FMU_SRC))  # the scripts import mrise_slave_base
 
 
 def slave_class(name: str) -> type:
-    path = FMU_SRC / FMU_SCRIPTS[name]
-    spec = importlib.util.spec_from_file_location(f"dev_{path.stem}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    script, source = script_source(name)
+    module = types.ModuleType(f"dev_{Path(script).stem}")
+    exec(compile(source, script, "exec"), module.__dict__)  # noqa: S102 - our own slave script
     return getattr(module, name)
 
 
@@ -131,7 +131,7 @@ def test_check_no_dev_imports_catches_dynamic_imports(tmp_path):
 
 def test_ensure_fmus_staleness_key(tmp_path: Path):
     assert not is_current(tmp_path)
-    for name in FMU_SCRIPTS:
+    for name in fmu_names():
         (tmp_path / f"{name}.fmu").write_bytes(b"")
     (tmp_path / STAMP).write_text("stale\n")
     assert not is_current(tmp_path)

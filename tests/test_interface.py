@@ -3,7 +3,7 @@
 import pytest
 
 from mrise_fmu import interface
-from mrise_fmu.controllers import Gains
+from mrise_fmu.controllers import CONTROLLERS, Gains
 from mrise_fmu.params import QuadrotorParams
 
 
@@ -32,6 +32,6 @@ def test_every_port_has_unit_description_and_unique_name(component):
 def test_controller_inputs_are_plant_outputs_and_reference():
     plant_out = [p.name for p in interface.QUADROTOR_PLANT.outputs]
     ref_out = [p.name for p in interface.TRAJECTORY_GENERATOR.outputs]
-    for ctrl in (interface.MRISE_CONTROLLER, interface.RISE_CONTROLLER):
+    for ctrl in (interface.COMPONENTS[c.fmu] for c in CONTROLLERS.values()):
         assert [p.name for p in ctrl.inputs] == plant_out + ref_out
         assert all(p.variability == "discrete" for p in ctrl.outputs)

@@ -9,13 +9,14 @@ import numpy as np
 from harness.cli import main
 from harness.cli.run import read_result
 from harness.results.plots import FIGURES
+from mrise_fmu.controllers import CONTROLLERS
 
 SHORT = ["--stop-time", "0.5", "--output-interval", "0.01", "--no-progress"]
 
 
 def test_run_compare_writes_results_metrics_and_figures(tmp_path, capsys):
     assert main(["run", "--compare", "--t-on", "0.25", "--out", str(tmp_path), *SHORT]) == 0
-    for controller in ("mrise", "rise"):
+    for controller in CONTROLLERS:
         metrics = json.loads((tmp_path / controller / "metrics.json").read_text())
         assert metrics["status"] == "ok" and metrics["diverged_at"] is None
         assert set(metrics["rms"]) == set(metrics["rms_after_disturbance"]) == {

@@ -33,6 +33,7 @@ from harness.studies.sweep import (
     make_cases,
     run_sweep,
 )
+from mrise_fmu.controllers import CONTROLLERS
 
 SMALL = SweepSpec(unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3.0), stop_time=1.0,
                   scenario=Scenario(t_on=0.5))
@@ -64,7 +65,7 @@ def test_default_grid_is_the_letters():
     cases = make_cases(SweepSpec())
     assert len(cases) == 2 * len(LETTER_UNC) * len(LETTER_MAGNITUDES) == 140
     assert LETTER_UNC == (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
-    assert {c.controller for c in cases} == {"mrise", "rise"}
+    assert {c.controller for c in cases} == set(CONTROLLERS)
     assert all(c.stop_time == 50.0 and c.step == 0.001 and c.preset == "tuned" for c in cases)
     assert all(c.scenario == Scenario("helix", 1.0, 25.0, "sinusoid") for c in cases)
     assert all(c.plant == () and c.plant_unc == c.unc for c in cases)

@@ -10,6 +10,7 @@ from harness.bench.report import format_report
 from harness.bench.settings import BenchSettings
 from harness.bench.variants import run_bench
 from harness.cli.args import positive_float, positive_int
+from mrise_fmu.controllers import CONTROLLERS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "interleaved repeats), the ratios, and the default sweep's time on this machine.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     d = BenchSettings()
-    p.add_argument("--controller", choices=("mrise", "rise"), default=d.controller)
+    p.add_argument("--controller", choices=list(CONTROLLERS), default=d.controller)
     p.add_argument("--stop-time", type=positive_float, default=d.stop_time,
                    help="simulated time per run [s]")
     p.add_argument("--step", type=positive_float, default=d.step,

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from harness.fmus import DEFAULT_DIR
-from harness.fmus.build import FMU_SCRIPTS, host_environment
+from harness.fmus.build import fmu_names, host_environment
 from harness.fmus.cache import build_current
 
 
@@ -25,7 +25,7 @@ def cmd_env(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("build", help="build the five FMUs into build/fmus/")
     p.add_argument("--out", default=str(DEFAULT_DIR), help="output folder (default %(default)s)")
-    p.add_argument("--only", nargs="*", choices=list(FMU_SCRIPTS), help="build only these")
+    p.add_argument("--only", nargs="*", choices=fmu_names(), help="build only these")
     p.set_defaults(func=cmd_build)
     p = subparsers.add_parser("env", help="print the environment lines a non-Python host "
                                           "(ecos, a C++ master) needs to run the FMUs")

@@ -28,8 +28,8 @@ from harness.cosim.experiment import (
 )
 from harness.cosim.system import SystemDescriptionError, load_system
 from harness.results.plots import write_figures
+from mrise_fmu.controllers import CONTROLLERS
 
-LABELS = {"mrise": "MRISE", "rise": "RISE"}
 _CASE_OPTIONS = ("controller", "preset", "unc", "magnitude", "t_on", "speed", "trajectory",
                  "stop_time", "step", "output_interval", "algorithm", "disturbance_csv")
 
@@ -59,7 +59,7 @@ def _case_options(p: argparse.ArgumentParser) -> None:
     # Defaults are None: only options given change the system (file), so a
     # user's --system keeps its own values. Without --system the letter's apply.
     p.add_argument("--system", type=Path, help=f"system file (default {LETTER_SYSTEM.name})")
-    p.add_argument("--controller", choices=("mrise", "rise"), help="default mrise")
+    p.add_argument("--controller", choices=list(CONTROLLERS), help="default mrise")
     p.add_argument("--preset", choices=("paper", "tuned"), help="controller gains (tuned)")
     p.add_argument("--unc", type=float, help="parametric uncertainty (0.2)")
     p.add_argument("--magnitude", type=float, help="disturbance magnitude i (10)")
@@ -95,7 +95,8 @@ def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
     with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
         result = runner.run()
     write_result(result, out)
-    label = LABELS.get(controller or given.get("controller") or "", "run")
+    entry = CONTROLLERS.get(controller or given.get("controller") or "")
+    label = "run" if entry is None else entry.label
     write_figures({label: result.table}, out, _t_on(system, given))
     return result
 
@@ -117,12 +118,13 @@ def cmd_run(args: argparse.Namespace) -> int:
                            result, args.out)
             return 1 if result.status == "error" else 0
         results = {}
-        for controller in ("mrise", "rise"):
+        for controller in CONTROLLERS:
             out = args.out / controller
             results[controller] = _run_one(args, controller, out, progress)
             _print_summary(controller, results[controller], out)
         system, given = _system(args, "mrise")
-        paths = write_figures({LABELS[c]: r.table for c, r in results.items()}, args.out,
+        paths = write_figures({CONTROLLERS[c].label: r.table for c, r in results.items()},
+                              args.out,
                               _t_on(system, given))
         print("comparison figures:", *map(str, paths), sep="\n  ")
         return 1 if any(r.status == "error" for r in results.values()) else 0

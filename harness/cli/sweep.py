@@ -64,7 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "finish. Interrupt at any time; the same command resumes. Lists are comma-separated "
         "or start:stop:step; an omitted list is the letter's (Section V).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--controllers", type=parse_names, default=CONTROLLERS,
+    p.add_argument("--controllers", type=parse_names, default=tuple(CONTROLLERS),
                    help=f"comma-separated, from {', '.join(CONTROLLERS)}")
     p.add_argument("--unc", type=parse_floats, default=None,
                    help=f"parametric uncertainty levels (default {LETTER_UNC}; Monte Carlo: "

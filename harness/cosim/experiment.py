@@ -51,11 +51,10 @@ from harness.cosim.master import Master
 from harness.cosim.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
 from harness.cosim.wiring import DEFAULT_FMU_DIR, default_locator, resolve, value_problems
 from mrise_fmu import interface
-from mrise_fmu.controllers import Gains
+from mrise_fmu.controllers import CONTROLLERS, Gains
 from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
 
 LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
-CONTROLLERS = {"mrise": "MriseController", "rise": "RiseController"}
 DISTURBANCE_INPUTS = tuple(n for n, _, _ in interface.DISTURBANCES)
 
 # Column order of result tables: that of mrise_fmu.simulate, then anything else.
@@ -68,7 +67,7 @@ _SIGNAL_ORDER = tuple(n for group in (interface.PLANT_STATE, interface.REFERENCE
 class LetterCase:
     """The knobs of the letter's experiment; the defaults are its Fig. 1-3 case."""
 
-    controller: str = "mrise"  # "mrise" | "rise"
+    controller: str = "mrise"  # a name in mrise_fmu.controllers.CONTROLLERS
     preset: str = "tuned"  # "paper" | "tuned" (mrise_fmu.controllers.Gains.preset)
     unc: float = 0.2
     magnitude: float = 10.0
@@ -109,7 +108,7 @@ def adjust_system(system: System, **changes: Any) -> System:
         if given["controller"] not in CONTROLLERS:
             raise SystemDescriptionError([f"unknown controller {given['controller']!r} "
                                           f"(choose from {', '.join(CONTROLLERS)})"])
-        system = system.replace_fmu("controller", source=CONTROLLERS[given["controller"]])
+        system = system.replace_fmu("controller", source=CONTROLLERS[given["controller"]].fmu)
     overrides: dict[str, dict[str, Scalar]] = {}
     if "preset" in given:
         overrides["controller"] = dict(Gains.preset(given["preset"]).to_mapping())

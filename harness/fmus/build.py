@@ -33,14 +33,42 @@ FMU_SRC = ROOT / "fmu_src"
 CORE_PACKAGE = ROOT / "mrise_fmu"
 BASE_MODULE = "mrise_slave_base"
 
-# One registry drives the build, ensure_fmus and the contract tests.
-FMU_SCRIPTS: dict[str, str] = {
-    "QuadrotorPlant": "mrise_quadrotor_plant.py",
-    "MriseController": "mrise_mrise_controller.py",
-    "RiseController": "mrise_rise_controller.py",
-    "TrajectoryGenerator": "mrise_trajectory_generator.py",
-    "DisturbanceGenerator": "mrise_disturbance_generator.py",
-}
+# A controller FMU's script: the same ControllerSlave for every law of the registry.
+CONTROLLER_SCRIPT = '''"""{fmu} FMU: {description}."""
+
+from __future__ import annotations
+
+from mrise_slave_base import ControllerSlave, pin_module_globals
+
+pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
+
+
+class {fmu}(ControllerSlave):
+    component_name = "{fmu}"
+    law = "{law}"
+'''
+
+
+def fmu_names() -> list[str]:
+    """The FMUs `mrise build` makes, in the registry's order (mrise_fmu.interface.fmus)."""
+    return list(interface.fmus())
+
+
+def script_source(name: str) -> tuple[str, str]:
+    """(file name, source) of the slave script of FMU `name`."""
+    fmu = interface.fmus()[name]
+    if fmu.law:
+        return fmu.script, CONTROLLER_SCRIPT.format(fmu=name, law=fmu.law,
+                                                    description=fmu.component.description)
+    return fmu.script, (FMU_SRC / fmu.script).read_text()
+
+
+def write_script(name: str, folder: Path) -> Path:
+    """Write the (unrenamed) slave script of FMU `name` into `folder`; its path."""
+    script, source = script_source(name)
+    path = Path(folder) / script
+    path.write_text(source)
+    return path
 
 
 def source_files() -> list[Path]:
@@ -82,12 +110,12 @@ def check_no_dev_imports(path: Path, names: dict[str, str]) -> None:
 
 def stage(name: str, stage_dir: Path) -> tuple[Path, list[Path]]:
     """Write the FMU's script, renamed base and renamed core into ``stage_dir``."""
-    script = FMU_SCRIPTS[name]
+    script, source = script_source(name)
     names = bundle_names(script)
     staged_script = stage_dir / script
     staged_base = stage_dir / f"{names[BASE_MODULE]}.py"
     staged_core = stage_dir / names["mrise_fmu"]
-    staged_script.write_text(rewrite_imports((FMU_SRC / script).read_text(), names))
+    staged_script.write_text(rewrite_imports(source, names))
     staged_base.write_text(rewrite_imports((FMU_SRC / f"{BASE_MODULE}.py").read_text(), names))
     shutil.copytree(CORE_PACKAGE, staged_core,
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
@@ -127,7 +155,7 @@ def _rewrite_zip(source: Path, target: Path, component: interface.Component) -> 
 
 
 def build_all(out_dir: Path, names: list[str] | None = None) -> dict[str, Path]:
-    return {name: build_fmu(name, out_dir) for name in (names or list(FMU_SCRIPTS))}
+    return {name: build_fmu(name, out_dir) for name in (names or fmu_names())}
 
 
 # -- mrise env ------------------------------------------------------------------

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from harness.fmus import DEFAULT_DIR
-from harness.fmus.build import FMU_SCRIPTS, ROOT, build_all, source_files
+from harness.fmus.build import ROOT, build_all, fmu_names, source_files
 
 STAMP = "BUILD-HASH"
 
@@ -34,7 +34,7 @@ def sources_hash() -> str:
 
 
 def fmu_paths(out_dir: Path) -> dict[str, Path]:
-    return {name: out_dir / f"{name}.fmu" for name in FMU_SCRIPTS}
+    return {name: out_dir / f"{name}.fmu" for name in fmu_names()}
 
 
 def is_current(out_dir: Path) -> bool:

@@ -20,13 +20,16 @@ matplotlib.use("Agg")  # files only; never a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-COLOURS = {"MRISE": "tab:red", "RISE": "tab:blue"}
+from mrise_fmu.controllers import CONTROLLERS  # noqa: E402
+
 DESIRED = "black"
 FIGURES = ("fig1_positions.png", "fig2_attitudes.png", "fig3_controls.png", "path3d.png")
 
 
 def _colour(label: str, i: int) -> str:
-    return COLOURS.get(label, f"C{i + 2}")
+    """A registered controller's colour (by its label), else the i-th of matplotlib's cycle."""
+    colours = {c.label: c.colour for c in CONTROLLERS.values()}
+    return colours.get(label, f"C{i + 2}")
 
 
 def _onset(ax, t_on: float | None) -> None:

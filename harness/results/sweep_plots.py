@@ -13,7 +13,8 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-from harness.results.plots import COLOURS
+from mrise_fmu.controllers import CONTROLLERS
+
 from harness.studies.runs_table import Row
 from harness.results.sweep_stats import (
     GROUP_LABELS,
@@ -25,7 +26,12 @@ from harness.results.sweep_stats import (
 )
 
 # The letter's colours, as in Fig. 1-3 (harness.results.plots): MRISE red, RISE blue.
-COLORS = {name.lower(): colour for name, colour in COLOURS.items()}
+
+
+def colour(controller: str, default: str | None = None) -> str | None:
+    """The registry's colour of `controller` (the letter's: MRISE red, RISE blue)."""
+    entry = CONTROLLERS.get(controller)
+    return default if entry is None else entry.colour
 
 
 def fig4(rows: Sequence[Row], window: str = "rms") -> Figure:
@@ -44,12 +50,12 @@ def fig4(rows: Sequence[Row], window: str = "rms") -> Figure:
             offset = (k - (len(data.controllers) - 1) / 2) * width
             heights = data.mean[c][g]
             ax.bar(x + offset, np.nan_to_num(heights), width, label=label(c),
-                   color=COLORS.get(c))
+                   color=colour(c))
             for xi, h, nf in zip(x + offset, heights, data.failed[c]):
                 if nf:
                     y = 0 if not np.isfinite(h) else h
                     ax.annotate(f"{nf}\u2717", (xi, y), ha="center", va="bottom", fontsize=7,
-                                color=COLORS.get(c, "k"))
+                                color=colour(c, "k"))
         ax.set_xticks(x, [f"{u:g}" for u in data.unc])
         ax.set_xlabel("uncertainty unc")
         ax.set_ylabel(f"mean RMS {GROUP_LABELS[g]}")
@@ -148,9 +154,9 @@ def monte_carlo_spread(rows: Sequence[Row], window: str = "rms") -> Figure:
             bp = ax.boxplot([data[n] for n in keep], positions=pos[keep], widths=width * 0.9,
                             patch_artist=True, manage_ticks=False, showfliers=True)
             for patch in bp["boxes"]:
-                patch.set_facecolor(COLORS.get(c, "0.7"))
+                patch.set_facecolor(colour(c, "0.7"))
                 patch.set_alpha(0.6)
-            ax.plot([], [], color=COLORS.get(c, "0.7"), lw=6, alpha=0.6, label=label(c))
+            ax.plot([], [], color=colour(c, "0.7"), lw=6, alpha=0.6, label=label(c))
         ax.set_xticks(range(len(uncs)), [f"\u00b1{u:g}" for u in uncs])
         ax.set_xlabel("parameter spread")
         ax.set_ylabel(f"RMS {GROUP_LABELS[g]}")

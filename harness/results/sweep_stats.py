@@ -15,16 +15,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.studies.runs_table import Row, finite_or_none
+from mrise_fmu.controllers import CONTROLLERS
 
 GROUPS = ("X1", "X2", "X3", "X4")
 GROUP_LABELS = {"X1": "X1 position [m]", "X2": "X2 velocity [m/s]",
                 "X3": "X3 attitude [rad]", "X4": "X4 body rates [rad/s]"}
 WINDOWS = {"rms": "whole run", "rms_after_disturbance": "after the disturbance starts"}
-CONTROLLER_LABELS = {"mrise": "MRISE", "rise": "RISE"}
 
 
 def label(controller: str) -> str:
-    return CONTROLLER_LABELS.get(controller, controller)
+    """The registry's label of `controller` (its name if it is not registered)."""
+    entry = CONTROLLERS.get(controller)
+    return controller if entry is None else entry.label
 
 
 def _cell(row: Row) -> tuple[float, float, int | None]:

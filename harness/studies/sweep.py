@@ -33,11 +33,11 @@ from harness.studies.runs_table import (
     check_or_write_manifest,
     exclusive,
 )
+from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
 from mrise_fmu.references import TRAJECTORIES
 
-CONTROLLERS = ("mrise", "rise")
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
 # same sampled-data semantics, no FMI (fast, and a cross-check of the FMU path).
@@ -81,7 +81,7 @@ class SweepSpec:
     independently and uniformly in nominal*(1 +/- unc).
     """
 
-    controllers: tuple[str, ...] = CONTROLLERS
+    controllers: tuple[str, ...] = field(default_factory=lambda: tuple(CONTROLLERS))
     unc: tuple[float, ...] = LETTER_UNC
     magnitudes: tuple[float, ...] = LETTER_MAGNITUDES
     stop_time: float = 50.0
