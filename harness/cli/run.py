@@ -40,7 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     _case_options(run)
     run.add_argument("--compare", action="store_true",
-                     help="run MRISE and RISE under the same conditions")
+                     help="run every registered controller (MRISE, RISE) under the same conditions")
     run.add_argument("--out", type=Path, default=Path("out/run"), help="output directory")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
