@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import ParameterError
-from .params import require_nonnegative
+from .scenario import LETTER, check_magnitude, check_t_on
 
 ZERO6 = (0.0,) * 6
 
@@ -20,8 +20,8 @@ ZERO6 = (0.0,) * 6
 class Sinusoid:
     """The letter's disturbance (Section V)."""
 
-    magnitude: float = 10.0
-    t_on: float = 25.0
+    magnitude: float = LETTER.magnitude
+    t_on: float = LETTER.t_on
 
     def evaluate(self, t: float) -> tuple[float, ...]:
         if t < self.t_on:
@@ -36,8 +36,8 @@ class Sinusoid:
 class Step:
     """A constant force i [1, 1, 1] N and torque i [1, 1, 1] N m from t_on on."""
 
-    magnitude: float = 10.0
-    t_on: float = 25.0
+    magnitude: float = LETTER.magnitude
+    t_on: float = LETTER.t_on
 
     def evaluate(self, t: float) -> tuple[float, ...]:
         return ZERO6 if t < self.t_on else (self.magnitude,) * 6
@@ -52,12 +52,10 @@ class NoDisturbance:
 KINDS = ("sinusoid", "step", "none")
 
 
-def make_disturbance(kind: str = "sinusoid", magnitude: float = 10.0, t_on: float = 25.0):
+def make_disturbance(kind: str = LETTER.disturbance, magnitude: float = LETTER.magnitude,
+                     t_on: float = LETTER.t_on):
     """Build a disturbance by name (interface.DISTURBANCE_PARAMETERS)."""
-    magnitude = require_nonnegative("magnitude", magnitude)
-    t_on = float(t_on)
-    if not math.isfinite(t_on):
-        raise ParameterError("t_on", f"must be finite, got {t_on!r}")
+    magnitude, t_on = check_magnitude(magnitude), check_t_on(t_on)
     if kind == "sinusoid":
         return Sinusoid(magnitude, t_on)
     if kind == "step":

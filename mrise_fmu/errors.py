@@ -9,6 +9,7 @@ class ParameterError(ValueError):
     def __init__(self, name: str, message: str) -> None:
         super().__init__(f"invalid parameter {name!r}: {message}")
         self.name = name
+        self.reason = message  # the rule, without the parameter's name
 
 
 class DomainError(RuntimeError):

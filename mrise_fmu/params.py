@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from .errors import ParameterError
+from .scenario import check_unc
 
 Vec3 = tuple[float, float, float]
 
@@ -79,9 +80,7 @@ class QuadrotorParams:
 
     def with_uncertainty(self, unc: float) -> QuadrotorParams:
         """The true plant of Section V: m, J, l, c, K1, K2 scaled by (1 + unc); g unchanged."""
-        unc = float(unc)
-        if not math.isfinite(unc) or unc <= -1.0:
-            raise ParameterError("unc", f"must be a finite number > -1, got {unc!r}")
+        unc = check_unc(unc)
         return self.scaled({name: 1.0 + unc for name in self.FLAT_NAMES if name != "g"})
 
     def scaled(self, factors: Mapping[str, float]) -> QuadrotorParams:

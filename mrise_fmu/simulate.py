@@ -28,6 +28,7 @@ from .dynamics import QuadrotorDynamics
 from .errors import DomainError, ParameterError
 from .params import QuadrotorParams
 from .references import make_reference
+from .scenario import LETTER, check_grid, check_positive
 
 COLUMNS: tuple[str, ...] = (
     ("time",)
@@ -44,19 +45,19 @@ TABLE_DTYPE = np.dtype([(name, "f8") for name in COLUMNS])
 class Scenario:
     """One closed-loop experiment; the defaults are the letter's Fig. 1-3 case."""
 
-    controller: str = "mrise"
-    gains: Gains = field(default_factory=lambda: Gains.preset("tuned"))
-    unc: float = 0.2
+    controller: str = LETTER.controller
+    gains: Gains = field(default_factory=lambda: Gains.preset(LETTER.preset))
+    unc: float = LETTER.unc
     nominal: QuadrotorParams = field(default_factory=QuadrotorParams)
     plant: QuadrotorParams | None = None  # true parameters; default nominal*(1+unc)
-    trajectory: str = "helix"
-    speed: float = 1.0
-    disturbance: str = "sinusoid"
-    magnitude: float = 10.0
-    t_on: float = 25.0
+    trajectory: str = LETTER.trajectory
+    speed: float = LETTER.speed
+    disturbance: str = LETTER.disturbance
+    magnitude: float = LETTER.magnitude
+    t_on: float = LETTER.t_on
     start_time: float = 0.0
-    stop_time: float = 50.0
-    step: float = 1e-3
+    stop_time: float = LETTER.horizon
+    step: float = LETTER.step
     substeps: int = 1
     output_every: int = 1  # record every n-th communication point
     error_bound: float = 100.0  # position error [m] beyond which the run counts as diverged
@@ -76,15 +77,11 @@ class SimulationResult:
 
 def n_steps(start_time: float, stop_time: float, step: float) -> int:
     """Number of communication steps; the step must divide the horizon."""
-    if not (math.isfinite(step) and step > 0.0):
-        raise ParameterError("step", f"must be a finite number > 0, got {step!r}")
+    check_positive(step, "step")
     span = stop_time - start_time
     if not (math.isfinite(span) and span > 0.0):
         raise ParameterError("stop_time", f"must be after start_time, got {stop_time!r}")
-    n = round(span / step)
-    if abs(n * step - span) > 1e-9 * max(1.0, abs(span)):
-        raise ParameterError("step", f"{step!r} s does not divide the horizon {span!r} s")
-    return n
+    return check_grid(span, step)
 
 
 def simulate(scenario: Scenario | None = None) -> SimulationResult:

@@ -127,9 +127,9 @@ def test_monte_carlo_plants_are_shared_by_controllers_and_set_with_unc_zero():
 
 @pytest.mark.parametrize("kwargs, fragment", [
     ({"controllers": ("mrise", "pid")}, "unknown controller 'pid'"),
-    ({"unc": (0.1, -0.2)}, "unc: -0.2"),
+    ({"unc": (0.1, -0.2)}, r"unc: must be a finite number in \[0, 1\), got -0.2"),
     ({"unc": (0.1, 0.1)}, "duplicates"),
-    ({"magnitudes": (float("nan"),)}, "magnitude: nan"),
+    ({"magnitudes": (float("nan"),)}, "magnitude: must be a finite number, got nan"),
     ({"step": 0.003}, "does not divide"),
     ({"stop_time": -1.0}, "stop-time"),
     ({"preset": "best"}, "unknown preset"),

@@ -37,7 +37,7 @@ def test_bad_lists_are_rejected(text):
 
 @pytest.mark.parametrize("argv, fragment", [
     (["--controllers", "mrise,lqr"], "unknown controller 'lqr'"),
-    (["--unc", "0,1.5"], "unc: 1.5 is not allowed"),
+    (["--unc", "0,1.5"], "unc: must be a finite number in [0, 1), got 1.5"),
     (["--step", "0.003", "--stop-time", "1"], "does not divide"),
 ])
 def test_bad_values_are_clear_errors_before_anything_runs(tmp_path, capsys, argv, fragment):

@@ -1,20 +1,35 @@
-"""Argument types shared by the sub-commands: bad values fail in argparse, named."""
+"""Argument types shared by the sub-commands: bad values fail in argparse, named.
+
+Each is a thin adapter of a rule of mrise_fmu.scenario, so an option rejects
+a value with the same reason as the core, a sweep spec or a system file.
+"""
 
 from __future__ import annotations
 
 import argparse
-import math
+from collections.abc import Callable
+
+from mrise_fmu.errors import ParameterError
+from mrise_fmu.scenario import check_magnitude, check_positive, check_t_on, check_unc
 
 
-def positive_float(text: str) -> float:
-    """A finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
+def rule(check: Callable[[str], float], name: str) -> Callable[[str], float]:
+    """An argparse type from a rule: the rule's reason is argparse's message."""
+
+    def parse(text: str) -> float:
+        try:
+            return check(text)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(exc.reason) from None
+
+    parse.__name__ = name  # argparse names the type in some messages
+    return parse
+
+
+positive_float = rule(lambda text: check_positive(text, "value"), "positive_float")
+unc = rule(check_unc, "unc")
+magnitude = rule(check_magnitude, "magnitude")
+t_on = rule(check_t_on, "t_on")
 
 
 def positive_int(text: str) -> int:

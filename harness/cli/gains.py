@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+from harness.cli import args as argtypes
 from harness.studies.gains_report import report
 from mrise_fmu.controllers import PRESETS, Gains
+from mrise_fmu.scenario import LETTER
 
 
 def cmd_gains(args: argparse.Namespace) -> int:
@@ -20,7 +22,8 @@ def cmd_gains(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("gains", help="poles, damping and gain conditions of a preset",
                               description=__doc__)
-    p.add_argument("--preset", choices=sorted(PRESETS), default="tuned")
-    p.add_argument("--magnitude", type=float, default=10.0, help="disturbance magnitude i")
-    p.add_argument("--unc", type=float, default=0.2, help="parametric uncertainty")
+    p.add_argument("--preset", choices=sorted(PRESETS), default=LETTER.preset)
+    p.add_argument("--magnitude", type=argtypes.magnitude, default=LETTER.magnitude,
+                   help="disturbance magnitude i")
+    p.add_argument("--unc", type=argtypes.unc, default=LETTER.unc, help="parametric uncertainty")
     p.set_defaults(func=cmd_gains)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.cli import args as argtypes
 from harness.cosim.experiment import (
     LETTER_SYSTEM,
     ExperimentRunner,
@@ -28,7 +29,9 @@ from harness.cosim.experiment import (
 )
 from harness.cosim.system import SystemDescriptionError, load_system
 from harness.results.plots import write_figures
-from mrise_fmu.controllers import CONTROLLERS
+from mrise_fmu.controllers import CONTROLLERS, PRESETS
+from mrise_fmu.references import TRAJECTORIES
+from mrise_fmu.scenario import LETTER
 
 _CASE_OPTIONS = ("controller", "preset", "unc", "magnitude", "t_on", "speed", "trajectory",
                  "stop_time", "step", "output_interval", "algorithm", "disturbance_csv")
@@ -52,24 +55,32 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     demo = subparsers.add_parser("demo", help="the letter's Fig. 1-3, MRISE against RISE")
     demo.add_argument("--out", type=Path, default=Path("out/letter"), help="output directory")
-    demo.set_defaults(func=cmd_demo)
+    # `mrise run --compare` with the letter's case: the same command, preset by the parser.
+    demo.set_defaults(func=cmd_demo, compare=True, system=None, no_progress=False,
+                      **dict.fromkeys(_CASE_OPTIONS))
 
 
 def _case_options(p: argparse.ArgumentParser) -> None:
     # Defaults are None: only options given change the system (file), so a
     # user's --system keeps its own values. Without --system the letter's apply.
     p.add_argument("--system", type=Path, help=f"system file (default {LETTER_SYSTEM.name})")
-    p.add_argument("--controller", choices=list(CONTROLLERS), help="default mrise")
-    p.add_argument("--preset", choices=("paper", "tuned"), help="controller gains (tuned)")
-    p.add_argument("--unc", type=float, help="parametric uncertainty (0.2)")
-    p.add_argument("--magnitude", type=float, help="disturbance magnitude i (10)")
-    p.add_argument("--t-on", dest="t_on", type=float, help="disturbance onset [s] (25)")
-    p.add_argument("--speed", type=float, help="reference time scaling (1)")
-    p.add_argument("--trajectory", choices=("helix", "figure8", "hover"), help="(helix)")
-    p.add_argument("--stop-time", dest="stop_time", type=float, help="[s] (50)")
-    p.add_argument("--step", type=float, help="communication step [s] (0.001)")
-    p.add_argument("--output-interval", dest="output_interval", type=float,
-                   help="recording interval [s] (0.01)")
+    L = LETTER
+    p.add_argument("--controller", choices=list(CONTROLLERS), help=f"({L.controller})")
+    p.add_argument("--preset", choices=sorted(PRESETS), help=f"controller gains ({L.preset})")
+    p.add_argument("--unc", type=argtypes.unc, help=f"parametric uncertainty ({L.unc:g})")
+    p.add_argument("--magnitude", type=argtypes.magnitude,
+                   help=f"disturbance magnitude i ({L.magnitude:g})")
+    p.add_argument("--t-on", dest="t_on", type=argtypes.t_on,
+                   help=f"disturbance onset [s] ({L.t_on:g})")
+    p.add_argument("--speed", type=argtypes.positive_float,
+                   help=f"reference time scaling ({L.speed:g})")
+    p.add_argument("--trajectory", choices=TRAJECTORIES, help=f"({L.trajectory})")
+    p.add_argument("--stop-time", dest="stop_time", type=argtypes.positive_float,
+                   help=f"[s] ({L.horizon:g})")
+    p.add_argument("--step", type=argtypes.positive_float,
+                   help=f"communication step [s] ({L.step:g})")
+    p.add_argument("--output-interval", dest="output_interval", type=argtypes.positive_float,
+                   help=f"recording interval [s] ({L.output_interval:g})")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="(gauss-seidel)")
     p.add_argument("--disturbance-csv", dest="disturbance_csv", type=Path,
                    help="feed the plant's d_* inputs from this CSV (a time column and "
@@ -105,7 +116,7 @@ def _t_on(system, given: dict[str, Any]) -> float | None:
     if given.get("t_on") is not None:
         return float(given["t_on"])
     names = [f.name for f in system.fmus]
-    return float(system.fmu("disturbance").parameters.get("t_on", 25.0)) \
+    return float(system.fmu("disturbance").parameters.get("t_on", LETTER.t_on)) \
         if "disturbance" in names else None
 
 
@@ -152,9 +163,7 @@ def cmd_ssp(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    ns = argparse.Namespace(**{k: None for k in _CASE_OPTIONS}, system=None, compare=True,
-                            out=args.out, no_progress=False)
-    code = cmd_run(ns)
+    code = cmd_run(args)
     print(f"\nThe letter's Fig. 1-3 (MRISE red, RISE blue, desired black) are in {args.out}/")
     return code
 

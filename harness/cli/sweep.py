@@ -26,6 +26,7 @@ from harness.studies.sweep import (
     SweepSpec,
     run_sweep,
 )
+from mrise_fmu.scenario import LETTER
 
 
 def parse_floats(text: str) -> tuple[float, ...]:
@@ -71,13 +72,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    f"{LETTER_MC_UNC}, the +/- spread of each drawn parameter)")
     p.add_argument("--magnitude", type=parse_floats, default=LETTER_MAGNITUDES,
                    help="disturbance magnitudes i")
-    p.add_argument("--stop-time", type=float, default=50.0, help="horizon [s]")
-    p.add_argument("--step", type=float, default=0.001, help="communication step [s]")
-    p.add_argument("--preset", choices=PRESETS, default="tuned", help="controller gains")
-    p.add_argument("--t-on", type=float, default=25.0, help="disturbance switch-on time [s]")
-    p.add_argument("--trajectory", choices=TRAJECTORIES, default="helix")
-    p.add_argument("--speed", type=float, default=1.0, help="reference time scaling")
-    p.add_argument("--disturbance", choices=DISTURBANCES, default="sinusoid")
+    # Checked by SweepSpec with mrise_fmu.scenario's rules (the same reasons as mrise run).
+    p.add_argument("--stop-time", type=float, default=LETTER.horizon, help="horizon [s]")
+    p.add_argument("--step", type=float, default=LETTER.step, help="communication step [s]")
+    p.add_argument("--preset", choices=PRESETS, default=LETTER.preset, help="controller gains")
+    p.add_argument("--t-on", type=float, default=LETTER.t_on,
+                   help="disturbance switch-on time [s]")
+    p.add_argument("--trajectory", choices=TRAJECTORIES, default=LETTER.trajectory)
+    p.add_argument("--speed", type=float, default=LETTER.speed, help="reference time scaling")
+    p.add_argument("--disturbance", choices=DISTURBANCES, default=LETTER.disturbance)
     p.add_argument("--monte-carlo", type=positive_int, default=0, metavar="N",
                    help="N random plants per (controller, unc, i) instead of nominal*(1+unc)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")

@@ -53,6 +53,7 @@ from harness.cosim.wiring import DEFAULT_FMU_DIR, default_locator, resolve, valu
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS, Gains
 from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
+from mrise_fmu.scenario import LETTER
 
 LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
 DISTURBANCE_INPUTS = tuple(n for n, _, _ in interface.DISTURBANCES)
@@ -67,13 +68,13 @@ _SIGNAL_ORDER = tuple(n for group in (interface.PLANT_STATE, interface.REFERENCE
 class LetterCase:
     """The knobs of the letter's experiment; the defaults are its Fig. 1-3 case."""
 
-    controller: str = "mrise"  # a name in mrise_fmu.controllers.CONTROLLERS
-    preset: str = "tuned"  # "paper" | "tuned" (mrise_fmu.controllers.Gains.preset)
-    unc: float = 0.2
-    magnitude: float = 10.0
-    t_on: float = 25.0
-    speed: float = 1.0
-    trajectory: str = "helix"
+    controller: str = LETTER.controller  # a name in mrise_fmu.controllers.CONTROLLERS
+    preset: str = LETTER.preset  # "paper" | "tuned" (mrise_fmu.controllers.Gains.preset)
+    unc: float = LETTER.unc
+    magnitude: float = LETTER.magnitude
+    t_on: float = LETTER.t_on
+    speed: float = LETTER.speed
+    trajectory: str = LETTER.trajectory
     stop_time: float | None = None  # None: the system file's
     step: float | None = None
     output_interval: float | None = None
@@ -190,7 +191,7 @@ class ExperimentRunner:
             return self.t_on
         names = [f.name for f in system.fmus]
         if "disturbance" in names:
-            return float(system.fmu("disturbance").parameters.get("t_on", 25.0))
+            return float(system.fmu("disturbance").parameters.get("t_on", LETTER.t_on))
         return None
 
     def _position_check(self):

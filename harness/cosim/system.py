@@ -42,6 +42,9 @@ from typing import Any, Literal
 
 import numpy as np
 
+from mrise_fmu.errors import ParameterError
+from mrise_fmu.scenario import check_grid
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -98,22 +101,13 @@ class Experiment:
             out.append(f"experiment.stop = {self.stop} must be > start = {self.start}")
         if out:
             return out
-        if not _divides(self.stop - self.start, self.step):
-            out.append(f"experiment.step = {self.step} s does not divide the horizon "
-                       f"{self.stop - self.start} s (stop - start) into whole steps")
-        if self.output_interval is not None and not (
-                self.output_interval > 0 and _divides(self.output_interval, self.step)):
-            out.append(f"experiment.output_interval = {self.output_interval} s is not a "
-                       f"positive multiple of step = {self.step} s")
+        try:  # the core's rule, so a bad grid reads the same from any entry point
+            check_grid(self.stop - self.start, self.step, self.output_interval)
+        except ParameterError as exc:
+            out.append(f"experiment.{exc.name}: {exc.reason}")
         if self.algorithm not in ALGORITHMS:
             out.append(f"experiment.algorithm = {self.algorithm!r} is not one of {ALGORITHMS}")
         return out
-
-
-def _divides(total: float, step: float) -> bool:
-    # Relative tolerance: 50 / 0.001 is 49999.99999999999 in binary floating point.
-    n = total / step
-    return round(n) >= 1 and abs(n - round(n)) <= 1e-9 * max(1.0, abs(n))
 
 
 @dataclass(frozen=True)

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from mrise_fmu.analysis import gain_conditions, loop_poles, warnings_for
 from mrise_fmu.controllers import Gains
+from mrise_fmu.scenario import LETTER
 
 
 def _fmt(p: complex) -> str:
     return f"{p.real:8.2f}" if abs(p.imag) < 1e-9 else f"{p.real:8.2f} {p.imag:+.2f}j"
 
 
-def report(gains: Gains, magnitude: float = 10.0, unc: float = 0.2) -> tuple[str, list[str]]:
+def report(gains: Gains, magnitude: float = LETTER.magnitude, unc: float = LETTER.unc
+           ) -> tuple[str, list[str]]:
     """The report text and its warnings."""
     lines = ["gains: " + ", ".join(f"{k}={v:g}" for k, v in gains.to_mapping().items()), ""]
     warnings: list[str] = []

@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import math
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -35,8 +34,17 @@ from harness.studies.runs_table import (
 )
 from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
+from mrise_fmu.errors import ParameterError
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
 from mrise_fmu.references import TRAJECTORIES
+from mrise_fmu.scenario import (
+    LETTER,
+    check_grid,
+    check_magnitude,
+    check_positive,
+    check_t_on,
+    check_unc,
+)
 
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
@@ -66,10 +74,10 @@ class SpecError(ValueError):
 class Scenario:
     """The experiment each run repeats (the letter's Section V by default)."""
 
-    trajectory: str = "helix"
-    speed: float = 1.0
-    t_on: float = 25.0
-    disturbance: str = "sinusoid"
+    trajectory: str = LETTER.trajectory
+    speed: float = LETTER.speed
+    t_on: float = LETTER.t_on
+    disturbance: str = LETTER.disturbance
 
 
 @dataclass(frozen=True)
@@ -84,9 +92,9 @@ class SweepSpec:
     controllers: tuple[str, ...] = field(default_factory=lambda: tuple(CONTROLLERS))
     unc: tuple[float, ...] = LETTER_UNC
     magnitudes: tuple[float, ...] = LETTER_MAGNITUDES
-    stop_time: float = 50.0
-    step: float = 0.001
-    preset: str = "tuned"
+    stop_time: float = LETTER.horizon
+    step: float = LETTER.step
+    preset: str = LETTER.preset
     monte_carlo: int = 0
     seed: int = 0
     scenario: Scenario = field(default_factory=Scenario)
@@ -106,26 +114,18 @@ class SweepSpec:
             if c not in CONTROLLERS:
                 raise SpecError(f"controllers: unknown controller {c!r} "
                                 f"(choose from {', '.join(CONTROLLERS)})")
-        _check_list("unc", self.unc, lambda u: 0.0 <= u < 1.0, "in [0, 1)")
-        _check_list("magnitude", self.magnitudes, lambda i: i >= 0.0, ">= 0")
+        _check_list("unc", self.unc, check_unc)
+        _check_list("magnitude", self.magnitudes, check_magnitude)
         if self.preset not in PRESETS:
             raise SpecError(f"preset: unknown preset {self.preset!r} "
                             f"(choose from {', '.join(PRESETS)})")
-        if not (math.isfinite(self.step) and self.step > 0):
-            raise SpecError(f"step: must be a finite number > 0, got {self.step!r}")
-        if not (math.isfinite(self.stop_time) and self.stop_time > 0):
-            raise SpecError(f"stop-time: must be a finite number > 0, got {self.stop_time!r}")
-        n = self.stop_time / self.step
-        if abs(n - round(n)) > 1e-9 * max(1.0, n):
-            raise SpecError(f"step: {self.step!r} s does not divide the horizon "
-                            f"{self.stop_time!r} s into whole steps")
+        sc = self.scenario
+        _check("stop-time", lambda: check_positive(self.stop_time, "stop_time"))
+        _check("step", lambda: check_grid(self.stop_time, self.step))
         if self.monte_carlo < 0:
             raise SpecError(f"monte-carlo: must be >= 0, got {self.monte_carlo}")
-        sc = self.scenario
-        if not math.isfinite(sc.t_on) or sc.t_on < 0:
-            raise SpecError(f"t-on: must be a finite number >= 0, got {sc.t_on!r}")
-        if not math.isfinite(sc.speed) or sc.speed <= 0:
-            raise SpecError(f"speed: must be a finite number > 0, got {sc.speed!r}")
+        _check("t-on", lambda: check_t_on(sc.t_on))
+        _check("speed", lambda: check_positive(sc.speed, "speed"))
         for name, value, allowed in (("engine", self.engine, ENGINES),
                                      ("trajectory", sc.trajectory, TRAJECTORIES),
                                      ("disturbance", sc.disturbance, DISTURBANCES)):
@@ -140,13 +140,19 @@ class SweepSpec:
         return d
 
 
-def _check_list(name: str, values: Sequence[float], ok: Callable[[float], bool],
-                rule: str) -> None:
+def _check(name: str, rule: Callable[[], object]) -> None:
+    """Run one of mrise_fmu.scenario's rules; its reason, under the option's name."""
+    try:
+        rule()
+    except ParameterError as exc:
+        raise SpecError(f"{name}: {exc.reason}") from None
+
+
+def _check_list(name: str, values: Sequence[float], rule: Callable[[float], float]) -> None:
     if not values:
         raise SpecError(f"{name}: the list is empty")
     for v in values:
-        if not (math.isfinite(v) and ok(v)):
-            raise SpecError(f"{name}: {v!r} is not allowed (must be finite and {rule})")
+        _check(name, lambda v=v: rule(v))
     if len(set(values)) != len(values):
         raise SpecError(f"{name}: the list has duplicates: {list(values)}")
 

@@ -1,0 +1,112 @@
+"""The letter's scenario (Section V) and the rules its values obey: each stated once.
+
+``LETTER`` holds the defaults of Fig. 1-3: the helix of eq. (46), 20 %
+parametric uncertainty, a sinusoidal disturbance of magnitude i = 10 switched
+on at 25 s, 50 s at a 1 ms communication step, recorded every 10 ms. The core
+loop, the FMUs' system file, ``mrise run``, ``mrise sweep``, ``mrise ssp`` and
+``mrise gains`` start from it.
+
+The ``check_*`` rules return the value as a float or raise
+:class:`~mrise_fmu.errors.ParameterError` whose ``reason`` is the same text
+wherever the value came from (a keyword, a command-line option, a system
+file); the callers only prefix where it came from. Time grids use one
+relative tolerance, ``GRID_RTOL``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .errors import ParameterError
+
+# Relative tolerance of "a whole number of steps": 50 / 0.001 is 49999.99999999999 in binary
+# floating point, and a grid that is off by less than this is the intended one.
+GRID_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class LetterScenario:
+    """The letter's Section V case (Fig. 1-3)."""
+
+    controller: str = "mrise"
+    preset: str = "tuned"
+    trajectory: str = "helix"
+    speed: float = 1.0
+    unc: float = 0.2  # parametric uncertainty: true m, J, l, c, K1, K2 = nominal (1 + unc)
+    disturbance: str = "sinusoid"
+    magnitude: float = 10.0  # i of Section V
+    t_on: float = 25.0  # s, the disturbance switches on
+    horizon: float = 50.0  # s
+    step: float = 1e-3  # s, communication step
+    output_interval: float = 0.01  # s, recording interval
+
+
+LETTER = LetterScenario()
+
+
+def _number(name: str, value: object) -> float:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"must be a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise ParameterError(name, f"must be a finite number, got {value!r}")
+    return number
+
+
+def check_unc(value: object, name: str = "unc") -> float:
+    """Parametric uncertainty (Section V): a fraction in [0, 1); also the +/- spread of a
+    Monte Carlo draw, which must keep every parameter positive."""
+    unc = _number(name, value)
+    if not 0.0 <= unc < 1.0:
+        raise ParameterError(name, f"must be a finite number in [0, 1), got {unc!r}")
+    return unc
+
+
+def check_magnitude(value: object, name: str = "magnitude") -> float:
+    """Disturbance magnitude i (Section V), N and N.m: >= 0."""
+    magnitude = _number(name, value)
+    if magnitude < 0.0:
+        raise ParameterError(name, f"must be a finite number >= 0, got {magnitude!r}")
+    return magnitude
+
+
+def check_t_on(value: object, name: str = "t_on") -> float:
+    """Disturbance switch-on time [s]: >= 0 (the runs start at 0)."""
+    t_on = _number(name, value)
+    if t_on < 0.0:
+        raise ParameterError(name, f"must be a finite number >= 0, got {t_on!r}")
+    return t_on
+
+
+def check_positive(value: object, name: str) -> float:
+    """A step, a horizon, an interval, a speed: finite and > 0."""
+    number = _number(name, value)
+    if number <= 0.0:
+        raise ParameterError(name, f"must be a finite number > 0, got {number!r}")
+    return number
+
+
+def whole_steps(total: float, step: float) -> int | None:
+    """``total / step`` if it is a whole number >= 1 (to ``GRID_RTOL``), else None."""
+    n = total / step
+    k = round(n)
+    return k if k >= 1 and abs(n - k) <= GRID_RTOL * max(1.0, abs(n)) else None
+
+
+def check_grid(horizon: float, step: float, output_interval: float | None = None) -> int:
+    """The number of communication steps in `horizon`; `step` must divide it, and
+    `output_interval` (if given) must be a whole multiple of `step`."""
+    horizon = check_positive(horizon, "horizon")
+    step = check_positive(step, "step")
+    n = whole_steps(horizon, step)
+    if n is None:
+        raise ParameterError("step", f"{step!r} s does not divide the horizon {horizon!r} s "
+                             "into whole steps")
+    if output_interval is not None:
+        interval = check_positive(output_interval, "output_interval")
+        if whole_steps(interval, step) is None:
+            raise ParameterError("output_interval", f"{interval!r} s is not a positive "
+                                 f"multiple of step = {step!r} s")
+    return n
