@@ -1,25 +1,43 @@
-"""Shared fixtures. `small_fmus`: the tiny test FMUs of small_fmus.py, built once per session."""
+"""Shared fixtures, and the `slow` marker kept honest.
+
+Tests under tests/core/ need only the core (numpy): the FMI stack (fmpy,
+pythonfmu) is imported here only when the session collected a test outside it.
+Every test that builds FMUs or starts a cluster (the fixtures in SLOW_FIXTURES,
+or the FMU cache) is marked `slow`; `make test-fast` deselects them.
+"""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
-# Import the host's pythonfmu before any FMU is loaded: a loaded pythonfmu FMU
-# puts its resources/ (with its own bundled pythonfmu, which has no binaries)
-# on the interpreter's path, and a later first `import pythonfmu.builder` would
-# get that copy and build FMUs without binaries. Seen on a fresh clone, where
-# the real FMUs are built and loaded before the small test FMUs are built.
-import pythonfmu.builder  # noqa: F401, E402
+CORE = Path(__file__).resolve().parent / "core"
+SLOW_FIXTURES = {"small_fmus", "built_fmus", "unpacked", "dask_cluster"}
 
-sys.path.insert(0, str(Path(__file__).parent))
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    if any(CORE not in Path(item.path).parents for item in session.items):
+        # Import the host's pythonfmu before any FMU is loaded: a loaded pythonfmu FMU
+        # puts its resources/ (with its own bundled pythonfmu, which has no binaries) on
+        # the interpreter's path, and a later first `import pythonfmu.builder` would get
+        # that copy and build FMUs without binaries. Seen on a fresh clone, where the
+        # real FMUs are built and loaded before the small test FMUs are built.
+        import pythonfmu.builder  # noqa: F401
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        uses = SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))
+        if uses and item.get_closest_marker("slow") is None:
+            raise pytest.UsageError(f"{item.nodeid} uses {', '.join(sorted(uses))}: "
+                                    "mark it @pytest.mark.slow")
 
 
 @pytest.fixture(scope="session")
 def small_fmus(tmp_path_factory) -> dict[str, Path]:
-    from small_fmus import build_all
+    """The tiny test FMUs of tests/helpers/small_fmus.py, built once per session."""
+    from tests.helpers.small_fmus import build_all
 
     return build_all(tmp_path_factory.mktemp("small_fmus"))
 

@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import types
 from pathlib import Path
 
 import pytest
-from fmu_fixtures import NAMES
 
 from harness.fmus.build import (
     FMU_SRC,
@@ -26,8 +24,13 @@ from harness.fmus.build import (
 )
 from harness.fmus.cache import STAMP, is_current, sources_hash
 from mrise_fmu import interface
+from tests.helpers.fmu_fixtures import NAMES
 
-sys.path.insert(0, str(FMU_SRC))  # the scripts import mrise_slave_base
+
+@pytest.fixture(autouse=True)
+def _slave_folder(monkeypatch):
+    """The scripts import mrise_slave_base from their own folder, as inside an FMU."""
+    monkeypatch.syspath_prepend(str(FMU_SRC))
 
 
 def slave_class(name: str) -> type:

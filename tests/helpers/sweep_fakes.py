@@ -1,7 +1,8 @@
 """A cheap, deterministic stand-in for the FMU runner, to test the sweep's mechanics.
 
-Importable by spawned pool workers and Dask workers because pytest puts ``tests/`` on
-``sys.path`` and child processes inherit it.
+Importable by spawned pool workers and Dask workers as ``tests.helpers.sweep_fakes``:
+pytest puts the repository (the folder above the ``tests`` package) on ``sys.path``,
+and child processes inherit it.
 """
 
 from __future__ import annotations

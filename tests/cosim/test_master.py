@@ -9,6 +9,8 @@ from harness.cosim.master import Master
 from harness.cosim.system import Experiment, FmuSpec, InputSpec, System
 from harness.cosim.wiring import resolve
 
+pytestmark = pytest.mark.slow  # builds or runs FMUs
+
 
 def loop_system(fmus, algorithm="gauss-seidel", k=2.0, x0=1.0, stop=1.0, step=0.01,
                 output_interval=None, **gain_params) -> System:

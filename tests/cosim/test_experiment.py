@@ -11,6 +11,8 @@ from mrise_fmu.controllers import Gains
 from mrise_fmu.disturbances import make_disturbance
 from mrise_fmu.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.slow  # builds or runs FMUs
+
 COMPARED = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "xd", "yd", "U1",
             "U2_phi", "U2_theta", "U2_psi", "d_x", "d_phi")
 

@@ -1,7 +1,7 @@
 """Built FMUs for the contract tests: one build per session, a small fmpy driver.
 
-Import the fixtures into a test module (``from fmu_fixtures import built_fmus``);
-conftest.py puts this folder on sys.path.
+Import the fixtures into a test module
+(``from tests.helpers.fmu_fixtures import built_fmus``).
 """
 
 from __future__ import annotations

@@ -15,6 +15,8 @@ from harness.cosim.wiring import resolve
 from harness.interop.libcosim_run import run_ssp
 from harness.interop.ssp import write_ssp
 
+pytestmark = pytest.mark.slow  # builds or runs FMUs
+
 CASE = LetterCase(stop_time=0.5, output_interval=0.01, algorithm="jacobi", t_on=0.2)
 
 

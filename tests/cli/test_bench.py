@@ -10,6 +10,8 @@ import pytest
 from harness.bench import VARIANTS, BenchSettings, format_report, run_bench
 from harness.cli import main
 
+pytestmark = pytest.mark.slow  # builds or runs FMUs
+
 TINY = ["--stop-time", "0.05", "--repeats", "1"]
 
 

@@ -14,13 +14,17 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from harness.cli import build_parser
 from harness.cli.sweep import runner_factory, spec_from_args
 from harness.studies.executors import DaskExecutor, SerialExecutor
 from harness.studies.runs_table import RUNS_FILE, read_runs
 from harness.studies.sweep import Case, make_cases, run_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow  # builds or runs FMUs
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def sweep_args(out: Path, horizon: str = "2") -> list[str]:

@@ -13,6 +13,8 @@ from harness.cosim.wiring import resolve
 from harness.interop import ecos_run
 from harness.interop.ssp import PARAMETER_SET, write_ssp
 
+pytestmark = pytest.mark.slow  # builds or runs FMUs
+
 # Every step recorded, so each of ecos's rows has its counterpart; the
 # disturbance switched on inside the horizon so that its parameters matter.
 CASE = LetterCase(stop_time=0.5, output_interval=0.001, algorithm="jacobi", t_on=0.2)

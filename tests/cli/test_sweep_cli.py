@@ -8,7 +8,6 @@ import json
 import re
 
 import pytest
-from sweep_fakes import FakeFactory
 
 from harness.cli import main
 from harness.cli.sweep import parse_floats
@@ -17,6 +16,7 @@ from harness.studies.executors import SerialExecutor
 from harness.studies.runs_table import read_runs
 from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
 from harness.studies.sweep_runners import CoreRunnerFactory
+from tests.helpers.sweep_fakes import FakeFactory
 
 
 @pytest.mark.parametrize("text, expected", [

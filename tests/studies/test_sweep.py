@@ -8,7 +8,6 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import pytest
-from sweep_fakes import FakeFactory
 
 from harness.studies.executors import (
     CRASH_MESSAGE,
@@ -34,6 +33,7 @@ from harness.studies.sweep import (
     run_sweep,
 )
 from mrise_fmu.controllers import CONTROLLERS
+from tests.helpers.sweep_fakes import FakeFactory
 
 SMALL = SweepSpec(unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3.0), stop_time=1.0,
                   scenario=Scenario(t_on=0.5))
@@ -255,6 +255,7 @@ def test_process_pool_and_serial_give_the_same_rows(tmp_path):
     assert table(tmp_path / "pool") == table(tmp_path / "serial")
 
 
+@pytest.mark.slow  # starts a cluster
 def test_dask_gives_the_same_rows_as_the_process_pool(tmp_path, dask_cluster):
     factory = FakeFactory(fail_magnitude=2.0, diverge_unc=0.1)
     run_sweep(SMALL, tmp_path / "pool", ProcessExecutor(factory, 2), progress=False)

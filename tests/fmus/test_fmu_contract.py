@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from fmu_fixtures import NAMES, WITH_INPUTS, FMICallException, Fmu, built_fmus, unpacked
 
 from harness.fmus.build import ROOT, fmu_names, host_environment
 from harness.fmus.model_description import (
@@ -31,6 +30,16 @@ from mrise_fmu.dynamics import QuadrotorDynamics
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import make_reference
 from mrise_fmu.simulate import Scenario, simulate
+from tests.helpers.fmu_fixtures import (
+    NAMES,
+    WITH_INPUTS,
+    FMICallException,
+    Fmu,
+    built_fmus,
+    unpacked,
+)
+
+pytestmark = pytest.mark.slow  # builds or runs FMUs
 
 __all__ = ["built_fmus", "unpacked"]  # fixtures used by name below
 

@@ -6,10 +6,12 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from small_fmus import set_units
 
 from harness.cosim.system import SystemDescriptionError, load_system
 from harness.cosim.wiring import resolve
+from tests.helpers.small_fmus import set_units
+
+pytestmark = pytest.mark.slow  # builds or runs FMUs
 
 
 def write_system(tmp_path: Path, fmus: dict[str, Path], body: str = "",

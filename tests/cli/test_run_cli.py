@@ -5,11 +5,14 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from harness.cli import main
 from harness.cli.run import read_result
 from harness.results.plots import FIGURES
 from mrise_fmu.controllers import CONTROLLERS
+
+pytestmark = pytest.mark.slow  # builds or runs FMUs
 
 SHORT = ["--stop-time", "0.5", "--output-interval", "0.01", "--no-progress"]
 
