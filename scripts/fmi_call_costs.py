@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "fmu_src"))  # the slave scripts import mrise_slave_base
 
+from harness.fmus import DEFAULT_DIR  # noqa: E402
 from harness.fmus.build import fmu_names, write_script  # noqa: E402
 from harness.fmus.cache import ensure_fmus  # noqa: E402
 
@@ -130,7 +131,7 @@ def main() -> None:
     args = parser.parse_args()
     from pythonfmu.builder import FmuBuilder
 
-    fmus = ensure_fmus(ROOT / "build" / "fmus")
+    fmus = ensure_fmus(DEFAULT_DIR)
     with tempfile.TemporaryDirectory() as tmp:
         script = Path(tmp) / "emptyslave.py"
         script.write_text(EMPTY_SLAVE)

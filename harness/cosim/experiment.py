@@ -41,6 +41,7 @@ stops the run as diverged.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +56,8 @@ from mrise_fmu.controllers import CONTROLLERS, Gains
 from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
 from mrise_fmu.scenario import LETTER
 
-LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
+# Package data, so that an installed package runs the letter's case from any directory.
+LETTER_SYSTEM = Path(str(resources.files("harness.cosim") / "systems" / "letter.toml"))
 DISTURBANCE_INPUTS = tuple(n for n, _, _ in interface.DISTURBANCES)
 
 # Column order of result tables: that of mrise_fmu.simulate, then anything else.

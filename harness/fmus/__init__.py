@@ -4,5 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-# One place: `mrise build`, the master and the tests use it.
-DEFAULT_DIR = Path(__file__).resolve().parents[2] / "build" / "fmus"
+# One place: `mrise build`, the master, the sweeps and the tests use it. Relative to the
+# working directory (never inside the installed package); `mrise build --out` overrides it.
+DEFAULT_DIR = Path("build") / "fmus"

@@ -23,14 +23,17 @@ import sys
 import sysconfig
 import tempfile
 import zipfile
+from importlib import resources
 from pathlib import Path
 
 from harness.fmus.model_description import CAPABILITIES, patch_model_description
 from mrise_fmu import interface
 
-ROOT = Path(__file__).resolve().parents[2]
-FMU_SRC = ROOT / "fmu_src"
-CORE_PACKAGE = ROOT / "mrise_fmu"
+# The sources an FMU is made from are package data, found the same way in a source tree
+# and in an installed (non-editable) package; they sit side by side under ROOT.
+FMU_SRC = Path(str(resources.files("fmu_src")))
+CORE_PACKAGE = Path(str(resources.files("mrise_fmu")))
+ROOT = FMU_SRC.parent
 BASE_MODULE = "mrise_slave_base"
 
 # A controller FMU's script: the same ControllerSlave for every law of the registry.

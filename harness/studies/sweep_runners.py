@@ -76,7 +76,7 @@ class FmuRunnerFactory:
 
         ensure_fmus(DEFAULT_FMU_DIR)
         return cls(None if system_file is None else str(Path(system_file).resolve()),
-                   str(DEFAULT_FMU_DIR))
+                   str(DEFAULT_FMU_DIR.resolve()))  # workers may start elsewhere
 
     def __call__(self) -> FmuRunner:
         return FmuRunner(self)

@@ -22,13 +22,13 @@ from fmpy.fmi2 import (
     free,
 )
 
-from harness.fmus.build import ROOT, fmu_names
+from harness.fmus import DEFAULT_DIR
+from harness.fmus.build import fmu_names
 from harness.fmus.cache import ensure_fmus
 from mrise_fmu import interface
 
 NAMES = fmu_names()
 WITH_INPUTS = [n for n in NAMES if interface.COMPONENTS[n].inputs]
-BUILD_DIR = ROOT / "build" / "fmus"
 
 __all__ = ["NAMES", "WITH_INPUTS", "FMICallException", "Fmu", "built_fmus", "unpacked"]
 
@@ -36,7 +36,7 @@ __all__ = ["NAMES", "WITH_INPUTS", "FMICallException", "Fmu", "built_fmus", "unp
 @pytest.fixture(scope="session")
 def built_fmus() -> dict[str, Path]:
     """The five FMUs, built once (reused across sessions while the sources are unchanged)."""
-    return ensure_fmus(BUILD_DIR)
+    return ensure_fmus(DEFAULT_DIR)
 
 
 @pytest.fixture(scope="session")

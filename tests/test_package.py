@@ -1,0 +1,85 @@
+"""A real package: `pip install .` (not editable) into a fresh venv, then `mrise build`, `mrise
+run` and `mrise sweep` from a directory outside the source tree.
+
+No network: the wheel is built without isolation by this interpreter (setuptools and wheel
+are test dependencies) and installed with --no-deps --no-index; the fresh venv reaches the
+dependencies (numpy, fmpy, pythonfmu, ...) through a .pth line to this interpreter's
+site-packages, which holds no copy of this project (an editable install is a finder).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+import sysconfig
+import venv
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.slow  # builds a wheel and the FMUs
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(args: list, cwd: Path, timeout: int = 600) -> subprocess.CompletedProcess:
+    done = subprocess.run([str(a) for a in args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+    assert done.returncode == 0, (args, done.stdout[-3000:], done.stderr[-3000:])
+    return done
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory) -> Path:
+    """The venv's bin folder, with this project installed from a wheel."""
+    tmp = tmp_path_factory.mktemp("package")
+    source = tmp / "source"  # a copy, so that the build leaves the work tree alone
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "out", "__pycache__", "*.egg-info", ".pytest_cache"))
+    run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+         "-w", tmp / "wheel", source], tmp)
+    env = tmp / "env"
+    venv.create(env, with_pip=False)
+    bin_dir = env / "bin"
+    site = run([bin_dir / "python", "-c", "import sysconfig; print(sysconfig.get_paths()"
+                "['purelib'])"], tmp).stdout.strip()
+    (Path(site) / "mrise_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    wheel = next((tmp / "wheel").glob("mrise_fmu-*.whl"))
+    run([sys.executable, "-m", "pip", "--python", bin_dir / "python", "install", "-q",
+         "--no-deps", "--no-index", wheel], tmp)
+    return bin_dir
+
+
+def test_the_installed_package_is_the_one_that_runs(installed, tmp_path):
+    where = run([installed / "python", "-c", "import harness, mrise_fmu, fmu_src; "
+                 "print(harness.__file__, mrise_fmu.__file__, fmu_src.__file__)"],
+                tmp_path).stdout.split()
+    assert all(Path(p).is_relative_to(installed.parent) for p in where), where
+
+
+def test_build_run_and_sweep_from_any_directory(installed, tmp_path):
+    site = installed.parent
+    built = run([installed / "mrise", "build", "--out", "fmus"], tmp_path).stdout
+    assert len(list((tmp_path / "fmus").glob("*.fmu"))) == 5, built
+
+    run([installed / "mrise", "run", "--stop-time", "1", "--no-progress", "--out", "out/run"],
+        tmp_path)
+    metrics = json.loads((tmp_path / "out/run/metrics.json").read_text())
+    assert metrics["status"] == "ok"
+    assert (tmp_path / "out/run/result.csv").exists()
+    assert len(list((tmp_path / "build/fmus").glob("*.fmu"))) == 5  # the default FMU folder
+
+    run([installed / "mrise", "sweep", "--controllers", "mrise,rise", "--unc", "0.1",
+         "--magnitude", "1", "--stop-time", "1", "--workers", "1", "--no-progress",
+         "--out", "out/sweep"], tmp_path)
+    with open(tmp_path / "out/sweep/runs.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert sorted(r["controller"] for r in rows) == ["mrise", "rise"]
+    assert {r["status"] for r in rows} == {"ok"}
+
+    written = [p for p in site.rglob("*") if p.suffix in (".fmu", ".csv", ".png")
+               or p.name == "BUILD-HASH"]
+    assert not written, written  # nothing goes into the installed package
