@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint fmus clean
+.PHONY: demo test test-fast lint docs figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,15 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m ruff check .
 	$(BIN)/python -m pytest -q -m "not slow"
+
+# The generated docs: the ports table and the README's headline figure (the letter's Fig. 1).
+docs: figures $(STAMP)
+	$(BIN)/mrise ports --out docs/PORTS.md
+
+figures: $(STAMP)
+	$(BIN)/mrise run --compare --no-progress --out build/figures
+	mkdir -p docs/img
+	cp build/figures/fig1_positions.png docs/img/letter_fig1_positions.png
 
 lint: $(STAMP)
 	$(BIN)/python -m ruff check .

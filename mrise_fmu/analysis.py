@@ -11,7 +11,7 @@ B = beta/eps:
       s^3 + K s^2 + (K(a+b) + B) s + (K a b + B a) = 0
 
 (with (a, b) = (alpha1, alpha2) outside, (alpha3, alpha4) inside). Setting B = 0
-gives the polynomial of MODEL-NOTES. The command filter and the sampling are
+leaves the tanh slope out (docs/RESULTS.md gives both). The command filter and the sampling are
 left out; the inner loop must be clearly faster than the outer loop for the
 cascade to behave as designed.
 

@@ -4,7 +4,7 @@
     J * Gamma_ddot  = -K2 * Gamma_dot  + G2 * U2 + d_Gamma                            (2)
 
 with G2 = diag(l, l, c) and the standard G1 (the printed y-component is a typo,
-see the README's "Reproducing the paper"):
+see docs/MODEL.md):
 
     G1 = [c(psi)s(theta)c(phi) + s(psi)s(phi),
           s(psi)s(theta)c(phi) - c(psi)s(phi),

@@ -5,7 +5,7 @@ where each FMU is: its component, its role in a system, its slave script; the
 controller FMUs come from the controller registry (mrise_fmu.controllers), one
 per law, with the same ports. The FMU slaves register
 their variables from it, the build patches ``modelDescription.xml`` from it,
-the master connects outputs to inputs of the same name with it, the README's
+the master connects outputs to inputs of the same name with it, docs/PORTS.md's
 ports table is generated from it and the contract tests check the built FMUs
 against it.
 

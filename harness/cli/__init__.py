@@ -16,6 +16,7 @@ COMMAND_MODULES = (
     "harness.cli.build",
     "harness.cli.bench",
     "harness.cli.run",
+    "harness.cli.docs",
 )
 
 

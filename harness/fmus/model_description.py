@@ -153,7 +153,7 @@ def _unit_definitions(component: interface.Component) -> ET.Element:
 
 
 def ports_table(components: dict[str, interface.Component] | None = None) -> str:
-    """The README's ports table (Markdown), one row per variable, from the contract."""
+    """The ports table of docs/PORTS.md (Markdown), one row per variable, from the contract."""
     components = components or interface.COMPONENTS
     lines = ["| FMU | variable | causality | variability | unit | start | description |",
              "| --- | --- | --- | --- | --- | --- | --- |"]

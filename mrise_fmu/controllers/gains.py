@@ -1,7 +1,7 @@
 """Control gains named as in the letter, and the two presets.
 
 ``paper`` is exactly Section V's set. ``tuned`` is our set for the same
-scenario (see the README's "Reproducing the paper" and ``mrise gains``).
+scenario (see docs/RESULTS.md and ``mrise gains``).
 """
 
 from __future__ import annotations

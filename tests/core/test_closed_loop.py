@@ -104,7 +104,7 @@ def test_bad_scenario_values_are_named():
 def test_a_light_low_authority_vehicle_flips_in_the_initial_transient(controller):
     # Draw 3 of `mrise sweep --monte-carlo 20 --seed 1 --unc 0.3`: outside the letter's
     # uncertainty model (all parameters scaled up together). Pinned, and reported in the
-    # README, because the tuned preset does not cover it.
+    # docs/RESULTS.md, because the tuned preset does not cover it.
     from mrise_fmu.params import QuadrotorParams
 
     plant = QuadrotorParams(m=1.417, l=0.3128, c=0.04868, J=(0.1996, 0.1923, 0.2424),

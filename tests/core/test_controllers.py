@@ -17,7 +17,7 @@ HOVER_REF = (0.0,) * 12
 
 
 def G1(phi, theta, psi):
-    """The standard G1 (MODEL-NOTES), written independently of the plant code."""
+    """The standard G1 (docs/MODEL.md), written independently of the plant code."""
     c, s = math.cos, math.sin
     return np.array([c(psi) * s(theta) * c(phi) + s(psi) * s(phi),
                      s(psi) * s(theta) * c(phi) - c(psi) * s(phi),

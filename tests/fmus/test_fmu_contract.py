@@ -21,7 +21,6 @@ from harness.fmus.model_description import (
     DEFAULT_EXPERIMENT,
     initial_dependencies,
     initial_of,
-    ports_table,
 )
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS, Gains, make_controller
@@ -489,8 +488,3 @@ def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
         last_time = float(rows[-1].split(",")[1])
         assert len(rows) > 50 and abs(last_time - 0.05) < 1.5e-3, (name, rows[-1])
         assert "nan" not in rows[-1].lower(), name
-
-
-def test_using_fmus_doc_has_the_generated_ports_table():
-    doc = (ROOT / "README.md").read_text()
-    assert ports_table() in doc

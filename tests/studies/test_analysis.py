@@ -1,4 +1,4 @@
-"""Gain analysis: the linearised poles of MODEL-NOTES and the conditions (33)-(35)."""
+"""Gain analysis: the linearised poles of each loop and the conditions (33)-(35)."""
 
 import numpy as np
 import pytest

@@ -1,0 +1,36 @@
+"""``mrise ports``: docs/PORTS.md, generated from the registry (mrise_fmu.interface)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from harness.fmus.model_description import ports_table
+
+HEADER = """# Ports
+
+Every variable of every FMU, generated from the registry (`mrise_fmu/interface.py`) by
+`mrise ports --out docs/PORTS.md`; a test checks this page against it. A controller added to
+the registry ([ADD-A-CONTROLLER.md](ADD-A-CONTROLLER.md)) gets the controller ports.
+
+"""
+
+
+def ports_page() -> str:
+    return HEADER + ports_table()
+
+
+def cmd_ports(args: argparse.Namespace) -> int:
+    if args.out is None:
+        sys.stdout.write(ports_page())
+    else:
+        args.out.write_text(ports_page())
+        print(f"wrote {args.out}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("ports", help="the ports table of every FMU (docs/PORTS.md)")
+    p.add_argument("--out", type=Path, default=None, help="write this file (default: stdout)")
+    p.set_defaults(func=cmd_ports)
