@@ -45,7 +45,7 @@ BASE_UNITS: dict[str, dict[str, int]] = {
 # The letter's scenario: 50 s (Section V), the co-simulation's 1 ms step.
 DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 50.0, "stepSize": 1e-3}
 
-# What the FMUs really support (tested in tests/test_fmu_contract.py).
+# What the FMUs really support (tested in tests/fmus/test_fmu_contract.py).
 CAPABILITIES = {
     "needsExecutionTool": "true",  # a Python interpreter with numpy
     "canHandleVariableCommunicationStepSize": "true",
