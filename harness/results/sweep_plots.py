@@ -25,8 +25,6 @@ from harness.results.sweep_stats import (
     label,
 )
 
-# The letter's colours, as in Fig. 1-3 (harness.results.plots): MRISE red, RISE blue.
-
 
 def colour(controller: str, default: str | None = None) -> str | None:
     """The registry's colour of `controller` (the letter's: MRISE red, RISE blue)."""
