@@ -8,8 +8,8 @@ tuned gains, 1 ms, recorded every 10 ms) side by side with
 - (b) ``gauss_seidel`` and ``jacobi``: our master (``harness.cosim.master``) over the
   four FMUs;
 - (c) ``libcosim``: libcosim (libcosimpy) over the same FMUs, from the SSP
-  export (``harness.interop.ssp``) when it is available, otherwise wired directly
-  from the same system; libcosim's fixed-step algorithm is Jacobi. It steps
+  export (``harness.interop.ssp``), so the system is wired in one place;
+  libcosim's fixed-step algorithm is Jacobi. It steps
   the whole horizon in one call with a last-value observer, its fastest way.
 
 Each variant is set up once (FMUs instantiated, outside the timing) and then
@@ -81,15 +81,12 @@ class _Libcosim:
         self.wiring, self.settings = wiring, s
         self.n_steps = round(s.stop_time / s.step)
         self.step_ns = round(s.step * 1e9)
-        self.ssp: Path | None = None
-        self.source = "direct"
-        try:
-            from harness.interop.ssp import write_ssp
+        # The system as `mrise ssp` exports it: libcosim reads our wiring from the archive, so
+        # there is one wiring of the system, and a failed export reports the variant not run.
+        from harness.interop.ssp import write_ssp
 
-            self.ssp = write_ssp(wiring, workdir / "letter.ssp")
-            self.source = "ssp"
-        except Exception as exc:  # noqa: BLE001 - the export is optional here
-            self.source = f"direct (SSP export unavailable: {type(exc).__name__}: {exc})"
+        self.ssp = write_ssp(wiring, workdir / "letter.ssp")
+        self.source = "from mrise ssp's archive"
         self._left = runs
         self._next = self._build()
 
@@ -97,41 +94,12 @@ class _Libcosim:
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimObserver import CosimObserver
 
-        if self.ssp is not None:
-            ex = CosimExecution.from_ssp_file(str(self.ssp), step_size=self.step_ns)
-            index = {i.name.decode(): i.index for i in ex.slave_infos()}
-        else:
-            ex, index = self._build_direct()
+        ex = CosimExecution.from_ssp_file(str(self.ssp), step_size=self.step_ns)
+        index = {i.name.decode(): i.index for i in ex.slave_infos()}
         observer = CosimObserver.create_last_value()
         ex.add_observer(observer)
         plant = self.wiring.fmu("plant").variables
         return ex, observer, index["plant"], [plant[n].valueReference for n in ("x", "y", "z")]
-
-    def _build_direct(self) -> tuple[Any, dict[str, int]]:
-        """The same system without the SSP: FMUs, connections, start values, parameters."""
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimSlave import CosimLocalSlave
-
-        w = self.wiring
-        ex = CosimExecution.from_step_size(step_size=self.step_ns)
-        index = {f.name: ex.add_local_slave(CosimLocalSlave(fmu_path=str(f.path),
-                                                            instance_name=f.name))
-                 for f in w.fmus}
-        for c in w.connections:
-            if ex.connect_real_variables(
-                    index[c.src_fmu], w.fmu(c.src_fmu).variables[c.src_var].valueReference,
-                    index[c.dst_fmu], w.fmu(c.dst_fmu).variables[c.dst_var].valueReference) != 0:
-                raise RuntimeError(f"libcosim refused {c.src_fmu}.{c.src_var} -> "
-                                   f"{c.dst_fmu}.{c.dst_var}")
-        setters = {"Real": ex.real_initial_value, "Integer": ex.integer_initial_value,
-                   "Boolean": ex.boolean_initial_value, "String": ex.string_initial_value}
-        for spec in w.system.fmus:
-            variables = w.fmu(spec.name).variables
-            for name, value in {**spec.start, **spec.parameters}.items():
-                v = variables[name]
-                if not setters[v.type](index[spec.name], v.valueReference, value):
-                    raise RuntimeError(f"libcosim refused {spec.name}.{name} = {value!r}")
-        return ex, index
 
     def run(self) -> Outcome:
         ex, observer, plant, refs = self._next
