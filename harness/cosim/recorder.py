@@ -13,13 +13,27 @@ Column names are the Real output names, then the externally fed inputs, or
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 from fmpy.simulation import Input
 
 from harness.cosim.system import Experiment
 from harness.cosim.wiring import ExternalInput
+
+
+def column_names(entries: Sequence[tuple[str, str]]) -> list[str]:
+    """The result column of each (fmu, variable): the variable's name, or ``fmu.variable``
+    where two FMUs use that name. Every host's table (ours, libcosim's, ecos's) uses it."""
+    counts = Counter(var for _, var in entries)
+    return [var if counts[var] == 1 else f"{fmu}.{var}" for fmu, var in entries]
+
+
+def result_table(names: Sequence[str], rows: Sequence[Sequence[float]]) -> np.ndarray:
+    """Rows (time first) as a structured array with columns ``time, *names``."""
+    dtype = np.dtype([("time", np.float64)] + [(n, np.float64) for n in names])
+    return np.array([tuple(r) for r in rows], dtype=dtype)
 
 
 class Recorder:
@@ -40,11 +54,7 @@ class Recorder:
             entries += [(ext.fmu, n) for n in names[1:]]
             self.externals.append((ext.signals["time"],
                                    np.stack([ext.signals[n] for n in names[1:]])))
-        counts: dict[str, int] = {}
-        for _, var in entries:
-            counts[var] = counts.get(var, 0) + 1
-        self.names = ["time"] + [var if counts[var] == 1 else f"{fmu}.{var}"
-                                 for fmu, var in entries]
+        self.names = ["time", *column_names(entries)]
         every, n = experiment.steps_per_output, experiment.n_steps
         self.data = np.empty((n // every + (2 if n % every else 1), len(self.names)))
         self.row = 0

@@ -41,6 +41,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 from fmpy import read_model_description
 
+from harness.cosim.recorder import column_names, result_table
 from harness.fmus.build import host_environment
 from harness.interop.ssp import PARAMETER_SET, SSD
 
@@ -107,7 +108,7 @@ def _run(ssp: Path, start: float, step: float, n_steps: int, workdir: Path,
     done = subprocess.run(command, cwd=workdir, env={**os.environ, **host_environment()},
                           capture_output=True, text=True, timeout=timeout)
     csv_path = workdir / f"{ssp.stem}.csv"
-    table = read_csv(csv_path, ssp, start, step) if csv_path.exists() else _table([], [])
+    table = read_csv(csv_path, ssp, start, step) if csv_path.exists() else result_table([], [])
     log = (done.stdout + done.stderr).strip()
     if done.returncode != 0:
         return EcosResult("error", table, f"ecos exited with {done.returncode}: {log[-2000:]}")
@@ -136,7 +137,7 @@ def read_csv(path: Path, ssp: Path, start: float, step: float) -> np.ndarray:
         # ecos separates with ", "; no value of ours contains a comma.
         rows = list(csv.reader(f, skipinitialspace=True))
     if not rows:
-        return _table([], [])
+        return result_table([], [])
     header, data = rows[0], [r for r in rows[1:] if r]
     position = {}
     for i, column in enumerate(header[2:], start=2):  # after "iterations, time"
@@ -145,13 +146,7 @@ def read_csv(path: Path, ssp: Path, start: float, step: float) -> np.ndarray:
             position[(instance, variable)] = i
     wanted = [(inst, var) for inst, names in real_outputs(ssp).items() for var in names
               if (inst, var) in position]
-    short = [var for _, var in wanted]
-    names = [var if short.count(var) == 1 else f"{inst}.{var}" for inst, var in wanted]
+    names = column_names(wanted)
     table_rows = [tuple([start + int(r[0]) * step]
                         + [float(r[position[key]]) for key in wanted]) for r in data]
-    return _table(names, table_rows)
-
-
-def _table(names: list[str], rows: list[tuple]) -> np.ndarray:
-    dtype = np.dtype([("time", np.float64)] + [(n, np.float64) for n in names])
-    return np.array(rows, dtype=dtype)
+    return result_table(names, table_rows)

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.cosim.recorder import column_names, result_table
+
 NS = 1_000_000_000
 
 
@@ -49,16 +51,15 @@ def run_ssp(ssp: Path, stop_time: float, step: float, output_interval: float | N
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     columns: list[tuple[int, str, list[int]]] = []  # (slave index, name, value refs)
-    names: list[str] = []
+    entries: list[tuple[str, str]] = []  # (slave, output) in column order
     for info in execution.slave_infos():
         index, slave = info.index, info.name.decode()
         outputs = [(v.name.decode(), v.reference) for v in execution.slave_variables(index)
                    if v.causality == CosimVariableCausality.OUTPUT.value
                    and v.type == CosimVariableType.REAL.value]
-        names += [f"{slave}.{n}" for n, _ in outputs]
+        entries += [(slave, n) for n, _ in outputs]
         columns.append((index, slave, [r for _, r in outputs]))
-    short = [n.split(".", 1)[1] for n in names]
-    names = [s if short.count(s) == 1 else n for s, n in zip(short, names, strict=True)]
+    names = column_names(entries)
 
     rows = []
 
@@ -78,9 +79,4 @@ def run_ssp(ssp: Path, stop_time: float, step: float, output_interval: float | N
             break
         if n % every == 0 or n == n_steps:
             sample(start_time + n * step)
-    return LibcosimResult(status, _table(names, rows), message)
-
-
-def _table(names: list[str], rows: list[tuple]) -> np.ndarray:
-    dtype = np.dtype([("time", np.float64)] + [(n, np.float64) for n in names])
-    return np.array(rows, dtype=dtype)
+    return LibcosimResult(status, result_table(names, rows), message)
