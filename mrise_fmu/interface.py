@@ -1,8 +1,11 @@
 """The interface contract of every component: ports, units and descriptions.
 
-This is the single place where a port is declared. The FMU slaves register
+This is the single place where a port is declared, and (``FMUS``, ``fmus()``)
+where each FMU is: its component, its role in a system, its slave script; the
+controller FMUs come from the controller registry (mrise_fmu.controllers), one
+per law, with the same ports. The FMU slaves register
 their variables from it, the build patches ``modelDescription.xml`` from it,
-the master connects outputs to inputs of the same name with it, the README's
+the master connects outputs to inputs of the same name with it, docs/PORTS.md's
 ports table is generated from it and the contract tests check the built FMUs
 against it.
 
@@ -15,6 +18,7 @@ at the step's start). The master's Gauss-Seidel order is derived from it.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -275,18 +279,6 @@ QUADROTOR_PLANT = Component(
     + _signals("output", PLANT_STATE) + _signals("output", ACTUATION) + PLANT_PARAMETERS,
 )
 
-MRISE_CONTROLLER = Component(
-    "MriseController",
-    "Modified RISE position and attitude controller, eq. (16) and (31)",
-    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + CONTROLLER_PARAMETERS,
-)
-
-RISE_CONTROLLER = Component(
-    "RiseController",
-    "Traditional RISE baseline (Xian et al. 2004) with the same gains as MRISE",
-    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + CONTROLLER_PARAMETERS,
-)
-
 TRAJECTORY_GENERATOR = Component(
     "TrajectoryGenerator",
     "Reference trajectory X1d, psi_d and derivatives (eq. 46 and others)",
@@ -297,13 +289,6 @@ DISTURBANCE_GENERATOR = Component(
     "DisturbanceGenerator",
     "External force and torque d_Lambda, d_Gamma (Section V)",
     _signals("output", DISTURBANCES) + DISTURBANCE_PARAMETERS,
-)
-
-SE3_CONTROLLER = Component(
-    "SE3Controller",
-    "Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010) with an attitude "
-    "integral, gains matched to the tuned cascade",
-    CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + SE3_GAIN_PARAMETERS + NOMINAL_BODY,
 )
 
 # An FMU's variables need unique names: the sensor's outputs carry the plant's
@@ -318,8 +303,65 @@ IMU_SENSOR = Component(
     + IMU_PARAMETERS,
 )
 
-COMPONENTS: dict[str, Component] = {
-    c.name: c for c in (QUADROTOR_PLANT, MRISE_CONTROLLER, RISE_CONTROLLER,
-                        TRAJECTORY_GENERATOR, DISTURBANCE_GENERATOR, SE3_CONTROLLER,
-                        IMU_SENSOR)
-}
+Role = Literal["plant", "controller", "reference", "disturbance", "sensor"]
+
+
+@dataclass(frozen=True)
+class Fmu:
+    """One FMU: its component, its role (the instance name in the letter's system) and the
+    slave script it is built from (fmu_src/; a controller's is generated for its law)."""
+
+    component: Component
+    role: Role
+    script: str
+    law: str = ""  # controllers: the name of their law in mrise_fmu.controllers.CONTROLLERS
+    generated: bool = False  # the script is written from the registry, not read from fmu_src
+
+    @property
+    def name(self) -> str:
+        return self.component.name
+
+
+PLANT = Fmu(QUADROTOR_PLANT, "plant", "mrise_quadrotor_plant.py")
+REFERENCE_FMU = Fmu(TRAJECTORY_GENERATOR, "reference", "mrise_trajectory_generator.py")
+DISTURBANCE_FMU = Fmu(DISTURBANCE_GENERATOR, "disturbance", "mrise_disturbance_generator.py")
+SENSOR_FMU = Fmu(IMU_SENSOR, "sensor", "mrise_imu_sensor.py")
+
+# The FMU gain parameters of each gains class (by class name: the laws import nothing from here).
+GAIN_PORTS: dict[str, tuple[Port, ...]] = {"Gains": GAIN_PARAMETERS,
+                                            "SE3Gains": SE3_GAIN_PARAMETERS}
+
+
+def controller_component(name: str, description: str, gains: str = "Gains") -> Component:
+    """The component of a controller FMU: every law has the same signals; its parameters are
+    its gains class's and the nominal body's."""
+    return Component(name, description,
+                     CONTROLLER_INPUTS + CONTROLLER_OUTPUTS + GAIN_PORTS[gains] + NOMINAL_BODY)
+
+
+def fmus() -> dict[str, Fmu]:
+    """Every FMU by name: the plant, one controller per registered law, the reference and
+    the disturbance generator (read when called, so a law registered later is in it)."""
+    from .controllers import CONTROLLERS  # the laws import nothing from here
+
+    controllers = [Fmu(controller_component(c.fmu, c.description, c.gains.__name__),
+                       "controller", c.script or f"mrise_{c.name}_controller.py", c.name,
+                       generated=not c.script) for c in CONTROLLERS.values()]
+    return {f.name: f for f in (PLANT, *controllers, REFERENCE_FMU, DISTURBANCE_FMU,
+                                SENSOR_FMU)}
+
+
+class _Components(Mapping[str, Component]):
+    """FMU name -> component, a view of ``fmus()``."""
+
+    def __getitem__(self, name: str) -> Component:
+        return fmus()[name].component
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(fmus())
+
+    def __len__(self) -> int:
+        return len(fmus())
+
+
+COMPONENTS: Mapping[str, Component] = _Components()

@@ -30,8 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "fmu_src"))  # the slave scripts import mrise_slave_base
 
-from harness.build import FMU_SCRIPTS  # noqa: E402
-from harness.fmus import ensure_fmus  # noqa: E402
+from harness.fmus import DEFAULT_DIR  # noqa: E402
+from harness.fmus.build import fmu_names, write_script  # noqa: E402
+from harness.fmus.cache import ensure_fmus  # noqa: E402
 
 EMPTY_SLAVE = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
@@ -75,7 +76,7 @@ def fmi_costs(path: Path, name: str, n: int) -> dict[str, tuple[int, float]]:
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    # Called as harness.master calls them: untyped prototypes, ctypes arguments made once.
+    # Called as harness.cosim.master calls them: untyped prototypes, ctypes arguments made once.
     do, get, set_ = (CFUNCTYPE(c_int)((name, fmu.dll))
                      for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
     c, t, step = c_void_p(fmu.component), c_double(), c_double(1e-3)
@@ -130,16 +131,16 @@ def main() -> None:
     args = parser.parse_args()
     from pythonfmu.builder import FmuBuilder
 
-    fmus = ensure_fmus(ROOT / "build" / "fmus")
+    fmus = ensure_fmus(DEFAULT_DIR)
     with tempfile.TemporaryDirectory() as tmp:
         script = Path(tmp) / "emptyslave.py"
         script.write_text(EMPTY_SLAVE)
         empty = FmuBuilder.build_FMU(script, dest=tmp)
         rows = {"EmptySlave": (fmi_costs(empty, "empty", args.calls),
                                python_costs(load_class(script, "EmptySlave"), args.calls))}
-        for name in FMU_SCRIPTS:
+        for name in fmu_names():
             rows[name] = (fmi_costs(fmus[name], name, args.calls),
-                          python_costs(load_class(ROOT / "fmu_src" / FMU_SCRIPTS[name], name),
+                          python_costs(load_class(write_script(name, Path(tmp)), name),
                                        args.calls))
 
     print("| FMU | call | values | via FMI [us] | slave in Python [us] | FMI layer [us] |")

@@ -1,35 +1,116 @@
-"""Controllers: the MRISE law (eq. 16, 31), the RISE baseline, and their shared cascade."""
+"""Controllers: the MRISE law (eq. 16, 31), the RISE baseline, their shared cascade, and the
+registry of control laws.
+
+``CONTROLLERS`` is the one place a control law is declared: its name, its law
+class, its FMU, its gains class and presets, its label and colour in figures.
+The FMU build, the master's systems, the CLI choices, the sweeps, the plots and
+the tests read it. Adding a controller is one law module and one
+``register_controller`` call (docs/ADD-A-CONTROLLER.md).
+"""
 
 from __future__ import annotations
 
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
 from ..errors import ParameterError
 from ..params import QuadrotorParams
-from .cascade import CascadeController
+from .cascade import CascadeController, Law, LawFactory
 from .gains import PRESETS, Gains
 from .mrise import MriseLaw
 from .rise import RiseLaw
 from .se3 import SE3_FROM_CASCADE, SE3Controller, SE3Gains
 
-LAWS = {"mrise": MriseLaw, "rise": RiseLaw}
-KINDS = (*LAWS, "se3")
+
+@dataclass(frozen=True)
+class Controller:
+    """A control law as the rest of the project sees it."""
+
+    name: str  # lower-case command-line name, e.g. "mrise"
+    law: LawFactory | None  # the position and attitude law of a cascade (MriseLaw's constructor)
+    fmu: str  # the FMU's model name, e.g. "MriseController"
+    label: str  # in figures and tables, e.g. "MRISE"
+    colour: str  # matplotlib colour in every figure
+    description: str  # the FMU's description
+    gains: type = Gains  # its gains class; the FMU's gain parameters follow it (interface)
+    presets: Mapping[str, Any] = field(default_factory=lambda: PRESETS)
+    # A controller that is not a cascade of two laws: (gains, nominal) -> controller, and
+    # the hand-written slave script of its FMU (a cascade's script is generated).
+    factory: Callable[[Any, QuadrotorParams], Any] | None = None
+    script: str = ""
+
+    def make(self, gains: Any, nominal: QuadrotorParams) -> Any:
+        if self.factory is not None:
+            return self.factory(gains, nominal)
+        return CascadeController(self.law, gains, nominal)
 
 
-def make_controller(kind: str, gains: Gains | SE3Gains | None = None,
-                    nominal: QuadrotorParams | None = None) -> CascadeController | SE3Controller:
-    """A controller by name: ``mrise``, ``rise`` or ``se3``; gains default to the tuned
-    preset (for ``se3``, cascade gains are mapped by SE3Gains.from_cascade), nominal
-    parameters to Table I."""
-    if kind == "se3":
-        if gains is None or isinstance(gains, Gains):
-            gains = SE3Gains.from_cascade(gains or PRESETS["tuned"])
-        return SE3Controller(gains, nominal or QuadrotorParams())
+CONTROLLERS: dict[str, Controller] = {}
+
+
+def register_controller(entry: Controller) -> Controller:
+    """Add a control law to the registry; its name and FMU name must be new."""
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", entry.name):
+        raise ParameterError("controller", f"name must be lower-case letters, digits and _, "
+                             f"got {entry.name!r}")
+    if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", entry.fmu):
+        raise ParameterError("controller", f"FMU name must be a CamelCase identifier, "
+                             f"got {entry.fmu!r}")
+    taken = [c for c in CONTROLLERS.values() if entry.name == c.name or entry.fmu == c.fmu]
+    if taken:
+        raise ParameterError("controller", f"{entry.name!r} / {entry.fmu!r} is already "
+                             f"registered as {taken[0].name!r} / {taken[0].fmu!r}")
+    CONTROLLERS[entry.name] = entry
+    return entry
+
+
+def unregister_controller(name: str) -> None:
+    """Remove a law (tests that register a toy law clean up with this)."""
+    CONTROLLERS.pop(name, None)
+
+
+register_controller(Controller(
+    "mrise", MriseLaw, "MriseController", "MRISE", "tab:red",
+    "Modified RISE position and attitude controller, eq. (16) and (31)"))
+register_controller(Controller(
+    "rise", RiseLaw, "RiseController", "RISE", "tab:blue",
+    "Traditional RISE baseline (Xian et al. 2004) with the same gains as MRISE"))
+
+
+def _se3(gains: Gains | SE3Gains, nominal: QuadrotorParams) -> SE3Controller:
+    # A cascade preset (what a sweep names) is mapped to the SE(3) gains it matches.
+    return SE3Controller(SE3Gains.from_cascade(gains) if isinstance(gains, Gains) else gains,
+                         nominal)
+
+
+register_controller(Controller(
+    "se3", None, "SE3Controller", "SE(3)", "tab:green",
+    "Geometric tracking control on SE(3) (Lee, Leok, McClamroch 2010) with an attitude "
+    "integral, gains matched to the tuned cascade",
+    gains=SE3Gains,
+    presets={name: SE3Gains.from_cascade(g) for name, g in PRESETS.items()},
+    factory=_se3, script="mrise_se3_controller.py"))
+
+
+def controller(name: str) -> Controller:
+    """The registry entry of `name`, or a ParameterError naming the choices."""
     try:
-        law = LAWS[kind]
+        return CONTROLLERS[name]
     except KeyError:
-        raise ParameterError("controller", f"must be one of {', '.join(KINDS)}, "
-                             f"got {kind!r}") from None
-    return CascadeController(law, gains or PRESETS["tuned"], nominal or QuadrotorParams())
+        raise ParameterError("controller", f"must be one of {', '.join(CONTROLLERS)}, "
+                             f"got {name!r}") from None
 
 
-__all__ = ["CascadeController", "Gains", "PRESETS", "LAWS", "KINDS", "MriseLaw", "RiseLaw",
-           "SE3_FROM_CASCADE", "SE3Controller", "SE3Gains", "make_controller"]
+def make_controller(kind: str, gains: Any = None,
+                    nominal: QuadrotorParams | None = None) -> Any:
+    """A controller by registry name (``mrise``, ``rise``, ``se3``, ...); gains default to
+    its tuned preset, nominal parameters to Table I."""
+    entry = controller(kind)
+    return entry.make(gains or entry.presets["tuned"], nominal or QuadrotorParams())
+
+
+__all__ = ["CONTROLLERS", "CascadeController", "Controller", "Gains", "Law", "MriseLaw",
+           "PRESETS", "RiseLaw", "SE3_FROM_CASCADE", "SE3Controller", "SE3Gains", "controller",
+           "make_controller", "register_controller", "unregister_controller"]

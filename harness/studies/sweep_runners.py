@@ -1,0 +1,117 @@
+"""Case runners for sweeps: turn a :class:`~.sweep.Case` into one run and its metrics.
+
+Each factory is a frozen dataclass (picklable and hashable, as the executors need) whose call
+builds the expensive part once per worker process; the runner it returns is then called once
+per case.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from harness.studies.sweep import Case, Outcome
+from mrise_fmu.controllers import Gains
+from mrise_fmu.metrics import compute_metrics
+from mrise_fmu.params import QuadrotorParams
+from mrise_fmu.scenario import LETTER
+from mrise_fmu.simulate import Scenario as CoreScenario
+from mrise_fmu.simulate import simulate
+
+Scalar = float | int | str | bool
+
+
+@dataclass(frozen=True)
+class CoreRunnerFactory:
+    """The in-process closed loop of :mod:`mrise_fmu.simulate` (no FMI)."""
+
+    def __call__(self) -> CoreRunner:
+        return CoreRunner()
+
+
+class CoreRunner:
+    """Runs a case with ``mrise_fmu.simulate``; nothing to load, nothing to reset."""
+
+    def __call__(self, case: Case) -> Outcome:
+        sc = case.scenario
+        plant = QuadrotorParams.from_mapping(dict(case.plant)) if case.plant else None
+        result = simulate(CoreScenario(
+            controller=case.controller, gains=Gains.preset(case.preset), unc=case.plant_unc,
+            plant=plant, trajectory=sc.trajectory, speed=sc.speed,
+            disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
+            stop_time=case.stop_time, step=case.step,
+            # The FMU engine's recording interval (the letter's system), so both engines
+            # compute the metrics from the same samples.
+            output_every=max(1, round(LETTER.output_interval / case.step))))
+        return Outcome(result.status, result.diverged_at, result.message,
+                       compute_metrics(result.table, sc.t_on))
+
+
+# The FMU co-simulation -------------------------------------------------------------
+
+
+def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
+    """The FMU parameters that make the letter's system run ``case`` (by instance name)."""
+    sc = case.scenario
+    return {
+        "plant": {"unc": case.plant_unc, **dict(case.plant)},
+        "controller": dict(Gains.preset(case.preset).to_mapping()),
+        "reference": {"trajectory": sc.trajectory, "speed": sc.speed},
+        "disturbance": {"kind": sc.disturbance, "magnitude": case.magnitude, "t_on": sc.t_on},
+    }
+
+
+@dataclass(frozen=True)
+class FmuRunnerFactory:
+    """The FMU co-simulation of the letter's system (``harness/cosim/systems/letter.toml``, or
+    ``system_file`` with the same instance names); its recording interval is kept, so the
+    metrics are those ``mrise run`` reports."""
+
+    system_file: str | None = None
+    fmu_dir: str | None = None
+
+    @classmethod
+    def prepare(cls, system_file: str | Path | None = None) -> FmuRunnerFactory:
+        """Build the FMUs if their sources changed, here, once, before any worker starts
+        (N workers must not each try to build them)."""
+        from harness.cosim.experiment import DEFAULT_FMU_DIR
+        from harness.fmus.cache import ensure_fmus
+
+        ensure_fmus(DEFAULT_FMU_DIR)
+        return cls(None if system_file is None else str(Path(system_file).resolve()),
+                   str(DEFAULT_FMU_DIR.resolve()))  # workers may start elsewhere
+
+    def __call__(self) -> FmuRunner:
+        return FmuRunner(self)
+
+
+class FmuRunner:
+    """One FMU set per controller, built on first use and reused (reset) for every case."""
+
+    def __init__(self, factory: FmuRunnerFactory) -> None:
+        self.factory = factory
+        self._runners: dict[str, Any] = {}
+
+    def _runner(self, controller: str) -> Any:
+        if controller not in self._runners:
+            from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+            from harness.cosim.system import load_system
+
+            base = (None if self.factory.system_file is None
+                    else load_system(self.factory.system_file))
+            system = letter_system(LetterCase(controller=controller), base)
+            fmu_dir = None if self.factory.fmu_dir is None else Path(self.factory.fmu_dir)
+            self._runners[controller] = ExperimentRunner(system, fmu_dir)
+        return self._runners[controller]
+
+    def __call__(self, case: Case) -> Outcome:
+        result = self._runner(case.controller).run(
+            overrides=case_overrides(case), stop_time=case.stop_time, step=case.step)
+        return Outcome(result.status, result.diverged_at, result.message, result.metrics)
+
+    def close(self) -> None:
+        """Free the FMU instances (worker processes simply exit instead)."""
+        for runner in self._runners.values():
+            runner.close()
+        self._runners.clear()
