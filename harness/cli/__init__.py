@@ -16,6 +16,8 @@ COMMAND_MODULES = (
     "harness.cli.build",
     "harness.cli.bench",
     "harness.cli.run",
+    "harness.cli.convergence",
+    "harness.cli.compare",
     "harness.cli.docs",
 )
 

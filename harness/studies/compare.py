@@ -19,16 +19,12 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
+from harness.studies.convergence import RunFigures, run_cases
+from harness.studies.sweep import Case, Executor, Row
 from mrise_fmu.controllers import Gains
-
-from .convergence import RunFigures
 
 DEFAULT_SCALES = tuple(round(2.0 ** (k / 2), 3) for k in range(-2, 5))  # 0.5 ... 4, ratio sqrt 2
 LAWS = ("mrise", "rise")
-
-# (controller, gains) -> the run's figures (metrics with the hover-relative effort).
-Runner = Callable[[str, Gains], RunFigures]
-
 
 def equal_loop_gain(gains: Gains) -> Gains:
     """RISE's gains with MRISE's linearised gain on r: k_s + beta/eps in both loops."""
@@ -89,19 +85,27 @@ class CompareResult:
         }
 
 
-def run_compare(run: Runner, gains: Gains, scales: Sequence[float],
-                on_run: Callable[[str, RunFigures], None] | None = None) -> CompareResult:
-    def go(label: str, law: str, g: Gains) -> RunFigures:
-        result = run(law, g)
-        if on_run is not None:
-            on_run(label, result)
-        return result
+def _with_gains(base: Case, law: str, gains: Gains, reference: Gains) -> Case:
+    """``base`` for ``law`` with the gains that differ from ``reference`` (the preset)."""
+    changed = tuple((k, v) for k, v in gains.to_mapping().items()
+                    if v != reference.to_mapping()[k])
+    return replace(base, controller=law, gains=changed)
 
-    nominal = {law: go(f"{law} (tuned gains)", law, gains) for law in LAWS}
-    loop_gain = go("rise (k_s + beta/eps)", "rise", equal_loop_gain(gains))
-    points = tuple(TradeoffPoint(law, s, go(f"{law} s = {s:g}", law, scaled(gains, s)))
-                   for law in LAWS for s in scales)
-    return CompareResult(gains, nominal, loop_gain, points)
+
+def run_compare(executor: Executor, base: Case, scales: Sequence[float],
+                on_row: Callable[[Row], None] | None = None) -> CompareResult:
+    """Both comparisons for the case ``base`` (its preset's gains are the reference)."""
+    gains = Gains.preset(base.preset)
+    nominal_cases = {law: _with_gains(base, law, gains, gains) for law in LAWS}
+    loop_gain_case = _with_gains(base, "rise", equal_loop_gain(gains), gains)
+    point_cases = [(law, s, _with_gains(base, law, scaled(gains, s), gains))
+                   for law in LAWS for s in scales]
+    done = run_cases(executor, [*nominal_cases.values(), loop_gain_case,
+                                *(c for _, _, c in point_cases)], on_row)
+    return CompareResult(gains, {law: done[c.case_id] for law, c in nominal_cases.items()},
+                         done[loop_gain_case.case_id],
+                         tuple(TradeoffPoint(law, s, done[c.case_id])
+                               for law, s, c in point_cases))
 
 
 def _cell(value: float | None, fmt: str = "10.5f") -> str:

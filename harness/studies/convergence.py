@@ -14,13 +14,20 @@ after the disturbance onset) and error group X1..X4:
   values of all finer steps lie within ``tolerance`` (1 %) of that limit.
 
 A figure converged at h is one that can be published from a run at h.
+
+The runs are sweep cases (:class:`harness.studies.sweep.Case`) run by any
+executor (processes, Dask) on any engine, like a sweep's.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+from harness.studies.sweep import Case, Executor, Row
+from mrise_fmu.errors import ParameterError
+from mrise_fmu.scenario import check_grid
 
 GROUPS = ("X1", "X2", "X3", "X4")
 WINDOWS = ("rms", "rms_after_disturbance")
@@ -40,8 +47,38 @@ class RunFigures:
     metrics: Mapping | None
 
 
-# (controller, step) -> the run's figures; any engine (core, FMU, compiled) fits.
-Runner = Callable[[str, float], RunFigures]
+def unflatten(row: Mapping[str, object]) -> dict:
+    """A sweep row's ``a.b`` columns back into nested dicts (``{"rms": {"X1": ...}}``)."""
+    nested: dict = {}
+    for key, value in row.items():
+        if "." not in key or value is None:
+            continue
+        *path, last = key.split(".")
+        node = nested
+        for part in path:
+            node = node.setdefault(part, {})
+        if isinstance(node, dict):
+            node[last] = value
+    return nested
+
+
+def figures_of(row: Row) -> RunFigures:
+    metrics = unflatten(row) if row.get("status") == "ok" else None
+    diverged = row.get("diverged_at")
+    return RunFigures(str(row.get("status")), None if diverged is None else float(diverged),
+                      str(row.get("message") or ""), metrics)
+
+
+def run_cases(executor: Executor, cases: Sequence[Case],
+              on_row: Callable[[Row], None] | None = None) -> dict[str, RunFigures]:
+    """Run each distinct case once (any order); case id -> its figures."""
+    distinct = list({c.case_id: c for c in cases}.values())
+    out = {}
+    for row in executor.run(distinct):
+        if on_row is not None:
+            on_row(row)
+        out[str(row["case_id"])] = figures_of(row)
+    return out
 
 
 @dataclass(frozen=True)
@@ -93,17 +130,17 @@ def analyse(steps: Sequence[float], values: Sequence[float],
                        converged_step(steps, values, limit, tolerance))
 
 
-def check_steps(steps: Sequence[float], output_interval: float) -> tuple[float, ...]:
-    """The steps sorted coarse to fine; ValueError naming the first bad one."""
+def check_steps(steps: Sequence[float], horizon: float,
+                output_interval: float) -> tuple[float, ...]:
+    """The steps sorted coarse to fine; ValueError naming the first bad one (each must divide
+    the horizon and the recording interval: mrise_fmu.scenario.check_grid)."""
     if not steps:
         raise ValueError("--steps: give at least one step")
     for h in steps:
-        if not (math.isfinite(h) and h > 0):
-            raise ValueError(f"--steps: {h!r} is not a finite number > 0")
-        n = output_interval / h
-        if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
-            raise ValueError(f"--steps: {h!r} s does not divide the output interval "
-                             f"{output_interval!r} s")
+        try:
+            check_grid(horizon, h, output_interval)
+        except ParameterError as exc:
+            raise ValueError(f"--steps: {h!r}: {exc.reason}") from None
     if len(set(steps)) != len(steps):
         raise ValueError("--steps: a step is given twice")
     return tuple(sorted(steps, reverse=True))
@@ -140,20 +177,20 @@ class StudyResult:
         }
 
 
-def run_study(run: Runner, controllers: Sequence[str], steps: Sequence[float],
-              tolerance: float = TOLERANCE,
-              on_run: Callable[[str, float, RunFigures], None] | None = None) -> StudyResult:
-    """Run every (controller, step) and analyse each figure; a failed run leaves its
-    controller without figures (reported in ``failed()``), the other runs go on."""
+def study_cases(base: Case, controllers: Iterable[str], steps: Sequence[float]) -> list[Case]:
+    return [replace(base, controller=c, step=h) for c in controllers for h in steps]
+
+
+def run_study(executor: Executor, base: Case, controllers: Sequence[str],
+              steps: Sequence[float], tolerance: float = TOLERANCE,
+              on_row: Callable[[Row], None] | None = None) -> StudyResult:
+    """Run ``base`` for every (controller, step) and analyse each figure; a failed run leaves
+    its controller without figures (reported in ``failed()``), the other runs go on."""
+    done = run_cases(executor, study_cases(base, controllers, steps), on_row)
     runs: dict[str, tuple[RunFigures, ...]] = {}
     figures: dict[str, dict[str, dict[str, Convergence]]] = {}
     for controller in controllers:
-        results = []
-        for h in steps:
-            result = run(controller, h)
-            results.append(result)
-            if on_run is not None:
-                on_run(controller, h, result)
+        results = [done[replace(base, controller=controller, step=h).case_id] for h in steps]
         runs[controller] = tuple(results)
         if all(r.status == "ok" and r.metrics for r in results):
             figures[controller] = {

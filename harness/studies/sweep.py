@@ -19,7 +19,7 @@ import json
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -33,9 +33,11 @@ from harness.studies.runs_table import (
     exclusive,
 )
 from mrise_fmu.controllers import CONTROLLERS
+from mrise_fmu.controllers import controller as registered
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
+from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import (
     LETTER,
@@ -45,6 +47,8 @@ from mrise_fmu.scenario import (
     check_t_on,
     check_unc,
 )
+from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
+from mrise_fmu.uncertainty import independent_factors
 
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
@@ -87,6 +91,11 @@ class SweepSpec:
     ``monte_carlo = 0`` is the full-factorial grid controllers x unc x magnitudes; ``N > 0``
     runs, for every controller, unc level and magnitude, N plants whose parameters are drawn
     independently and uniformly in nominal*(1 +/- unc).
+
+    ``uncertainty`` is how a level perturbs the plant on the grid (mrise_fmu.uncertainty):
+    ``letter``, nominal*(1 + unc) for every parameter together; ``independent``, one draw
+    per cell (draw 0 of ``seed``, the same normalised draw at every level). A Monte Carlo
+    study always draws independently.
     """
 
     controllers: tuple[str, ...] = LETTER.compared
@@ -99,6 +108,7 @@ class SweepSpec:
     seed: int = 0
     scenario: Scenario = field(default_factory=Scenario)
     engine: str = "fmu"
+    uncertainty: str = "letter"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controllers", tuple(self.controllers))
@@ -126,7 +136,10 @@ class SweepSpec:
             raise SpecError(f"monte-carlo: must be >= 0, got {self.monte_carlo}")
         _check("t-on", lambda: check_t_on(sc.t_on))
         _check("speed", lambda: check_positive(sc.speed, "speed"))
+        if self.seed < 0:
+            raise SpecError(f"seed: must be an integer >= 0, got {self.seed}")
         for name, value, allowed in (("engine", self.engine, ENGINES),
+                                     ("uncertainty", self.uncertainty, UNCERTAINTY_MODELS),
                                      ("trajectory", sc.trajectory, TRAJECTORIES),
                                      ("disturbance", sc.disturbance, DISTURBANCES)):
             if value not in allowed:
@@ -135,8 +148,10 @@ class SweepSpec:
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        if not self.monte_carlo:
-            del d["seed"]  # the seed changes nothing on a grid; do not let it block a resume
+        if not self.monte_carlo and self.uncertainty == "letter":
+            del d["seed"]  # the seed changes nothing here; do not let it block a resume
+        if self.uncertainty == "letter":
+            del d["uncertainty"]  # sweeps written before the option resume unchanged
         return d
 
 
@@ -175,11 +190,24 @@ class Case:
     scenario: Scenario = field(default_factory=Scenario)
     draw: int | None = None
     plant: tuple[tuple[str, float], ...] = ()
+    # Gains that differ from the preset (the comparison studies scale k_s, for example).
+    gains: tuple[tuple[str, float], ...] = ()
 
     @property
     def plant_unc(self) -> float:
         """The ``unc`` parameter to set on the plant FMU."""
         return 0.0 if self.plant else self.unc
+
+    def true_plant(self) -> QuadrotorParams:
+        """The true plant's parameters (a draw's, or nominal*(1 + unc))."""
+        if self.plant:
+            return QuadrotorParams.from_mapping(dict(self.plant))
+        return QuadrotorParams().with_uncertainty(self.unc)
+
+    def controller_gains(self) -> Any:
+        """The preset of the controller's law with ``gains`` applied."""
+        preset = registered(self.controller).presets[self.preset]
+        return replace(preset, **dict(self.gains)) if self.gains else preset
 
     def inputs(self) -> dict[str, Any]:
         """The defining inputs as flat row columns (the drawn plant values included)."""
@@ -189,6 +217,7 @@ class Case:
             "step": self.step, **{k: v for k, v in asdict(self.scenario).items()},
         }
         row.update({f"plant_{k}": v for k, v in self.plant})
+        row.update({f"gain_{k}": v for k, v in self.gains})
         return row
 
     @property
@@ -208,10 +237,8 @@ def draw_plant(seed: int, draw: int, unc: float) -> tuple[tuple[str, float], ...
     normalised draws are shared by every unc level, magnitude and controller (common random
     numbers: MRISE and RISE face the same plants, which makes their difference less noisy).
     """
-    rng = np.random.default_rng([seed, draw])
-    factors = rng.uniform(-1.0, 1.0, size=len(MC_PARAMETERS))
-    return tuple((name, float(NOMINAL_PLANT[name] * (1.0 + unc * f)))
-                 for name, f in zip(MC_PARAMETERS, factors))
+    factors = independent_factors(unc, seed, draw)
+    return tuple((name, float(NOMINAL_PLANT[name] * factors[name])) for name in MC_PARAMETERS)
 
 
 def make_cases(spec: SweepSpec) -> list[Case]:
@@ -221,7 +248,12 @@ def make_cases(spec: SweepSpec) -> list[Case]:
     for unc in spec.unc:
         for magnitude in spec.magnitudes:
             for draw in draws:
-                plant = () if draw is None else draw_plant(spec.seed, draw, unc)
+                if draw is not None:
+                    plant = draw_plant(spec.seed, draw, unc)
+                elif spec.uncertainty == "independent":
+                    plant = draw_plant(spec.seed, 0, unc)
+                else:
+                    plant = ()
                 for controller in spec.controllers:
                     cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
                                       spec.step, spec.scenario, draw, plant))

@@ -12,9 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.studies.sweep import Case, Outcome
-from mrise_fmu.controllers import Gains
 from mrise_fmu.metrics import compute_metrics
-from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.scenario import LETTER
 from mrise_fmu.simulate import Scenario as CoreScenario
 from mrise_fmu.simulate import simulate
@@ -35,17 +33,22 @@ class CoreRunner:
 
     def __call__(self, case: Case) -> Outcome:
         sc = case.scenario
-        plant = QuadrotorParams.from_mapping(dict(case.plant)) if case.plant else None
         result = simulate(CoreScenario(
-            controller=case.controller, gains=Gains.preset(case.preset), unc=case.plant_unc,
-            plant=plant, trajectory=sc.trajectory, speed=sc.speed,
+            controller=case.controller, gains=case.controller_gains(), unc=case.unc,
+            plant=case.true_plant(), trajectory=sc.trajectory, speed=sc.speed,
             disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
             stop_time=case.stop_time, step=case.step,
             # The FMU engine's recording interval (the letter's system), so both engines
             # compute the metrics from the same samples.
             output_every=max(1, round(LETTER.output_interval / case.step))))
         return Outcome(result.status, result.diverged_at, result.message,
-                       compute_metrics(result.table, sc.t_on))
+                       case_metrics(case, result.table))
+
+
+def case_metrics(case: Case, table: Any) -> dict[str, Any]:
+    """The metrics of a case's table; the control effort relative to its plant's hover thrust."""
+    plant = case.true_plant()
+    return compute_metrics(table, case.scenario.t_on, plant.m * plant.g)
 
 
 # The FMU co-simulation -------------------------------------------------------------
@@ -56,7 +59,7 @@ def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
     sc = case.scenario
     return {
         "plant": {"unc": case.plant_unc, **dict(case.plant)},
-        "controller": dict(Gains.preset(case.preset).to_mapping()),
+        "controller": dict(case.controller_gains().to_mapping()),
         "reference": {"trajectory": sc.trajectory, "speed": sc.speed},
         "disturbance": {"kind": sc.disturbance, "magnitude": case.magnitude, "t_on": sc.t_on},
     }
@@ -108,7 +111,10 @@ class FmuRunner:
     def __call__(self, case: Case) -> Outcome:
         result = self._runner(case.controller).run(
             overrides=case_overrides(case), stop_time=case.stop_time, step=case.step)
-        return Outcome(result.status, result.diverged_at, result.message, result.metrics)
+        metrics = dict(result.metrics)
+        if len(result.table):
+            metrics.update(case_metrics(case, result.table))
+        return Outcome(result.status, result.diverged_at, result.message, metrics)
 
     def close(self) -> None:
         """Free the FMU instances (worker processes simply exit instead)."""

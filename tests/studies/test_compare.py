@@ -1,0 +1,81 @@
+"""The fair comparison: equal linearised loop gain, and both laws over a gain range."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from harness.cli import main
+from harness.studies.compare import equal_loop_gain, run_compare, scaled
+from harness.studies.executors import SerialExecutor
+from harness.studies.sweep import Case, Scenario
+from harness.studies.sweep_runners import CoreRunnerFactory
+from mrise_fmu.analysis import characteristic_polynomial
+from mrise_fmu.controllers import Gains
+
+TUNED = Gains.preset("tuned")
+
+
+@pytest.mark.parametrize("loop", ["outer", "inner"])
+def test_equal_loop_gain_gives_rise_mrise_s_gain_on_r(loop):
+    # Linearised, MRISE's s^2 coefficient is k_s + 1 + beta/eps (the gain on r);
+    # RISE's is k_s + 1. With k_s + beta/eps RISE has MRISE's.
+    k, beta, a, b = (("k_s1", "beta1", "alpha1", "alpha2") if loop == "outer"
+                     else ("k_s2", "beta2", "alpha3", "alpha4"))
+    g, r = TUNED, equal_loop_gain(TUNED)
+    mrise = characteristic_polynomial("mrise", getattr(g, k), getattr(g, beta), getattr(g, a),
+                                      getattr(g, b), g.eps)
+    rise = characteristic_polynomial("rise", getattr(r, k), getattr(r, beta), getattr(r, a),
+                                     getattr(r, b), r.eps)
+    assert rise[1] == pytest.approx(mrise[1], rel=1e-15)
+    assert getattr(r, k) == getattr(g, k) + getattr(g, beta) / g.eps
+    unchanged = {n for n in TUNED.to_mapping() if n not in ("k_s1", "k_s2")}
+    assert all(getattr(r, n) == getattr(g, n) for n in unchanged)
+
+
+def test_scaling_touches_both_k_s_only():
+    s = scaled(TUNED, 2.0)
+    assert (s.k_s1, s.k_s2) == (2 * TUNED.k_s1, 2 * TUNED.k_s2)
+    assert s.alpha1 == TUNED.alpha1 and s.beta2 == TUNED.beta2
+
+
+def test_both_curves_are_computed_and_the_nominal_run_is_shared():
+    base = Case("mrise", 0.2, 10.0, "tuned", 1.0, 1e-3, Scenario(t_on=0.5))
+    rows = []
+    result = run_compare(SerialExecutor(CoreRunnerFactory()), base, (0.5, 1.0, 2.0),
+                         on_row=rows.append)
+    assert len(rows) == 2 * 3 + 1  # s = 1 is the equal-nominal run, run once
+    curves = {law: [p for p in result.tradeoff if p.law == law] for law in ("mrise", "rise")}
+    for law, points in curves.items():
+        assert [p.scale for p in points] == [0.5, 1.0, 2.0]
+        x1 = [p.figure("X1") for p in points]
+        assert all(v is not None and v > 0 for v in x1)
+        assert len(set(x1)) == 3  # the gains reached the runs
+        assert points[1].run == result.equal_nominal[law]
+        assert all(p.figure("U1_hover_dev_rms") > 0 for p in points)
+    gains_of = {tuple(sorted(r.items())) for r in
+                ({k: v for k, v in row.items() if k.startswith("gain_")} for row in rows)}
+    assert (("gain_k_s1", TUNED.k_s1 + TUNED.beta1 / TUNED.eps),
+            ("gain_k_s2", TUNED.k_s2 + TUNED.beta2 / TUNED.eps)) in gains_of
+
+
+def test_cli_json_and_figure(capsys, tmp_path):
+    code = main(["compare", "--stop-time", "0.5", "--t-on", "0.25", "--step", "0.001",
+                 "--scales", "0.5,2", "--workers", "1", "--json", "--out", str(tmp_path)])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"gains", "equal_nominal_gains", "equal_loop_gain", "tradeoff"}
+    assert [(p["law"], p["scale"]) for p in out["tradeoff"]] == [
+        ("mrise", 0.5), ("mrise", 2.0), ("rise", 0.5), ("rise", 2.0)]
+    assert out["equal_loop_gain"]["rise_gains"]["k_s2"] == TUNED.k_s2 + TUNED.beta2 / TUNED.eps
+    assert (tmp_path / "compare.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv, culprit", [(["--scales", "0"], "0.0"),
+                                           (["--scales=-1,2"], "-1.0"),
+                                           (["--step", "0.003"], "0.003")])
+def test_bad_options_exit_2(argv, culprit, capsys):
+    assert main(["compare", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and culprit in err
