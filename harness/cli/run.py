@@ -32,9 +32,11 @@ from harness.results.plots import write_figures
 from mrise_fmu.controllers import CONTROLLERS, PRESETS
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import LETTER
+from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
-_CASE_OPTIONS = ("controller", "preset", "unc", "magnitude", "t_on", "speed", "trajectory",
-                 "stop_time", "step", "output_interval", "algorithm", "disturbance_csv")
+_CASE_OPTIONS = ("controller", "preset", "unc", "uncertainty", "seed", "magnitude", "t_on",
+                 "speed", "trajectory", "stop_time", "step", "output_interval", "algorithm",
+                 "disturbance_csv")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -68,6 +70,11 @@ def _case_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=list(CONTROLLERS), help=f"({L.controller})")
     p.add_argument("--preset", choices=sorted(PRESETS), help=f"controller gains ({L.preset})")
     p.add_argument("--unc", type=argtypes.unc, help=f"parametric uncertainty ({L.unc:g})")
+    p.add_argument("--uncertainty", choices=UNCERTAINTY_MODELS,
+                   help="letter (default): every parameter times (1 + unc); independent: "
+                        "each drawn in nominal (1 +/- unc), seeded by --seed")
+    p.add_argument("--seed", type=argtypes.non_negative_int,
+                   help="seed of the independent draw (0)")
     p.add_argument("--magnitude", type=argtypes.magnitude,
                    help=f"disturbance magnitude i ({L.magnitude:g})")
     p.add_argument("--t-on", dest="t_on", type=argtypes.t_on,

@@ -27,6 +27,7 @@ from harness.studies.sweep import (
     run_sweep,
 )
 from mrise_fmu.scenario import LETTER
+from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
 
 def parse_floats(text: str) -> tuple[float, ...]:
@@ -83,7 +84,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--disturbance", choices=DISTURBANCES, default=LETTER.disturbance)
     p.add_argument("--monte-carlo", type=positive_int, default=0, metavar="N",
                    help="N random plants per (controller, unc, i) instead of nominal*(1+unc)")
-    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
+    p.add_argument("--uncertainty", choices=UNCERTAINTY_MODELS, default="letter",
+                   help="on the grid, letter: every parameter times (1 + unc); independent: "
+                        "each drawn in nominal (1 +/- unc), draw 0 of --seed at every level "
+                        "(Monte Carlo always draws independently)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the independent draws")
     p.add_argument("--engine", choices=ENGINES, default="fmu",
                    help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
@@ -111,6 +116,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
         controllers=args.controllers, unc=unc, magnitudes=args.magnitude,
         stop_time=args.stop_time, step=args.step, preset=args.preset,
         monte_carlo=args.monte_carlo, seed=args.seed, engine=args.engine,
+        uncertainty=args.uncertainty,
         scenario=Scenario(trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
                           disturbance=args.disturbance))
 

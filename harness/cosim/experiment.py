@@ -54,7 +54,9 @@ from harness.cosim.wiring import DEFAULT_FMU_DIR, default_locator, resolve, valu
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS, Gains
 from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
+from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.scenario import LETTER
+from mrise_fmu.uncertainty import true_plant
 
 # Package data, so that an installed package runs the letter's case from any directory.
 LETTER_SYSTEM = Path(str(resources.files("harness.cosim") / "systems" / "letter.toml"))
@@ -73,6 +75,8 @@ class LetterCase:
     controller: str = LETTER.controller  # a name in mrise_fmu.controllers.CONTROLLERS
     preset: str = LETTER.preset  # "paper" | "tuned" (mrise_fmu.controllers.Gains.preset)
     unc: float = LETTER.unc
+    uncertainty: str = "letter"  # how unc perturbs the plant (mrise_fmu.uncertainty.MODELS)
+    seed: int = 0  # the draw of the "independent" model
     magnitude: float = LETTER.magnitude
     t_on: float = LETTER.t_on
     speed: float = LETTER.speed
@@ -118,6 +122,8 @@ def adjust_system(system: System, **changes: Any) -> System:
     for key, (role, parameter) in _PARAMETER_OF.items():
         if key in given:
             overrides.setdefault(role, {})[parameter] = given[key]
+    if given.get("uncertainty", "letter") != "letter":
+        overrides.setdefault("plant", {}).update(_drawn_plant(system, given))
     if given.get("disturbance_csv") is not None:
         overrides.pop("disturbance", None)
         system = system.without_fmu("disturbance").with_input(
@@ -128,10 +134,22 @@ def adjust_system(system: System, **changes: Any) -> System:
                                   algorithm=given.get("algorithm"))
 
 
+def _drawn_plant(system: System, given: dict[str, Any]) -> dict[str, Scalar]:
+    """The plant's parameters under a non-letter uncertainty model: the drawn true values,
+    set with unc = 0 (the plant would otherwise scale them again)."""
+    plant = system.fmu("plant").parameters
+    nominal = QuadrotorParams.from_mapping(
+        {k: float(v) for k, v in plant.items() if k in QuadrotorParams.FLAT_NAMES})
+    unc = float(given.get("unc", plant.get("unc", 0.0)))
+    drawn = true_plant(nominal, unc, given["uncertainty"], int(given.get("seed", 0)))
+    return {"unc": 0.0, **drawn.to_mapping()}
+
+
 _PARAMETER_OF = {"unc": ("plant", "unc"), "magnitude": ("disturbance", "magnitude"),
                  "t_on": ("disturbance", "t_on"), "speed": ("reference", "speed"),
                  "trajectory": ("reference", "trajectory")}
 _ROLE_OF = {"controller": "controller", "preset": "controller", "unc": "plant",
+            "uncertainty": "plant", "seed": "plant",
             "speed": "reference", "trajectory": "reference", "disturbance_csv": "plant"}
 
 

@@ -38,11 +38,13 @@ def test_cosimulation_is_the_core_loop_bit_for_bit_on_a_binary_step():
         np.testing.assert_array_equal(ours.table[name], theirs.table[name], err_msg=name)
 
 
-def test_cosimulation_matches_the_core_to_round_off_at_1ms():
-    # At h = 1 ms, t_n + h and t0 + (n+1) h differ in the last bit now and
+@pytest.mark.parametrize("step", [0.002, 0.001, 0.0005, 0.00025])
+def test_cosimulation_matches_the_core_to_round_off_at_every_step(step):
+    # Off binary steps, t_n + h and t0 + (n+1) h differ in the last bit now and
     # then; that is the only difference, and it stays at round-off.
-    ours = cosim(stop_time=2.0, step=0.001, t_on=1.0)
-    theirs = core(stop_time=2.0, step=0.001, t_on=1.0)
+    stop = 1000 * step
+    ours = cosim(stop_time=stop, step=step, t_on=stop / 2)
+    theirs = core(stop_time=stop, step=step, t_on=stop / 2)
     for name in COMPARED:
         scale = max(1.0, float(np.max(np.abs(theirs.table[name]))))
         np.testing.assert_allclose(ours.table[name], theirs.table[name], rtol=0,
@@ -124,3 +126,20 @@ def test_jacobi_runs_and_differs_from_gauss_seidel_by_the_one_step_delay():
     assert jac.status == "ok"
     diff = np.abs(jac.table["x"] - gs.table["x"]).max()
     assert 0 < diff < 1e-2
+
+
+def test_independent_uncertainty_is_the_cores_draw_and_seeded():
+    ours = cosim(stop_time=0.5, step=0.001, t_on=0.25, unc=0.3, uncertainty="independent",
+                 seed=3)
+    theirs = core(stop_time=0.5, step=0.001, t_on=0.25, unc=0.3, uncertainty="independent",
+                  seed=3)
+    letter = core(stop_time=0.5, step=0.001, t_on=0.25, unc=0.3)
+    assert ours.status == theirs.status == "ok"
+    for name in COMPARED:
+        scale = max(1.0, float(np.max(np.abs(theirs.table[name]))))
+        np.testing.assert_allclose(ours.table[name], theirs.table[name], rtol=0,
+                                   atol=1e-11 * scale, err_msg=name)
+    assert not np.array_equal(theirs.table["x"], letter.table["x"])
+    again = cosim(stop_time=0.5, step=0.001, t_on=0.25, unc=0.3, uncertainty="independent",
+                  seed=3)
+    assert np.array_equal(again.table["x"], ours.table["x"])

@@ -266,3 +266,31 @@ def test_dask_gives_the_same_rows_as_the_process_pool(tmp_path, dask_cluster):
     run_sweep(SMALL, tmp_path / "dask", executor, progress=False)
     assert table(tmp_path / "dask") == table(tmp_path / "pool")
     assert {r["status"] for r in read_runs(tmp_path / "dask")} == {"ok", "diverged", "error"}
+
+
+def test_independent_grid_draws_one_plant_per_cell_and_letter_is_unchanged():
+    letter = make_cases(SweepSpec(unc=(0.0, 0.2), magnitudes=(1.0,)))
+    assert [c.case_id for c in letter] == [
+        c.case_id for c in make_cases(SweepSpec(unc=(0.0, 0.2), magnitudes=(1.0,),
+                                                uncertainty="letter", seed=5))]
+    assert "uncertainty" not in SweepSpec().to_dict()  # old sweep folders resume unchanged
+    spec = SweepSpec(unc=(0.1, 0.2), magnitudes=(1.0,), uncertainty="independent", seed=5)
+    cases = make_cases(spec)
+    assert all(c.plant and c.draw is None for c in cases)
+    by_unc = {c.unc: dict(c.plant) for c in cases if c.controller == "mrise"}
+    nominal = NOMINAL_PLANT
+    for name in nominal:  # the same normalised draw at both levels (common random numbers)
+        f1 = (by_unc[0.1][name] / nominal[name] - 1) / 0.1
+        f2 = (by_unc[0.2][name] / nominal[name] - 1) / 0.2
+        assert f1 == pytest.approx(f2, rel=1e-9)
+    other = make_cases(SweepSpec(unc=(0.1, 0.2), magnitudes=(1.0,), uncertainty="independent",
+                                 seed=6))
+    assert {c.case_id for c in other}.isdisjoint({c.case_id for c in cases})
+    assert SweepSpec(uncertainty="independent").to_dict()["seed"] == 0
+
+
+def test_unknown_uncertainty_model_and_negative_seed_are_refused():
+    with pytest.raises(SpecError, match="uncertainty"):
+        SweepSpec(uncertainty="gaussian")
+    with pytest.raises(SpecError, match="seed"):
+        SweepSpec(monte_carlo=2, seed=-1)
