@@ -11,7 +11,10 @@ as ``mrise_quadrotor_plant_core`` and the slave base as
 ``mrise_quadrotor_plant_base``, with the import statements rewritten. No two
 FMUs share a module, and no FMU can pick up the host's ``mrise_fmu``.
 
-``mrise env`` prints the environment a non-Python host needs to load them.
+On Linux the FMU's binary is a small C adapter in front of pythonfmu's
+library (harness/native_shim.py), so that hosts that are not Python load it
+with no environment set up; ``mrise env`` prints the environment for the
+other cases (an FMU built without a C compiler, another Python).
 """
 
 from __future__ import annotations
@@ -21,13 +24,14 @@ import ast
 import re
 import shutil
 import sys
-import sysconfig
 import tempfile
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
 from mrise_fmu import interface
 
+from . import native_shim
 from .model_description import CAPABILITIES, patch_model_description
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,7 +54,8 @@ def source_files() -> list[Path]:
     """Everything a built FMU is made from (the staleness key of harness.fmus)."""
     files = sorted(FMU_SRC.glob("*.py")) + sorted(CORE_PACKAGE.rglob("*.py"))
     here = Path(__file__).resolve().parent
-    return files + [here / "build.py", here / "model_description.py"]
+    return files + [here / "build.py", here / "model_description.py", here / "native_shim.py",
+                    native_shim.SOURCE]
 
 
 def bundle_names(script: str) -> dict[str, str]:
@@ -113,20 +118,30 @@ def build_fmu(name: str, out_dir: Path) -> Path:
                                           project_files=project_files, **options))
         if built.stem != name:
             raise RuntimeError(f"{script} built {built.name}, expected {name}.fmu")
-        _rewrite_zip(built, target, interface.COMPONENTS[name])
+        reason = _rewrite_zip(built, target, interface.COMPONENTS[name])
+    if reason is not None:
+        print(f"{name}: built without the native adapter ({reason}); non-Python hosts "
+              "need the environment of `mrise env`", file=sys.stderr)
     return target
 
 
-def _rewrite_zip(source: Path, target: Path, component: interface.Component) -> None:
+def _rewrite_zip(source: Path, target: Path, component: interface.Component) -> str | None:
+    """Patch the modelDescription and add the native adapter; why not, if it could not be."""
+    with zipfile.ZipFile(source) as zin:
+        files = {item.filename: zin.read(item.filename) for item in zin.infolist()}
+    guid = ET.fromstring(files["modelDescription.xml"]).get("guid")
+    reason = native_shim.adapt_binaries(files, component.name, guid)
+    requires = None if reason is not None else (
+        f"On Linux outside a Python process it runs on the Python it was built with, "
+        f"{native_shim.libpython()} (with numpy), loaded by the FMU itself")
+    files["modelDescription.xml"] = patch_model_description(files["modelDescription.xml"],
+                                                            component, requires)
     partial = target.with_suffix(".fmu.part")
-    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(partial, "w",
-                                                         zipfile.ZIP_DEFLATED) as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                data = patch_model_description(data, component)
-            zout.writestr(item.filename, data)
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
+        for filename, data in files.items():
+            zout.writestr(filename, data)
     partial.replace(target)  # readers never see a half-written FMU
+    return reason
 
 
 def build_all(out_dir: Path, names: list[str] | None = None) -> dict[str, Path]:
@@ -138,18 +153,13 @@ def build_all(out_dir: Path, names: list[str] | None = None) -> dict[str, Path]:
 def host_environment() -> dict[str, str]:
     """Environment for a non-Python host (e.g. ecos) to run these FMUs with this Python.
 
-    pythonfmu's binary does not link libpython: it must be preloaded. The
-    embedded interpreter then needs its home (the standard library) and a
-    path to numpy, which a host executable cannot derive from its own path.
+    Needed where the native adapter is not (built without a C compiler) or
+    to run the FMUs on another Python: pythonfmu's library does not link
+    libpython, so it is preloaded; the embedded interpreter then needs its
+    home (the standard library) and a path to numpy, which a host executable
+    cannot derive from its own path.
     """
-    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
-    candidates = [libdir / str(sysconfig.get_config_var(v) or "")
-                  for v in ("INSTSONAME", "LDLIBRARY")]
-    libpython = next((p for p in candidates if p.suffix != "" and ".so" in p.name
-                      and p.exists()), None)
-    if libpython is None:
-        raise RuntimeError(f"no shared libpython in {libdir}: this Python was built without "
-                           "--enable-shared, so no host can load it")
+    libpython = native_shim.libpython()
     import numpy
 
     home = sys.base_prefix if sys.base_prefix == sys.base_exec_prefix else \

@@ -81,10 +81,14 @@ def _format_start(port: interface.Port) -> str:
     return str(port.start)
 
 
-def patch_model_description(xml: bytes, component: interface.Component) -> bytes:
-    """Return ``xml`` rewritten from ``component``; raises if the ports do not match."""
+def patch_model_description(xml: bytes, component: interface.Component,
+                            requires: str | None = None) -> bytes:
+    """Return ``xml`` rewritten from ``component``; raises if the ports do not match.
+
+    ``requires``: what the FMU's binary needs at run time, appended to the description.
+    """
     root = ET.fromstring(xml)
-    root.set("description", component.description)
+    root.set("description", component.description + (f". {requires}" if requires else ""))
 
     cosim = root.find("CoSimulation")
     for name, value in CAPABILITIES.items():
