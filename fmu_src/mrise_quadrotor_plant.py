@@ -1,7 +1,9 @@
 """QuadrotorPlant FMU: eq. (1)-(2) of the MRISE letter, RK4 with inputs held over the step.
 
 Parameters are the nominal Table I values; the true plant is nominal*(1+unc).
-After do_step(t, h) the outputs are the state at t + h.
+After initialisation the outputs are the start state with the accelerations
+of eq. (1)-(2) for the inputs set then (held over the first step); after
+do_step(t, h) they are the state at t + h.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ class QuadrotorPlant(CoreSlave):
         return plant
 
     def initial_outputs(self) -> tuple[float, ...]:
+        inputs = self._values[self._in]
+        self._core.hold(inputs[:4], inputs[4:])
         return self._core.outputs()
 
     def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:

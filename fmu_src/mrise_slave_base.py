@@ -10,8 +10,8 @@ A slave subclass names its component (``component_name``, a key of
   (values at t, contract order) and return the outputs (contract order).
 
 Everything FMI-specific lives here once: registration, error reporting, FMU
-state, and the hot path of fmi2GetReal/fmi2SetReal/fmi2DoStep (see
-``CoreSlave.get_real``). In a built FMU this module and ``mrise_fmu`` are bundled under names
+state, the calls FMI forbids (``refuse``), and the hot path of
+fmi2GetReal/fmi2SetReal/fmi2DoStep (see ``CoreSlave.get_real``). In a built FMU this module and ``mrise_fmu`` are bundled under names
 unique to that FMU (see harness/build.py), so five FMUs in one process never
 share or shadow each other's code.
 """
@@ -28,6 +28,19 @@ from mrise_fmu import __version__, interface
 from mrise_fmu.controllers import Gains, make_controller
 from mrise_fmu.errors import DomainError, ParameterError
 from mrise_fmu.params import QuadrotorParams
+
+# Log category of a call the slave refuses and leaves without effect. pythonfmu
+# can only answer a Python call with fmi2OK, fmi2Discard (do_step returns
+# False) or fmi2Fatal (an exception, which also releases the slave); the
+# FMU's native adapter (harness/native_shim.c) turns a call that logged this
+# category into fmi2Error. Without the adapter (an FMU built with no C
+# compiler, the Windows binary) such a doStep returns fmi2Discard and such a
+# set call fmi2OK, with the same logged error and the same (absent) effect.
+REFUSED = "mrise.refused"
+
+# How far a doStep's currentCommunicationPoint may be from the FMU's time:
+# round-off of a master's time sum, never a skipped or repeated step.
+TIME_ROUND_OFF = 1e-9
 
 _VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "String": String}
 _CASTS = {"Real": float, "Integer": int, "String": str}
@@ -102,6 +115,7 @@ class CoreSlave(Fmi2Slave):
         self._out_vrs = out_vrs if self._reals.issuperset(out_vrs) else None
         self._core: Any = None
         self._start_time = 0.0
+        self._time = 0.0  # the FMU's time: where the next doStep must start
         self._initialized = False
         self._failure: str | None = None  # why the instance cannot step any more
 
@@ -113,10 +127,15 @@ class CoreSlave(Fmi2Slave):
 
         def setter(value: Any) -> None:
             if self._initialized and port.causality == "parameter":
-                # A fixed parameter is frozen after initialisation (FMI 2.0, 2.2.7);
-                # the core was built with the old value, so keep reporting that one.
-                self.log(f"parameter {name!r} is fixed after initialisation; "
-                         f"{value!r} ignored", Fmi2Status.error)
+                # FMI 2.0.4, 4.2.4 (state machine of Co-Simulation): after
+                # fmi2ExitInitializationMode, fmi2Set{Real,Integer,String} is allowed for
+                # inputs and tunable parameters only; every parameter here is fixed
+                # (2.2.7: "fixed: the value ... never changes" after initialisation).
+                # A call outside what the state machine allows is refused with
+                # fmi2Error (2.1.3), and nothing changes: the core was built with the
+                # old value, so the FMU keeps reporting that one.
+                self.refuse(f"parameter {name!r} is fixed after initialisation; "
+                            f"{value!r} ignored")
                 return
             values[vr] = cast(value)
 
@@ -147,6 +166,8 @@ class CoreSlave(Fmi2Slave):
     # references, and their errors) to pythonfmu.
 
     def get_real(self, vrs: list[int]) -> list[float]:
+        if not self._initialized:  # in initialisation: the outputs for the values set so far
+            self._preview_outputs()
         if vrs == self._out_vrs:  # a master reading all outputs in order: one slice
             return self._values[self._out]
         if self._reals.issuperset(vrs):
@@ -177,9 +198,27 @@ class CoreSlave(Fmi2Slave):
 
     # -- FMI life cycle -----------------------------------------------------
 
+    def refuse(self, reason: str) -> None:
+        """Log why a call is refused (the adapter then returns fmi2Error); change nothing."""
+        self.log(f"{self.component_name}: {reason}", Fmi2Status.error, REFUSED)
+
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
-        self._start_time = float(start_time)
+        self._start_time = self._time = float(start_time)
+
+    def _preview_outputs(self) -> None:
+        """Outputs at the start time from the parameters and inputs set so far.
+
+        FMI 2.0 (3.2.3, 4.2.4) lets a master read calculated outputs in
+        initialisation mode, which is how it propagates start values between
+        FMUs before any of them leaves it. A parameter set that cannot build a
+        core keeps the previous values here; exit_initialization_mode reports it.
+        """
+        try:
+            self._core = self.build_core(self.parameters())
+            self._write(self.initial_outputs())
+        except Exception:  # noqa: BLE001, S110 - reported by exit_initialization_mode
+            pass
 
     def exit_initialization_mode(self) -> None:
         try:
@@ -206,7 +245,15 @@ class CoreSlave(Fmi2Slave):
             self.log(self._failure, Fmi2Status.error)
             return False
         if not self._initialized:
-            self.log(f"{self.component_name}: doStep before initialisation", Fmi2Status.error)
+            self.refuse("doStep before initialisation")
+            return False
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.refuse(f"doStep with communicationStepSize = {step_size!r}: it must be a "
+                        "finite number > 0; nothing advanced")
+            return False
+        if abs(current_time - self._time) > TIME_ROUND_OFF * max(1.0, abs(self._time)):
+            self.refuse(f"doStep from currentCommunicationPoint = {current_time!r} s, but the "
+                        f"FMU is at t = {self._time!r} s; nothing advanced")
             return False
         inputs = self._values[self._in]  # a fresh list: the core may keep it
         # One sum catches any NaN or inf; only then look for the culprit (a sum
@@ -229,6 +276,7 @@ class CoreSlave(Fmi2Slave):
             self.log(self._failure, Fmi2Status.error)
             return False
         self._write(outputs)
+        self._time = current_time + step_size
         return True
 
     def _write(self, outputs: tuple[float, ...]) -> None:
@@ -251,6 +299,7 @@ class CoreSlave(Fmi2Slave):
             "values": dict(zip(self._index, self._values)),
             "core": self.core_state() if self._core is not None else None,
             "start_time": self._start_time,
+            "time": self._time,
             "initialized": self._initialized,
             "failure": self._failure,
         }
@@ -259,6 +308,7 @@ class CoreSlave(Fmi2Slave):
         for name, value in state["values"].items():
             self._values[self._index[name]] = value
         self._start_time = state["start_time"]
+        self._time = state["time"]
         self._initialized = state["initialized"]
         self._failure = state["failure"]
         if state["core"] is None:

@@ -285,11 +285,16 @@ class Master:
             s.fresh = False
             s.initialize(specs[name], overrides.get(name, {}), exp.start)
         for name in self.wiring.order:
-            s = self.slaves[name]
-            s.attach_external(next((e.signals for e in self.wiring.externals if e.fmu == name),
-                                   None))
-            s.set_inputs(exp.start)
-            s.get_outputs(exp.start)
+            self.slaves[name].attach_external(next(
+                (e.signals for e in self.wiring.externals if e.fmu == name), None))
+        # The FMUs compute their outputs in initialisation mode from what is set.
+        # No start output depends on an input through another FMU's input (see
+        # harness.model_description.initial_dependencies), so a second pass in
+        # the stepping order gives every input its producer's start value.
+        for _ in range(2):
+            for name in self.wiring.order:
+                self.slaves[name].set_inputs(exp.start)
+                self.slaves[name].get_outputs(exp.start)
         for s in self.slaves.values():
             s.call(s.fmu.exitInitializationMode)
         for s in self.slaves.values():

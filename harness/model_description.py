@@ -11,8 +11,8 @@ from the contract and rebuilds ``<ModelStructure>``:
   computed in doStep from the inputs at the step start and then held. Setting
   an input never changes an output before the next doStep (no feedthrough).
 - ``<InitialUnknowns>``: every output (initial="calculated") with the
-  parameters it really depends on at initialisation (INITIAL_DEPENDENCIES),
-  never an input.
+  parameters and inputs it really depends on at initialisation
+  (``initial_dependencies``): inputs only for the plant's accelerations.
 """
 
 from __future__ import annotations
@@ -60,9 +60,16 @@ def initial_dependencies(component: interface.Component) -> dict[str, tuple[str,
     """For each output, the parameters its value at initialisation depends on."""
     params = tuple(p.name for p in component.parameters)
     if component.name == "QuadrotorPlant":
-        # The plant starts at rest at (x_0, y_0, z_0) with yaw psi_0, accelerations zero.
+        # The plant starts at rest at (x_0, y_0, z_0) with yaw psi_0, level; its
+        # accelerations are eq. (1)-(2) there for the inputs set in initialisation
+        # (level: the thrust acts along z only; at rest: no damping force).
         initial = {"x": ("x_0",), "y": ("y_0",), "z": ("z_0",), "psi": ("psi_0",)}
-        return {p.name: initial.get(p.name, ()) for p in component.outputs}
+        accel = {"ax": ("m", "unc", "d_x"), "ay": ("m", "unc", "d_y"),
+                 "az": ("m", "g", "unc", "U1", "d_z"),
+                 "phi_ddot": ("l", "J1", "unc", "U2_phi", "d_phi"),
+                 "theta_ddot": ("l", "J2", "unc", "U2_theta", "d_theta"),
+                 "psi_ddot": ("c", "J3", "unc", "U2_psi", "d_psi")}
+        return {p.name: initial.get(p.name, accel.get(p.name, ())) for p in component.outputs}
     if component.inputs:
         # Controllers: the hover command U1 = m g before the first step, the rest zero.
         return {p.name: ("m", "g") if p.name == "U1" else () for p in component.outputs}

@@ -77,10 +77,16 @@ class QuadrotorDynamics:
     def reset(self) -> None:
         x0, y0, z0, psi0 = self.initial
         self.state = [x0, y0, z0, 0.0, 0.0, 0.0, 0.0, 0.0, psi0, 0.0, 0.0, 0.0]
-        # The letter starts from hover (u1 = 0): the acceleration output before the
-        # first step is zero, not the free-fall value of an unpowered vehicle.
+        # Zero until the inputs are known: hold() gives the start value.
         self.accel: tuple[float, ...] = (0.0,) * 6
         self.time = 0.0
+
+    def hold(self, commands: Sequence[float], disturbance: Sequence[float]) -> None:
+        """Set the acceleration outputs to eq. (1)-(2) at the current state for the
+        inputs held from now on: the outputs at the start time, before the first step."""
+        _, _, _, vx, vy, vz, phi, th, psi, p, q, r = self.state
+        self.accel = self._accelerations(vx, vy, vz, phi, th, psi, p, q, r,
+                                         self._input_terms(commands, disturbance))
 
     def _input_terms(self, U: Sequence[float], d: Sequence[float]) -> tuple[float, ...]:
         """The terms of eq. (1)-(2) that depend on the inputs only, pre-divided by m and J:

@@ -100,8 +100,10 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
 
     h, t0, every, bound2 = sc.step, sc.start_time, sc.output_every, sc.error_bound ** 2
     rows = np.empty((n // every + 1, len(COLUMNS)))
-    y, ref, d = plant.outputs(), reference.evaluate(t0), disturbance.evaluate(t0)
-    rows[0] = (t0, *y, *ref, *controller.initial_output(), *d)
+    ref, d, command = reference.evaluate(t0), disturbance.evaluate(t0), controller.initial_output()
+    plant.hold(command, d)  # the accelerations at t0 for the first held command
+    y = plant.outputs()
+    rows[0] = (t0, *y, *ref, *command, *d)
     n_rows, status, diverged_at, message = 1, "ok", None, ""
     start = _time.perf_counter()
     plant.time = t0

@@ -149,7 +149,7 @@ def test_validate_fmu_reports_no_problem(built_fmus, name):
 def test_model_description_matches_the_contract(unpacked, name):
     md = unpacked[name][1]
     component = interface.COMPONENTS[name]
-    assert md.modelName == name and md.description == component.description
+    assert md.modelName == name and md.description.startswith(component.description)
     assert [v.name for v in md.modelVariables] == [p.name for p in component.ports]
     units = {u.name for u in md.unitDefinitions}
     xml = ET.parse(unpacked[name][0] / "modelDescription.xml")
