@@ -1,0 +1,189 @@
+"""What FMI 2.0 forbids, the built FMUs refuse: bad steps, a wrong GUID, fixed parameters
+after initialisation; and what it promises after initialisation, they give (start outputs).
+
+Refusals return fmi2Error (status 3) through the FMU's native adapter
+(harness/native_shim.c), with a logged reason, and change nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import pytest
+from fmu_fixtures import NAMES, WITH_INPUTS, FMICallException, Fmu, built_fmus, unpacked
+
+from mrise_fmu import interface
+from mrise_fmu.controllers import Gains, make_controller
+from mrise_fmu.dynamics import QuadrotorDynamics
+from mrise_fmu.params import QuadrotorParams
+
+__all__ = ["built_fmus", "unpacked"]
+
+H = 1e-3
+ERROR = 3
+
+
+@pytest.fixture
+def fmu(unpacked, request):
+    """An initialised instance of the FMU named by the test's ``name`` parameter."""
+    name = request.node.callspec.params["name"]
+    folder, md = unpacked[name]
+    instance = Fmu(folder, md)
+    instance.initialize()
+    yield instance
+    instance.free()
+
+
+def _step_fails(fmu: Fmu, t: float, h: float) -> FMICallException:
+    with pytest.raises(FMICallException) as info:
+        fmu.step(t, h)
+    return info.value
+
+
+@pytest.mark.parametrize("h", [-H, 0.0, math.nan, math.inf])
+@pytest.mark.parametrize("name", NAMES)
+def test_a_step_size_that_is_not_finite_and_positive_is_an_error(fmu, name, h):
+    fmu.step(0.0, H)
+    before = fmu.outputs()
+    error = _step_fails(fmu, H, h)
+    assert error.status == ERROR
+    assert "communicationStepSize" in fmu.messages() and "nothing advanced" in fmu.messages()
+    assert fmu.outputs() == before
+    fmu.step(H, H)  # the instance goes on from where it was
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_step_from_another_time_than_the_fmus_is_an_error(fmu, name):
+    for k in range(11):
+        fmu.step(k * H, H)
+    before = fmu.outputs()
+    for wrong in (5.0, 0.0, 10 * H):  # ahead, back to the start, one step back
+        error = _step_fails(fmu, wrong, H)
+        assert error.status == ERROR
+        assert f"FMU is at t = {11 * H!r}" in fmu.messages()
+        assert fmu.outputs() == before
+    fmu.step(11 * H + 1e-15, H)  # a master's round-off is not a different time
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_time_travels_with_the_fmu_state(fmu, name):
+    for k in range(3):
+        fmu.step(k * H, H)
+    state = fmu.fmu.getFMUstate()
+    fmu.step(3 * H, H)
+    fmu.fmu.setFMUstate(state)
+    assert _step_fails(fmu, 4 * H, H).status == ERROR  # the restored FMU is at 3 ms
+    fmu.step(3 * H, H)
+    fmu.fmu.freeFMUstate(state)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_setting_a_fixed_parameter_after_initialisation_is_an_error(fmu, name):
+    parameter = next(p for p in interface.COMPONENTS[name].parameters if p.type == "Real")
+    before = fmu.fmu.getReal([fmu.vars[parameter.name].valueReference])
+    with pytest.raises(FMICallException) as info:
+        fmu.set({parameter.name: float(parameter.start) + 1.0})
+    assert info.value.status == ERROR
+    assert f"parameter {parameter.name!r} is fixed after initialisation" in fmu.messages()
+    assert fmu.fmu.getReal([fmu.vars[parameter.name].valueReference]) == before
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_wrong_guid_fails_instantiation_with_a_logged_reason(unpacked, name):
+    folder, md = unpacked[name]
+    md.guid, guid = "{00000000-0000-0000-0000-000000000000}", md.guid
+    try:
+        with pytest.raises(Exception, match="Failed to instantiate"):
+            Fmu(folder, md)
+    finally:
+        md.guid = guid
+
+
+def test_the_wrong_guid_is_named_in_the_log(unpacked):
+    folder, md = unpacked["QuadrotorPlant"]
+    messages: list[str] = []
+
+    class Probe(Fmu):
+        def _on_log(self, *args) -> None:
+            super()._on_log(*args)
+            messages.append(self.log[-1][1])
+
+    md.guid, guid = "{wrong}", md.guid
+    try:
+        with pytest.raises(Exception, match="Failed to instantiate"):
+            Probe(folder, md)
+    finally:
+        md.guid = guid
+    assert any("GUID {wrong} is not this FMU's" in m for m in messages)
+
+
+# -- outputs after initialisation -------------------------------------------------------
+
+def test_plant_accelerations_after_initialisation_are_those_of_the_inputs_set(unpacked):
+    """fmusim's case: U1 = 25 N set before initialisation, the t = 0 row must show az."""
+    folder, md = unpacked["QuadrotorPlant"]
+    fmu = Fmu(folder, md)
+    inputs = [25.0, 0.1, -0.2, 0.05, 1.0, -2.0, 0.5, 0.01, 0.02, -0.03]
+    fmu.initialize({"unc": 0.2}, inputs=inputs)
+    core = QuadrotorDynamics(QuadrotorParams().with_uncertainty(0.2))
+    core.hold(inputs[:4], inputs[4:])
+    assert fmu.outputs() == list(core.outputs())
+    az = fmu.get(["az"])[0]
+    assert az == pytest.approx((25.0 + 0.5) / 2.4 - 9.81, rel=1e-12) and az != 0.0
+    fmu.free()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_outputs_read_in_initialisation_mode_are_the_start_outputs(unpacked, name):
+    """How a master propagates start values between FMUs before they leave initialisation."""
+    folder, md = unpacked[name]
+    probe, reference = Fmu(folder, md, "probe"), Fmu(folder, md, "reference")
+    reference.initialize()
+    probe.fmu.setupExperiment(startTime=0.0)
+    probe.fmu.enterInitializationMode()
+    during = probe.outputs()
+    probe.fmu.exitInitializationMode()
+    assert during == probe.outputs() == reference.outputs()
+    probe.free()
+    reference.free()
+
+
+def test_controller_start_command_is_the_hover_thrust_of_its_nominal_model(unpacked):
+    folder, md = unpacked["MriseController"]
+    fmu = Fmu(folder, md)
+    fmu.initialize({"m": 2.5})
+    ctrl = make_controller("mrise", Gains.preset("tuned"), QuadrotorParams(m=2.5))
+    assert fmu.outputs() == list(ctrl.initial_output())
+    assert fmu.get(["U1"])[0] == pytest.approx(2.5 * 9.81)
+    fmu.free()
+
+
+@pytest.mark.parametrize("name", WITH_INPUTS)
+def test_a_step_before_initialisation_is_an_error(unpacked, name):
+    folder, md = unpacked[name]
+    fmu = Fmu(folder, md)
+    fmu.fmu.setupExperiment(startTime=0.0)
+    assert _step_fails(fmu, 0.0, H).status == ERROR
+    assert "doStep before initialisation" in fmu.messages()
+    fmu.free()
+
+
+# -- where the FMU is unpacked ------------------------------------------------------------
+
+def test_an_fmu_unpacked_under_a_non_ascii_path_runs(built_fmus, tmp_path):
+    """fmpy passes a percent-encoded URI (%C3%BC); pythonfmu alone decodes only %20."""
+    folder = tmp_path / "Jürgen Müller"
+    script = ("import sys\nfrom fmpy import simulate_fmu, extract\n"
+              "for path in sys.argv[2:]:\n"
+              "    d = extract(path, sys.argv[1] + '/' + path.rsplit('/', 1)[-1])\n"
+              "    r = simulate_fmu(d, stop_time=0.01, step_size=0.001)\n"
+              "    assert len(r) == 11, path\n"
+              "print('ok')\n")
+    folder.mkdir()
+    done = subprocess.run([sys.executable, "-c", script, str(folder),
+                           *map(str, built_fmus.values())],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", (done.returncode,
+                                                                  done.stderr[-2000:])
