@@ -11,9 +11,10 @@ A slave subclass names its component (``component_name``, a key of
 
 Everything FMI-specific lives here once: registration, error reporting, FMU
 state, the calls FMI forbids (``refuse``), and the hot path of
-fmi2GetReal/fmi2SetReal/fmi2DoStep (see ``CoreSlave.get_real``). In a built FMU this module and ``mrise_fmu`` are bundled under names
-unique to that FMU (see harness/build.py), so five FMUs in one process never
-share or shadow each other's code.
+fmi2GetReal/fmi2SetReal/fmi2DoStep (see ``CoreSlave.get_real``). In a built
+FMU this module and ``mrise_fmu`` are bundled under names unique to that FMU
+(see harness/build.py), so five FMUs in one process never share or shadow
+each other's code.
 """
 
 from __future__ import annotations

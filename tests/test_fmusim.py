@@ -1,0 +1,74 @@
+"""fmusim, the reference FMI importer, runs every FMU alone with an empty environment.
+
+Each FMU gets start values that differ from its defaults and, where it has
+inputs, an input file; fmusim must print no warning and its numbers must be
+the core's fed with the same inputs. fmusim runs one FMU at a time, so the
+closed loop is checked as the plant against the core plant with the same
+commands and disturbances. Skips with the reason where fmusim cannot be
+built (no ../shared/tools/build-fmusim, no root for apt-get, no compiler).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmu_fixtures import NAMES, built_fmus
+from test_fmu_contract import VARIANT, core_run, input_sequence
+
+from harness import fmusim_run
+from mrise_fmu import interface
+from mrise_fmu.dynamics import QuadrotorDynamics
+from mrise_fmu.params import QuadrotorParams
+
+__all__ = ["built_fmus"]
+
+H, N = 1e-3, 40
+
+
+@pytest.fixture(scope="session")
+def fmusim():
+    path, reason = fmusim_run.fmusim_binary()
+    if path is None:
+        pytest.skip(reason)
+    return path
+
+
+def _run_alone(fmusim, fmu, name: str, workdir):
+    component = interface.COMPONENTS[name]
+    inputs = None
+    if component.inputs:
+        rows = input_sequence(name, N + 1)
+        inputs = fmusim_run.write_inputs(workdir / "inputs.csv",
+                                         [p.name for p in component.inputs],
+                                         [k * H for k in range(N + 1)], rows)
+    return fmusim_run.run(fmusim, fmu, workdir, N * H, H, VARIANT[name], inputs, env={})
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmusim_runs_each_fmu_alone_like_the_core(fmusim, built_fmus, tmp_path, name):
+    result = _run_alone(fmusim, built_fmus[name], name, tmp_path)
+    assert result.returncode == 0, result.log
+    assert "warning" not in result.log.lower() and "error" not in result.log.lower(), result.log
+    table = result.table
+    assert len(table) == N + 1
+    np.testing.assert_allclose(table["time"], np.arange(N + 1) * H, rtol=0, atol=1e-15)
+    outputs = [p.name for p in interface.COMPONENTS[name].outputs]
+    got = np.column_stack([table[o] for o in outputs])[1:]
+    expected = core_run(name, VARIANT[name], [H] * N)
+    # fmusim prints 16 significant digits (%.16g): a few units of the 16th.
+    np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-14)
+    assert np.ptp(got, axis=0).max() > 0  # something moved
+
+
+def test_fmusim_plant_starts_with_the_accelerations_of_its_first_inputs(fmusim, built_fmus,
+                                                                        tmp_path):
+    """The t = 0 row: the inputs at t0 were set in initialisation, so az is not 0."""
+    table = _run_alone(fmusim, built_fmus["QuadrotorPlant"], "QuadrotorPlant", tmp_path).table
+    u = input_sequence("QuadrotorPlant", 1)[0]
+    plant = QuadrotorDynamics(QuadrotorParams().with_uncertainty(VARIANT["QuadrotorPlant"]["unc"]),
+                              initial=(0.0, VARIANT["QuadrotorPlant"]["y_0"], 0.0, 0.0))
+    plant.hold(u[:4], u[4:])
+    first = [table[p.name][0] for p in interface.QUADROTOR_PLANT.outputs]
+    np.testing.assert_allclose(first, plant.outputs(), rtol=1e-14, atol=1e-15)
+    m_true = 2.0 * (1.0 + VARIANT["QuadrotorPlant"]["unc"])
+    assert table["az"][0] == pytest.approx((u[0] + u[6]) / m_true - 9.81, rel=1e-14) != 0.0
