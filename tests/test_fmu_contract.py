@@ -458,7 +458,7 @@ def test_mrise_env_prints_a_loadable_libpython_and_a_numpy_path():
 
 
 def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
-    """The C++ ``ecos`` (PyPI ecospy) runs each FMU with the lines of ``mrise env``."""
+    """The C++ ``ecos`` (PyPI ecospy) runs each FMU with an empty environment (``env -i``)."""
     from harness import ecos_run
 
     reason = ecos_run.missing_requirement()
@@ -467,7 +467,7 @@ def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
     runnable = tmp_path / "ecos"  # the wheel installs it without the exec bit
     runnable.write_bytes(ecos_run.ecos_binary().read_bytes())
     runnable.chmod(0o755)
-    env = {**os.environ, **host_environment()}
+    env: dict[str, str] = {}  # the FMU's adapter finds its Python by itself
     for name, path in built_fmus.items():
         done = subprocess.run([str(runnable), "simulate", "--path", str(path), "--stepSize",
                                "0.001", "--stopTime", "0.05"], cwd=tmp_path, env=env,
