@@ -19,7 +19,9 @@ each other's code.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -42,6 +44,11 @@ REFUSED = "mrise.refused"
 # How far a doStep's currentCommunicationPoint may be from the FMU's time:
 # round-off of a master's time sum, never a skipped or repeated step.
 TIME_ROUND_OFF = 1e-9
+
+# Start values baked into a copy of the FMU (harness/fmu_copy.py, used by
+# `mrise ssp`): applied at instantiation, so that an importer that applies no
+# parameter file still runs the copy's experiment.
+START_VALUES = "start_values.json"
 
 _VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "String": String}
 _CASTS = {"Real": float, "Integer": int, "String": str}
@@ -100,6 +107,7 @@ class CoreSlave(Fmi2Slave):
             self._index[port.name] = len(self._values)
             self._values.append(_CASTS[port.type](port.start if port.start is not None else 0))
             self.register_variable(self._variable(port))
+        self._apply_baked_start_values()
         self._in = _span(component, "input")
         self._out = _span(component, "output")
         self._n_out = self._out.stop - self._out.start
@@ -121,6 +129,15 @@ class CoreSlave(Fmi2Slave):
         self._failure: str | None = None  # why the instance cannot step any more
 
     # -- registration --------------------------------------------------------
+
+    def _apply_baked_start_values(self) -> None:
+        path = os.path.join(self.resources or "", START_VALUES)
+        if not self.resources or not os.path.isfile(path):
+            return
+        with open(path, encoding="utf-8") as fh:
+            for name, value in json.load(fh).items():
+                vr = self._index[name]
+                self._values[vr] = _CASTS[self._ports[vr].type](value)
 
     def _variable(self, port: interface.Port) -> Real | Integer | String:
         name, cast = port.name, _CASTS[port.type]

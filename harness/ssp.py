@@ -5,8 +5,9 @@ Layout of the archive::
     SystemStructure.ssd          the system: components, connectors, connections,
                                  default experiment (with libcosim's fixed-step
                                  annotation, baseStepSize = the system's step)
-    resources/<Name>.fmu         every FMU file once
-    resources/<instance>.ssv     the instance's parameter and start values
+    resources/<instance>.fmu     each instance's copy of its FMU, the instance's
+                                 values baked in as start values (harness.fmu_copy)
+    resources/<instance>.ssv     the same values, but Strings, as a parameter set
 
 Parameter values go into one .ssv file per component, bound with
 ``<ssd:ParameterBinding source="resources/<instance>.ssv">``: libcosim's
@@ -22,6 +23,12 @@ shared name parameterises the whole system at once (with a name per
 component it would apply one component's values and leave the others at
 their defaults). libcosim does not look at the name.
 
+The values are in both places so that every importer runs the same
+experiment: libcosim and ecos apply the .ssv files; fmpy.ssp and
+fmu-manipulation-toolbox's container apply none and run each FMU from its
+start values. fmpy.ssp cannot set a String at all, so String parameters
+(the trajectory's shape, the disturbance's kind) are only baked into the copy.
+
 External input files are not part of SSP 1.0's system structure; a system
 with external inputs is refused (run it with `mrise run` instead).
 """
@@ -32,6 +39,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from harness.fmu_copy import format_value, with_start_values
 from harness.system import Scalar, SystemDescriptionError
 from harness.wiring import Wiring, unit_of
 
@@ -52,17 +60,21 @@ def _q(ns: str, tag: str) -> str:
     return f"{{{ns}}}{tag}"
 
 
-def _value_text(value: Scalar) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)  # shortest round-trip text: libcosim reads back the same double
-    return str(value)
+def _values(wiring: Wiring, fmu: str) -> dict[str, Scalar]:
+    """The start and parameter values of one instance."""
+    spec = wiring.system.fmu(fmu)
+    return {**spec.start, **spec.parameters}
+
+
+def _ssv_values(wiring: Wiring, fmu: str) -> dict[str, Scalar]:
+    """What goes into the instance's .ssv: every value but Strings (baked only)."""
+    variables = wiring.fmu(fmu).variables
+    return {k: v for k, v in _values(wiring, fmu).items() if variables[k].type != "String"}
 
 
 def system_structure(wiring: Wiring, name: str = "mrise") -> ET.ElementTree:
     """The SystemStructure.ssd document of a resolved system."""
-    system_spec, exp = wiring.system, wiring.system.experiment
+    exp = wiring.system.experiment
     root = ET.Element(_q(SSD, "SystemStructureDescription"), name=name, version="1.0")
     system = ET.SubElement(root, _q(SSD, "System"), name=name)
     elements = ET.SubElement(system, _q(SSD, "Elements"))
@@ -71,10 +83,9 @@ def system_structure(wiring: Wiring, name: str = "mrise") -> ET.ElementTree:
         used[c.src_fmu].add(c.src_var)
         used[c.dst_fmu].add(c.dst_var)
     for info in wiring.fmus:
-        spec = system_spec.fmu(info.name)
         comp = ET.SubElement(elements, _q(SSD, "Component"), name=info.name,
                              type="application/x-fmu-sharedlibrary",
-                             source=f"resources/{info.path.name}")
+                             source=f"resources/{info.name}.fmu")
         connectors = ET.SubElement(comp, _q(SSD, "Connectors"))
         for v in info.description.modelVariables:  # in the FMU's order
             if v.name not in used[info.name]:
@@ -84,7 +95,7 @@ def system_structure(wiring: Wiring, name: str = "mrise") -> ET.ElementTree:
             typed = ET.SubElement(conn, _q(SSC, v.type))
             if v.type == "Real" and unit_of(v):
                 typed.set("unit", unit_of(v))
-        if {**spec.start, **spec.parameters}:
+        if _ssv_values(wiring, info.name):
             bindings = ET.SubElement(comp, _q(SSD, "ParameterBindings"))
             ET.SubElement(bindings, _q(SSD, "ParameterBinding"),
                           source=f"resources/{info.name}.ssv")
@@ -104,13 +115,13 @@ def system_structure(wiring: Wiring, name: str = "mrise") -> ET.ElementTree:
 
 def parameter_set(wiring: Wiring, fmu: str) -> ET.ElementTree:
     """The .ssv document with the parameter and start values of one instance."""
-    spec, info = wiring.system.fmu(fmu), wiring.fmu(fmu)
+    info = wiring.fmu(fmu)
     root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=PARAMETER_SET)
     parameters = ET.SubElement(root, _q(SSV, "Parameters"))
-    for name, value in {**spec.start, **spec.parameters}.items():
+    for name, value in _ssv_values(wiring, fmu).items():
         var = info.variables[name]
         p = ET.SubElement(parameters, _q(SSV, "Parameter"), name=name)
-        typed = ET.SubElement(p, _q(SSV, _SSV_TYPE[var.type]), value=_value_text(value))
+        typed = ET.SubElement(p, _q(SSV, _SSV_TYPE[var.type]), value=format_value(value))
         if var.type == "Real" and unit_of(var):
             typed.set("unit", unit_of(var))
     return ET.ElementTree(root)
@@ -127,11 +138,10 @@ def write_ssp(wiring: Wiring, out: Path, name: str = "mrise") -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", _xml(system_structure(wiring, name)))
-        for path in sorted({info.path for info in wiring.fmus}):
-            z.write(path, f"resources/{path.name}")
         for info in wiring.fmus:
-            spec = wiring.system.fmu(info.name)
-            if {**spec.start, **spec.parameters}:
+            z.writestr(f"resources/{info.name}.fmu",
+                       with_start_values(info.path, _values(wiring, info.name)))
+            if _ssv_values(wiring, info.name):
                 z.writestr(f"resources/{info.name}.ssv", _xml(parameter_set(wiring, info.name)))
     return out
 

@@ -31,8 +31,8 @@ def test_archive_holds_the_structure_fmus_and_parameter_files(letter_ssp, tmp_pa
     with zipfile.ZipFile(letter_ssp) as z:
         names = set(z.namelist())
         z.extractall(tmp_path)
-    assert {"SystemStructure.ssd", "resources/QuadrotorPlant.fmu", "resources/MriseController.fmu",
-            "resources/TrajectoryGenerator.fmu", "resources/DisturbanceGenerator.fmu",
+    assert {"SystemStructure.ssd", "resources/plant.fmu", "resources/controller.fmu",
+            "resources/reference.fmu", "resources/disturbance.fmu",
             "resources/plant.ssv", "resources/controller.ssv"} <= names
     schemas = ModelicaStandard.schemas
     xmlschema.validate(tmp_path / "SystemStructure.ssd", xmlschema.XMLSchema(schemas["ssd"]))
