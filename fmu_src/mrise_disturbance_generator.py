@@ -6,23 +6,29 @@ t + h after do_step(t, h).
 
 from __future__ import annotations
 
-from typing import Any
+import typing
 
-from mrise_slave_base import CoreSlave, pin_module_globals
+import mrise_slave_base as base
 
-from mrise_fmu.disturbances import make_disturbance
+from mrise_fmu import disturbances
 
-pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
+# Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
+# every fmi2Instantiate and leaks a little for each class it finds in it
+# (see mrise_slave_base.first_definition).
+base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
-class DisturbanceGenerator(CoreSlave):
+class DisturbanceGenerator(base.CoreSlave):
     component_name = "DisturbanceGenerator"
 
-    def build_core(self, p: dict[str, Any]) -> Any:
-        return make_disturbance(p["kind"], magnitude=p["magnitude"], t_on=p["t_on"])
+    def build_core(self, p: dict[str, typing.Any]) -> typing.Any:
+        return disturbances.make_disturbance(p["kind"], magnitude=p["magnitude"], t_on=p["t_on"])
 
     def initial_outputs(self) -> tuple[float, ...]:
         return self._core.evaluate(self._start_time)
 
     def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
         return self._core.evaluate(t + h)
+
+
+DisturbanceGenerator = base.first_definition(globals(), DisturbanceGenerator)  # see base

@@ -6,11 +6,17 @@ Defaults are the tuned gains; set the gain parameters to the ``paper`` preset
 
 from __future__ import annotations
 
-from mrise_slave_base import ControllerSlave, pin_module_globals
+import mrise_slave_base as base
 
-pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
+# Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
+# every fmi2Instantiate and leaks a little for each class it finds in it
+# (see mrise_slave_base.first_definition).
+base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
-class MriseController(ControllerSlave):
+class MriseController(base.ControllerSlave):
     component_name = "MriseController"
     law = "mrise"
+
+
+MriseController = base.first_definition(globals(), MriseController)  # see mrise_slave_base

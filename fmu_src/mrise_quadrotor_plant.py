@@ -8,23 +8,27 @@ do_step(t, h) they are the state at t + h.
 
 from __future__ import annotations
 
-from typing import Any
+import typing
 
-from mrise_slave_base import CoreSlave, pin_module_globals
+import mrise_slave_base as base
 
-from mrise_fmu.dynamics import QuadrotorDynamics
-from mrise_fmu.params import QuadrotorParams
+from mrise_fmu import dynamics, params
 
-pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
+# Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
+# every fmi2Instantiate and leaks a little for each class it finds in it
+# (see mrise_slave_base.first_definition).
+base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
-class QuadrotorPlant(CoreSlave):
+class QuadrotorPlant(base.CoreSlave):
     component_name = "QuadrotorPlant"
 
-    def build_core(self, p: dict[str, Any]) -> QuadrotorDynamics:
-        nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES})
-        plant = QuadrotorDynamics(nominal.with_uncertainty(p["unc"]), substeps=p["substeps"],
-                                  initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
+    def build_core(self, p: dict[str, typing.Any]) -> dynamics.QuadrotorDynamics:
+        nominal = params.QuadrotorParams.from_mapping(
+            {k: p[k] for k in params.QuadrotorParams.FLAT_NAMES})
+        plant = dynamics.QuadrotorDynamics(nominal.with_uncertainty(p["unc"]),
+                                           substeps=p["substeps"],
+                                           initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]))
         plant.time = self._start_time  # so that a DomainError reports the simulation time
         return plant
 
@@ -36,3 +40,6 @@ class QuadrotorPlant(CoreSlave):
     def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
         self._core.step(h, inputs[:4], inputs[4:])  # (U1, U2_*), (d_*) in contract order
         return self._core.outputs()
+
+
+QuadrotorPlant = base.first_definition(globals(), QuadrotorPlant)  # see mrise_slave_base

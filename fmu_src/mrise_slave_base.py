@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -74,6 +75,18 @@ def pin_module_globals(namespace: dict) -> None:
     _PINNED_NAMESPACES.append(namespace)
 
 
+def first_definition(namespace: dict, cls: type) -> type:
+    """The slave class of the script's first run, for every later run.
+
+    Those re-runs (see _PINNED_NAMESPACES) define the class again, and
+    pythonfmu 0.7.0 keeps a list of each new class's MRO that it never
+    releases: without this, every fmi2Instantiate leaves a class object with
+    its methods behind (~2.5 KiB). Binding the name to the first class leaves
+    the new one unreferenced, so the garbage collector frees it.
+    """
+    return namespace.setdefault(f"_first_{cls.__name__}", cls)
+
+
 def _span(component: interface.Component, causality: str) -> slice:
     """The value references of one causality, which the contract registers as one block."""
     refs = [i for i, p in enumerate(component.ports) if p.causality == causality]
@@ -95,6 +108,10 @@ class CoreSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        # pythonfmu 0.7.0 puts the resources folder on sys.path at every
+        # fmi2Instantiate and never takes it off: keep one entry.
+        while self.resources and sys.path.count(self.resources) > 1:
+            sys.path.remove(self.resources)
         component = interface.COMPONENTS[self.component_name]
         self.description = component.description
         self._ports = component.ports

@@ -6,20 +6,23 @@ after do_step(t, h).
 
 from __future__ import annotations
 
-from typing import Any
+import typing
 
-from mrise_slave_base import CoreSlave, pin_module_globals
+import mrise_slave_base as base
 
-from mrise_fmu.references import make_reference
+from mrise_fmu import references
 
-pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
+# Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
+# every fmi2Instantiate and leaks a little for each class it finds in it
+# (see mrise_slave_base.first_definition).
+base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
-class TrajectoryGenerator(CoreSlave):
+class TrajectoryGenerator(base.CoreSlave):
     component_name = "TrajectoryGenerator"
 
-    def build_core(self, p: dict[str, Any]) -> Any:
-        return make_reference(p["trajectory"], speed=p["speed"], radius=p["radius"],
+    def build_core(self, p: dict[str, typing.Any]) -> typing.Any:
+        return references.make_reference(p["trajectory"], speed=p["speed"], radius=p["radius"],
                               climb_rate=p["climb_rate"],
                               target=(p["x_target"], p["y_target"], p["z_target"]))
 
@@ -28,3 +31,6 @@ class TrajectoryGenerator(CoreSlave):
 
     def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
         return self._core.evaluate(t + h)
+
+
+TrajectoryGenerator = base.first_definition(globals(), TrajectoryGenerator)  # see mrise_slave_base

@@ -204,9 +204,11 @@ def test_200_life_cycles_in_one_process_do_not_grow_memory(unpacked, name):
         fmu.free()
         if cycle in (49, 199):
             rss.append(_rss_kib())
-    # pythonfmu 0.7.0 itself keeps ~10 KiB per instantiation (it re-runs the
-    # script and grows sys.path); a leaked slave with its core would be far more.
-    assert rss[1] - rss[0] < 150 * 25, f"RSS grew {rss[1] - rss[0]} KiB over 150 cycles"
+    # pythonfmu 0.7.0 re-runs the slave script at every instantiation and keeps
+    # ~1 KiB of it (see mrise_slave_base.first_definition and
+    # scripts/leak_cycles.py: 1.3-2.0 KiB per cycle measured, 5-10 KiB before
+    # the work-arounds); a leaked slave with its core would be tens of KiB.
+    assert rss[1] - rss[0] < 150 * 3, f"RSS grew {rss[1] - rss[0]} KiB over 150 cycles"
 
 
 @pytest.mark.parametrize("name", NAMES)
