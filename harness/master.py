@@ -32,6 +32,7 @@ import ctypes
 import math
 import re
 import shutil
+import tempfile
 import time as wallclock
 from collections import deque
 from collections.abc import Callable
@@ -403,8 +404,25 @@ def _extracted(path) -> str:
     if key not in _EXTRACTED:
         if not _EXTRACTED:
             atexit.register(_remove_extracted)
-        _EXTRACTED[key] = extract(str(path))
+        _EXTRACTED[key] = extract(str(path), tempfile.mkdtemp(prefix="mrise_fmu_",
+                                                             dir=unpack_root()))
     return _EXTRACTED[key]
+
+
+def unpack_root() -> str:
+    """The folder to unpack FMUs in: the temporary folder if its path is ASCII.
+
+    fmpy hands an FMU its resource folder as a percent-encoded URI, and
+    pythonfmu 0.7.0's library decodes only "%20": under a path with any other
+    such character (a user name with an umlaut) it crashes in fmi2Instantiate.
+    Our FMUs' native adapter decodes the URI; an FMU built without it, or
+    another pythonfmu FMU in a system, does not.
+    """
+    root = tempfile.gettempdir()
+    if root.isascii():
+        return root
+    return next((d for d in ("/tmp", "/var/tmp") if Path(d).is_dir()),
+                str(Path(__file__).resolve().parent.parent / "build"))
 
 
 def _remove_extracted() -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from fmu_fixtures import NAMES, WITH_INPUTS, FMICallException, Fmu, built_fmus, unpacked
@@ -187,3 +188,16 @@ def test_an_fmu_unpacked_under_a_non_ascii_path_runs(built_fmus, tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stdout.strip() == "ok", (done.returncode,
                                                                   done.stderr[-2000:])
+
+
+def test_the_master_never_unpacks_under_a_non_ascii_path(monkeypatch, tmp_path):
+    import tempfile
+
+    from harness.master import unpack_root
+
+    folder = tmp_path / "Jürgen"
+    folder.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(folder))
+    assert unpack_root().isascii() and Path(unpack_root()).is_dir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    assert unpack_root() == str(tmp_path)
