@@ -1,8 +1,8 @@
 """Run an SSP archive with the ``ecos`` command line (PyPI ecospy) and read its CSV.
 
-ecos is a C++ co-simulation host, so the pythonfmu FMUs need the environment
-of ``mrise env`` (harness.build.host_environment: libpython preloaded, the
-interpreter's home and numpy's path). It reads ``mrise ssp``'s archive as is;
+ecos is a C++ co-simulation host; it runs the FMUs with an empty
+environment, their native adapter (harness/native_shim.py) loading the
+Python they were built with. It reads ``mrise ssp``'s archive as is;
 the parameter values are applied only for the parameter set named on the
 command line, ``--parameterSet initial`` (harness.ssp.PARAMETER_SET).
 
@@ -41,7 +41,6 @@ from xml.etree import ElementTree as ET
 import numpy as np
 from fmpy import read_model_description
 
-from harness.build import host_environment
 from harness.ssp import PARAMETER_SET, SSD
 
 
@@ -104,8 +103,10 @@ def _run(ssp: Path, start: float, step: float, n_steps: int, workdir: Path,
                # Half a step beyond the end: ecos's accumulated time would
                # otherwise make it stop one step short (module docstring).
                "--stopTime", repr(stop + step / 2), "--parameterSet", PARAMETER_SET]
-    done = subprocess.run(command, cwd=workdir, env={**os.environ, **host_environment()},
-                          capture_output=True, text=True, timeout=timeout)
+    # An empty environment: the FMUs' native adapter loads their Python itself.
+    # (FMUs built without it need host_environment(), the lines of `mrise env`.)
+    done = subprocess.run(command, cwd=workdir, env={}, capture_output=True, text=True,
+                          timeout=timeout)
     csv_path = workdir / f"{ssp.stem}.csv"
     table = read_csv(csv_path, ssp, start, step) if csv_path.exists() else _table([], [])
     log = (done.stdout + done.stderr).strip()
