@@ -207,9 +207,10 @@ def test_200_life_cycles_in_one_process_do_not_grow_memory(unpacked, name):
     # pythonfmu 0.7.0 re-runs the slave script at every instantiation and keeps
     # ~1 KiB of it (mrise_slave_base.first_definition; scripts/leak_cycles.py
     # measures 1.3-2.0 KiB per cycle in steady state, 5-10 KiB before the
-    # work-arounds). This early window still includes the allocator's warm-up
-    # (6-7 KiB per cycle seen here); a leaked slave with its core would be far more.
-    assert rss[1] - rss[0] < 150 * 12, f"RSS grew {rss[1] - rss[0]} KiB over 150 cycles"
+    # work-arounds). Inside the whole suite this early window also holds the
+    # allocator's warm-up and other tests' garbage (6-13 KiB per cycle seen), so
+    # this bound only catches a leaked slave with its core (tens of KiB).
+    assert rss[1] - rss[0] < 150 * 25, f"RSS grew {rss[1] - rss[0]} KiB over 150 cycles"
 
 
 @pytest.mark.parametrize("name", NAMES)
