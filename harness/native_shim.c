@@ -324,38 +324,26 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(F.terminate(INNER)) }
 EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD(F.reset(INNER)) }
-EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                              fmi2Real v[]) {
-    FORWARD(F.getReal(INNER, vr, n, v))
-}
-EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                 fmi2Integer v[]) {
-    FORWARD(F.getInteger(INNER, vr, n, v))
-}
-EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                 fmi2Boolean v[]) {
-    FORWARD(F.getBoolean(INNER, vr, n, v))
-}
-EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                fmi2String v[]) {
-    FORWARD(F.getString(INNER, vr, n, v))
-}
-EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                              const fmi2Real v[]) {
-    REFUSABLE(F.setReal(INNER, vr, n, v))
-}
-EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                 const fmi2Integer v[]) {
-    REFUSABLE(F.setInteger(INNER, vr, n, v))
-}
-EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                 const fmi2Boolean v[]) {
-    REFUSABLE(F.setBoolean(INNER, vr, n, v))
-}
-EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                const fmi2String v[]) {
-    REFUSABLE(F.setString(INNER, vr, n, v))
-}
+/* The typed value calls: setting may be refused (a fixed parameter). */
+#define GET(Type, field, T)                                                                  \
+    EXPORT fmi2Status fmi2Get##Type(fmi2Component c, const fmi2ValueReference vr[],          \
+                                    size_t n, T v[]) {                                       \
+        FORWARD(F.field(INNER, vr, n, v))                                                    \
+    }
+#define SET(Type, field, T)                                                                  \
+    EXPORT fmi2Status fmi2Set##Type(fmi2Component c, const fmi2ValueReference vr[],          \
+                                    size_t n, const T v[]) {                                 \
+        REFUSABLE(F.field(INNER, vr, n, v))                                                  \
+    }
+GET(Real, getReal, fmi2Real)
+GET(Integer, getInteger, fmi2Integer)
+GET(Boolean, getBoolean, fmi2Boolean)
+GET(String, getString, fmi2String)
+SET(Real, setReal, fmi2Real)
+SET(Integer, setInteger, fmi2Integer)
+SET(Boolean, setBoolean, fmi2Boolean)
+SET(String, setString, fmi2String)
+
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
     FORWARD(F.getFMUstate(INNER, s))
 }
@@ -395,18 +383,12 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     REFUSABLE(F.doStep(INNER, t, h, noSetPrior))
 }
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD(F.cancelStep(INNER)) }
-EXPORT fmi2Status fmi2GetStatus(fmi2Component c, fmi2StatusKind k, fmi2Status *v) {
-    FORWARD(F.getStatus(INNER, k, v))
-}
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, fmi2StatusKind k, fmi2Real *v) {
-    FORWARD(F.getRealStatus(INNER, k, v))
-}
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, fmi2StatusKind k, fmi2Integer *v) {
-    FORWARD(F.getIntegerStatus(INNER, k, v))
-}
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, fmi2StatusKind k, fmi2Boolean *v) {
-    FORWARD(F.getBooleanStatus(INNER, k, v))
-}
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, fmi2StatusKind k, fmi2String *v) {
-    FORWARD(F.getStringStatus(INNER, k, v))
-}
+#define STATUS(Kind, field, T)                                                               \
+    EXPORT fmi2Status fmi2Get##Kind##Status(fmi2Component c, fmi2StatusKind k, T *v) {       \
+        FORWARD(F.field(INNER, k, v))                                                        \
+    }
+STATUS(, getStatus, fmi2Status)
+STATUS(Real, getRealStatus, fmi2Real)
+STATUS(Integer, getIntegerStatus, fmi2Integer)
+STATUS(Boolean, getBooleanStatus, fmi2Boolean)
+STATUS(String, getStringStatus, fmi2String)

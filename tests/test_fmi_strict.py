@@ -94,19 +94,9 @@ def test_setting_a_fixed_parameter_after_initialisation_is_an_error(fmu, name):
 @pytest.mark.parametrize("name", NAMES)
 def test_a_wrong_guid_fails_instantiation_with_a_logged_reason(unpacked, name):
     folder, md = unpacked[name]
-    md.guid, guid = "{00000000-0000-0000-0000-000000000000}", md.guid
-    try:
-        with pytest.raises(Exception, match="Failed to instantiate"):
-            Fmu(folder, md)
-    finally:
-        md.guid = guid
-
-
-def test_the_wrong_guid_is_named_in_the_log(unpacked):
-    folder, md = unpacked["QuadrotorPlant"]
     messages: list[str] = []
 
-    class Probe(Fmu):
+    class Probe(Fmu):  # keeps the log of an instance that never comes to be
         def _on_log(self, *args) -> None:
             super()._on_log(*args)
             messages.append(self.log[-1][1])
@@ -117,7 +107,7 @@ def test_the_wrong_guid_is_named_in_the_log(unpacked):
             Probe(folder, md)
     finally:
         md.guid = guid
-    assert any("GUID {wrong} is not this FMU's" in m for m in messages)
+    assert any(f"GUID {{wrong}} is not this FMU's ({guid})" in m for m in messages)
 
 
 # -- outputs after initialisation -------------------------------------------------------
