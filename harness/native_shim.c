@@ -19,6 +19,12 @@
  *   changes nothing: a bad doStep, a fixed parameter set after
  *   initialisation) returns fmi2Error; pythonfmu can only report fmi2OK,
  *   fmi2Discard or, when Python raises, fmi2Fatal with the instance gone.
+ * - fmi2FreeInstance resets pythonfmu's instance and keeps it (up to
+ *   POOL_SIZE) for the next fmi2Instantiate of the same resources: each of
+ *   pythonfmu's instantiations re-runs the slave script and leaks about 1 KiB
+ *   of Python objects; a reset (a fresh Python slave) leaks nothing. For the
+ *   pool to outlive an importer's dlclose (fmpy closes the library at every
+ *   fmi2FreeInstance), this library marks itself RTLD_NODELETE.
  *
  * The FMI types are declared here (FMI 2.0, fmi2TypesPlatform.h "default")
  * so that the build needs nothing but a C compiler.
@@ -56,6 +62,7 @@ typedef struct {
 
 #define EXPORT __attribute__((visibility("default")))
 #define MRISE_REFUSED "mrise.refused"
+#define POOL_SIZE 16
 
 /* One instance: pythonfmu's component and the callbacks it was given. */
 typedef struct {
@@ -64,7 +71,17 @@ typedef struct {
     fmi2CallbackFunctions relay; /* given to pythonfmu; its environment is this struct */
     int logging_on;              /* what the importer asked for */
     int refused;                 /* the slave refused the call in progress */
+    int fatal;                   /* pythonfmu returned fmi2Fatal: its objects are gone */
+    char *uri;                   /* the resource URI given to pythonfmu */
+    char *name;                  /* the importer's instance name */
 } Adapter;
+
+/* Reset instances kept for reuse (see the header). */
+static struct {
+    Adapter *items[POOL_SIZE];
+    int n;
+    pthread_mutex_t lock;
+} pool = {.lock = PTHREAD_MUTEX_INITIALIZER};
 
 /* pythonfmu's entry points, resolved once. */
 static struct {
@@ -130,6 +147,8 @@ static void load(void) {
         snprintf(load_error, sizeof load_error, "cannot locate the FMU's binary folder");
         return;
     }
+    /* Stay loaded when the importer closes this library (the pool lives here). */
+    dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
     char path[4096];
     const char *slash = strrchr(self.dli_fname, '/');
     int folder = slash ? (int)(slash - self.dli_fname) : 1;
@@ -189,8 +208,9 @@ static void relay(fmi2ComponentEnvironment env, fmi2String name, fmi2Status stat
     }
     /* pythonfmu is always asked to log, so that refusals are seen; the
        importer gets what it asked for, and warnings and errors always. */
+    (void)name; /* a reused instance keeps pythonfmu's first name: use the importer's */
     if (a->host.logger != NULL && (a->logging_on || status >= fmi2Warning)) {
-        a->host.logger(a->host.componentEnvironment, name, status,
+        a->host.logger(a->host.componentEnvironment, a->name, status,
                        category != NULL ? category : "", message);
     }
 }
@@ -265,21 +285,47 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         host_log(functions, instanceName, fmi2Error, "fmi2Instantiate: %s", load_error);
         return NULL;
     }
-    Adapter *a = calloc(1, sizeof *a);
     char *uri = decoded_uri(resources);
-    if (a == NULL || uri == NULL) {
-        free(a);
+    char *name = strdup(instanceName != NULL ? instanceName : "");
+    if (uri == NULL || name == NULL) {
         free(uri);
+        free(name);
         return NULL;
     }
+    Adapter *a = NULL;
+    pthread_mutex_lock(&pool.lock);
+    for (int i = 0; fmuType == fmi2CoSimulation && i < pool.n; ++i) {
+        if (strcmp(pool.items[i]->uri, uri) == 0) {
+            a = pool.items[i];
+            pool.items[i] = pool.items[--pool.n];
+            break;
+        }
+    }
+    pthread_mutex_unlock(&pool.lock);
+    if (a != NULL) { /* reset when it was freed: as good as new */
+        free(uri);
+        free(a->name);
+    } else if ((a = calloc(1, sizeof *a)) != NULL) {
+        a->uri = uri;
+        a->relay.logger = relay;
+        a->relay.componentEnvironment = a;
+    } else {
+        free(uri);
+        free(name);
+        return NULL;
+    }
+    a->name = name;
     a->host = *functions;
-    a->relay = *functions;
-    a->relay.logger = relay;
-    a->relay.componentEnvironment = a;
+    a->relay.allocateMemory = functions->allocateMemory;
+    a->relay.freeMemory = functions->freeMemory;
+    a->relay.stepFinished = functions->stepFinished;
     a->logging_on = loggingOn;
-    a->inner = F.instantiate(instanceName, fmuType, guid, uri, &a->relay, visible, 1);
-    free(uri);
     if (a->inner == NULL) {
+        a->inner = F.instantiate(instanceName, fmuType, guid, a->uri, &a->relay, visible, 1);
+    }
+    if (a->inner == NULL) {
+        free(a->uri);
+        free(a->name);
         free(a);
         return NULL;
     }
@@ -289,7 +335,16 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
 EXPORT void fmi2FreeInstance(fmi2Component c) {
     Adapter *a = (Adapter *)c;
     if (a == NULL) return;
+    if (!a->fatal && F.reset(a->inner) == fmi2OK) {
+        pthread_mutex_lock(&pool.lock);
+        int kept = pool.n < POOL_SIZE;
+        if (kept) pool.items[pool.n++] = a;
+        pthread_mutex_unlock(&pool.lock);
+        if (kept) return;
+    }
     F.freeInstance(a->inner);
+    free(a->uri);
+    free(a->name);
     free(a);
 }
 
@@ -307,9 +362,13 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, si
     Adapter *a = (Adapter *)c;                                                               \
     a->refused = 0;                                                                          \
     fmi2Status status = call;                                                                \
+    if (status == fmi2Fatal) a->fatal = 1;                                                   \
     return a->refused && status < fmi2Error ? fmi2Error : status;
 
-#define FORWARD(call) return call;
+#define FORWARD(call)                                                                        \
+    fmi2Status status = call;                                                                \
+    if (status == fmi2Fatal) ((Adapter *)c)->fatal = 1;                                      \
+    return status;
 #define INNER ((Adapter *)c)->inner
 
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol,

@@ -7,13 +7,14 @@ import subprocess
 import sys
 import zipfile
 
+import pytest
 from fmpy import read_model_description
-from fmu_fixtures import built_fmus
+from fmu_fixtures import FMICallException, Fmu, built_fmus, unpacked
 
 from harness import native_shim
 from harness.build import ROOT
 
-__all__ = ["built_fmus"]
+__all__ = ["built_fmus", "unpacked"]
 
 
 def test_built_fmus_carry_the_adapter_and_name_their_python(built_fmus):
@@ -44,3 +45,36 @@ def test_without_a_c_compiler_the_build_says_so_and_the_fmu_still_runs(tmp_path)
     run = subprocess.run([sys.executable, "-c", probe, str(fmu)], capture_output=True,
                          text=True, timeout=120)
     assert run.stdout.strip() == "11", run.stderr
+
+
+def test_a_freed_instance_comes_back_as_new_under_its_new_name(unpacked):
+    """The adapter keeps freed instances, reset, for the next fmi2Instantiate."""
+    folder, md = unpacked["QuadrotorPlant"]
+    names: list[bytes] = []
+
+    class Named(Fmu):
+        def _on_log(self, env, name, status, category, message) -> None:
+            super()._on_log(env, name, status, category, message)
+            names.append(name)
+
+    def run(fmu: Fmu, parameters: dict) -> list[float]:
+        fmu.initialize(parameters, inputs=[25.0] + [0.1] * 9)
+        for k in range(5):
+            fmu.step(k * 1e-3, 1e-3)
+        return fmu.outputs()
+
+    first = Named(folder, md, "first")
+    fresh = run(first, {})
+    first.fmu.terminate()
+    first.free()
+    second = Named(folder, md, "second")  # the reset instance of "first"
+    run(second, {})  # the same experiment
+    third = Named(folder, md, "third")  # a new one: "second" is still alive
+    varied = run(third, {"unc": 0.3})
+    fourth = Named(folder, md, "fourth")
+    assert run(fourth, {}) == fresh != varied
+    with pytest.raises(FMICallException):
+        second.step(0.0, 1e-3)  # at 5 ms: refused, logged under its own name
+    assert names[-1] == b"second"
+    for fmu in (second, third, fourth):
+        fmu.free()
