@@ -204,9 +204,9 @@ def test_200_life_cycles_in_one_process_do_not_grow_memory(unpacked, name):
         fmu.free()
         if cycle in (49, 199):
             rss.append(_rss_kib())
-    # pythonfmu 0.7.0 re-runs the slave script at every instantiation and keeps
-    # ~1 KiB of it (mrise_slave_base.first_definition; scripts/leak_cycles.py
-    # measures 1.3-2.0 KiB per cycle in steady state, 5-10 KiB before the
+    # pythonfmu 0.7.0 leaks at every instantiation; the slaves and the FMU's
+    # adapter work around it (docs/HOSTS.md; scripts/leak_cycles.py measures
+    # 0.06-0.35 KiB per cycle in steady state, 5-10 KiB before the
     # work-arounds). Inside the whole suite this early window also holds the
     # allocator's warm-up and other tests' garbage (6-13 KiB per cycle seen), so
     # this bound only catches a leaked slave with its core (tens of KiB).
