@@ -72,3 +72,26 @@ def test_fmusim_plant_starts_with_the_accelerations_of_its_first_inputs(fmusim, 
     np.testing.assert_allclose(first, plant.outputs(), rtol=1e-14, atol=1e-15)
     m_true = 2.0 * (1.0 + VARIANT["QuadrotorPlant"]["unc"])
     assert table["az"][0] == pytest.approx((u[0] + u[6]) / m_true - 9.81, rel=1e-14) != 0.0
+
+
+def test_fmusim_plant_follows_the_core_closed_loop_fed_its_commands(fmusim, built_fmus,
+                                                                    tmp_path):
+    """fmusim runs one FMU: the plant, fed the commands and disturbance of a core loop."""
+    from mrise_fmu.simulate import Scenario, simulate
+
+    loop = simulate(Scenario(stop_time=N * H, step=H, t_on=0.0, magnitude=3.0)).table
+    commands = [p.name for p in interface.QUADROTOR_PLANT.inputs if not p.name.startswith("d_")]
+    forces = [p.name for p in interface.QUADROTOR_PLANT.inputs if p.name.startswith("d_")]
+    # Row n holds the command held over [t_(n-1), t_n]: the step from t_n uses row n + 1's.
+    rows = [[loop[c][n + 1] for c in commands] + [loop[d][n] for d in forces]
+            for n in range(N)]
+    rows.append(rows[-1])
+    inputs = fmusim_run.write_inputs(tmp_path / "loop.csv", commands + forces,
+                                     [n * H for n in range(N + 1)], rows)
+    result = fmusim_run.run(fmusim, built_fmus["QuadrotorPlant"], tmp_path, N * H, H,
+                            {"unc": 0.2}, inputs, env={})
+    assert result.returncode == 0 and "warning" not in result.log.lower(), result.log
+    for p in interface.QUADROTOR_PLANT.outputs:
+        np.testing.assert_allclose(result.table[p.name][1:], loop[p.name][1:], rtol=1e-13,
+                                   atol=1e-14, err_msg=p.name)
+    assert abs(loop["y"][-1]) > 1e-4  # the loop moved the vehicle
