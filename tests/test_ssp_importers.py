@@ -21,9 +21,9 @@ from harness.ssp import write_ssp
 from harness.wiring import resolve
 from mrise_fmu.references import make_reference
 
-CASE = LetterCase(stop_time=0.5, output_interval=0.001, algorithm="jacobi", t_on=0.2)
-FIGURE8 = dataclasses.replace(CASE, trajectory="figure8", speed=1.5)
 H = 0.001
+CASE = LetterCase(stop_time=0.5, step=H, output_interval=H, algorithm="jacobi", t_on=0.2)
+FIGURE8 = dataclasses.replace(CASE, trajectory="figure8", speed=1.5)
 
 
 def _archive(case: LetterCase, folder) -> object:
