@@ -10,24 +10,29 @@ sees no extra delay. Before the first step the outputs are zero.
 
 from __future__ import annotations
 
-from typing import Any
+import typing
 
-from mrise_slave_base import CoreSlave, pin_module_globals
+import mrise_slave_base as base
 
-from mrise_fmu.sensors import ImuParams
-from mrise_fmu.sensors import ImuSensor as ImuCore
+from mrise_fmu import sensors
 
-pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
+# Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
+# every fmi2Instantiate and leaks a little for each class it finds in it
+# (see mrise_slave_base.first_definition).
+base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
-class ImuSensor(CoreSlave):
+class ImuSensor(base.CoreSlave):
     component_name = "ImuSensor"
 
-    def build_core(self, p: dict[str, Any]) -> ImuCore:
-        return ImuCore(ImuParams.from_mapping(p))
+    def build_core(self, p: dict[str, typing.Any]) -> sensors.ImuSensor:
+        return sensors.ImuSensor(sensors.ImuParams.from_mapping(p))
 
     def initial_outputs(self) -> tuple[float, ...]:
         return self._core.initial_output()
 
     def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
         return self._core.update(t, h, inputs)
+
+
+ImuSensor = base.first_definition(globals(), ImuSensor)  # see mrise_slave_base

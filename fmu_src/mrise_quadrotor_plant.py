@@ -2,38 +2,48 @@
 
 Parameters are the nominal Table I values; the true plant is nominal*(1+unc).
 ``mixer`` = x or + adds the rotor model of mrise_fmu.actuation (T_max, tau_motor).
-After do_step(t, h) the outputs are the state at t + h.
+After initialisation the outputs are the start state with the accelerations
+of eq. (1)-(2) for the inputs set then (held over the first step); after
+do_step(t, h) they are the state at t + h.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import typing
 
-from mrise_slave_base import CoreSlave, pin_module_globals
+import mrise_slave_base as base
 
-from mrise_fmu.actuation import make_actuation
-from mrise_fmu.dynamics import QuadrotorDynamics
-from mrise_fmu.params import QuadrotorParams
+from mrise_fmu import actuation, dynamics, params
 
-pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
+# Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
+# every fmi2Instantiate and leaks a little for each class it finds in it
+# (see mrise_slave_base.first_definition).
+base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_slave_base
 
 
-class QuadrotorPlant(CoreSlave):
+class QuadrotorPlant(base.CoreSlave):
     component_name = "QuadrotorPlant"
 
-    def build_core(self, p: dict[str, Any]) -> QuadrotorDynamics:
-        nominal = QuadrotorParams.from_mapping({k: p[k] for k in QuadrotorParams.FLAT_NAMES})
+    def build_core(self, p: dict[str, typing.Any]) -> dynamics.QuadrotorDynamics:
+        nominal = params.QuadrotorParams.from_mapping(
+            {k: p[k] for k in params.QuadrotorParams.FLAT_NAMES})
         true = nominal.with_uncertainty(p["unc"])
-        rotors = make_actuation(p["mixer"], p["T_max"], p["tau_motor"], true.m * true.g)
-        plant = QuadrotorDynamics(true, substeps=p["substeps"],
-                                  initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]),
-                                  actuation=rotors)
+        rotors = actuation.make_actuation(p["mixer"], p["T_max"], p["tau_motor"],
+                                          true.m * true.g)
+        plant = dynamics.QuadrotorDynamics(true, substeps=p["substeps"],
+                                           initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]),
+                                           actuation=rotors)
         plant.time = self._start_time  # so that a DomainError reports the simulation time
         return plant
 
     def initial_outputs(self) -> tuple[float, ...]:
+        inputs = self._values[self._in]
+        self._core.hold(inputs[:4], inputs[4:])
         return self._core.outputs() + self._core.actuation_outputs()
 
     def step_core(self, t: float, h: float, inputs: list[float]) -> tuple[float, ...]:
         self._core.step(h, inputs[:4], inputs[4:])  # (U1, U2_*), (d_*) in contract order
         return self._core.outputs() + self._core.actuation_outputs()
+
+
+QuadrotorPlant = base.first_definition(globals(), QuadrotorPlant)  # see mrise_slave_base

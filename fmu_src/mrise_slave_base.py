@@ -10,15 +10,19 @@ A slave subclass names its component (``component_name``, a key of
   (values at t, contract order) and return the outputs (contract order).
 
 Everything FMI-specific lives here once: registration, error reporting, FMU
-state, and the hot path of fmi2GetReal/fmi2SetReal/fmi2DoStep (see
-``CoreSlave.get_real``). In a built FMU this module and ``mrise_fmu`` are bundled under names
-unique to that FMU (see harness/fmus/build.py), so five FMUs in one process never
-share or shadow each other's code.
+state, the calls FMI forbids (``refuse``), and the hot path of
+fmi2GetReal/fmi2SetReal/fmi2DoStep (see ``CoreSlave.get_real``). In a built
+FMU this module and ``mrise_fmu`` are bundled under names unique to that FMU
+(see harness/fmus/build.py), so several FMUs in one process never share or shadow
+each other's code.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import sys
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -28,6 +32,24 @@ from mrise_fmu import __version__, interface
 from mrise_fmu.controllers import Gains, make_controller
 from mrise_fmu.errors import DomainError, ParameterError
 from mrise_fmu.params import QuadrotorParams
+
+# Log category of a call the slave refuses and leaves without effect. pythonfmu
+# can only answer a Python call with fmi2OK, fmi2Discard (do_step returns
+# False) or fmi2Fatal (an exception, which also releases the slave); the
+# FMU's native adapter (harness/native_shim.c) turns a call that logged this
+# category into fmi2Error. Without the adapter (an FMU built with no C
+# compiler, the Windows binary) such a doStep returns fmi2Discard and such a
+# set call fmi2OK, with the same logged error and the same (absent) effect.
+REFUSED = "mrise.refused"
+
+# How far a doStep's currentCommunicationPoint may be from the FMU's time:
+# round-off of a master's time sum, never a skipped or repeated step.
+TIME_ROUND_OFF = 1e-9
+
+# Start values baked into a copy of the FMU (harness/fmu_copy.py, used by
+# `mrise ssp`): applied at instantiation, so that an importer that applies no
+# parameter file still runs the copy's experiment.
+START_VALUES = "start_values.json"
 
 _VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "String": String}
 _CASTS = {"Real": float, "Integer": int, "String": str}
@@ -53,6 +75,18 @@ def pin_module_globals(namespace: dict) -> None:
     _PINNED_NAMESPACES.append(namespace)
 
 
+def first_definition(namespace: dict, cls: type) -> type:
+    """The slave class of the script's first run, for every later run.
+
+    Those re-runs (see _PINNED_NAMESPACES) define the class again, and
+    pythonfmu 0.7.0 keeps a list of each new class's MRO that it never
+    releases: without this, every fmi2Instantiate leaves a class object with
+    its methods behind (~2.5 KiB). Binding the name to the first class leaves
+    the new one unreferenced, so the garbage collector frees it.
+    """
+    return namespace.setdefault(f"_first_{cls.__name__}", cls)
+
+
 def _span(component: interface.Component, causality: str) -> slice:
     """The value references of one causality, which the contract registers as one block."""
     refs = [i for i, p in enumerate(component.ports) if p.causality == causality]
@@ -74,6 +108,10 @@ class CoreSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        # pythonfmu 0.7.0 puts the resources folder on sys.path at every
+        # fmi2Instantiate and never takes it off: keep one entry.
+        while self.resources and sys.path.count(self.resources) > 1:
+            sys.path.remove(self.resources)
         component = interface.COMPONENTS[self.component_name]
         self.description = component.description
         self._ports = component.ports
@@ -86,6 +124,7 @@ class CoreSlave(Fmi2Slave):
             self._index[port.name] = len(self._values)
             self._values.append(_CASTS[port.type](port.start if port.start is not None else 0))
             self.register_variable(self._variable(port))
+        self._apply_baked_start_values()
         self._in = _span(component, "input")
         self._out = _span(component, "output")
         self._n_out = self._out.stop - self._out.start
@@ -102,10 +141,20 @@ class CoreSlave(Fmi2Slave):
         self._out_vrs = out_vrs if self._reals.issuperset(out_vrs) else None
         self._core: Any = None
         self._start_time = 0.0
+        self._time = 0.0  # the FMU's time: where the next doStep must start
         self._initialized = False
         self._failure: str | None = None  # why the instance cannot step any more
 
     # -- registration --------------------------------------------------------
+
+    def _apply_baked_start_values(self) -> None:
+        path = os.path.join(self.resources or "", START_VALUES)
+        if not self.resources or not os.path.isfile(path):
+            return
+        with open(path, encoding="utf-8") as fh:
+            for name, value in json.load(fh).items():
+                vr = self._index[name]
+                self._values[vr] = _CASTS[self._ports[vr].type](value)
 
     def _variable(self, port: interface.Port) -> Real | Integer | String:
         name, cast = port.name, _CASTS[port.type]
@@ -113,10 +162,15 @@ class CoreSlave(Fmi2Slave):
 
         def setter(value: Any) -> None:
             if self._initialized and port.causality == "parameter":
-                # A fixed parameter is frozen after initialisation (FMI 2.0, 2.2.7);
-                # the core was built with the old value, so keep reporting that one.
-                self.log(f"parameter {name!r} is fixed after initialisation; "
-                         f"{value!r} ignored", Fmi2Status.error)
+                # FMI 2.0.4, 4.2.4 (state machine of Co-Simulation): after
+                # fmi2ExitInitializationMode, fmi2Set{Real,Integer,String} is allowed for
+                # inputs and tunable parameters only; every parameter here is fixed
+                # (2.2.7: "fixed: the value ... never changes" after initialisation).
+                # A call outside what the state machine allows is refused with
+                # fmi2Error (2.1.3), and nothing changes: the core was built with the
+                # old value, so the FMU keeps reporting that one.
+                self.refuse(f"parameter {name!r} is fixed after initialisation; "
+                            f"{value!r} ignored")
                 return
             values[vr] = cast(value)
 
@@ -147,6 +201,8 @@ class CoreSlave(Fmi2Slave):
     # references, and their errors) to pythonfmu.
 
     def get_real(self, vrs: list[int]) -> list[float]:
+        if not self._initialized:  # in initialisation: the outputs for the values set so far
+            self._preview_outputs()
         if vrs == self._out_vrs:  # a master reading all outputs in order: one slice
             return self._values[self._out]
         if self._reals.issuperset(vrs):
@@ -177,9 +233,27 @@ class CoreSlave(Fmi2Slave):
 
     # -- FMI life cycle -----------------------------------------------------
 
+    def refuse(self, reason: str) -> None:
+        """Log why a call is refused (the adapter then returns fmi2Error); change nothing."""
+        self.log(f"{self.component_name}: {reason}", Fmi2Status.error, REFUSED)
+
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
-        self._start_time = float(start_time)
+        self._start_time = self._time = float(start_time)
+
+    def _preview_outputs(self) -> None:
+        """Outputs at the start time from the parameters and inputs set so far.
+
+        FMI 2.0 (3.2.3, 4.2.4) lets a master read calculated outputs in
+        initialisation mode, which is how it propagates start values between
+        FMUs before any of them leaves it. A parameter set that cannot build a
+        core keeps the previous values here; exit_initialization_mode reports it.
+        """
+        try:
+            self._core = self.build_core(self.parameters())
+            self._write(self.initial_outputs())
+        except Exception:  # noqa: BLE001, S110 - reported by exit_initialization_mode
+            pass
 
     def exit_initialization_mode(self) -> None:
         try:
@@ -206,7 +280,15 @@ class CoreSlave(Fmi2Slave):
             self.log(self._failure, Fmi2Status.error)
             return False
         if not self._initialized:
-            self.log(f"{self.component_name}: doStep before initialisation", Fmi2Status.error)
+            self.refuse("doStep before initialisation")
+            return False
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.refuse(f"doStep with communicationStepSize = {step_size!r}: it must be a "
+                        "finite number > 0; nothing advanced")
+            return False
+        if abs(current_time - self._time) > TIME_ROUND_OFF * max(1.0, abs(self._time)):
+            self.refuse(f"doStep from currentCommunicationPoint = {current_time!r} s, but the "
+                        f"FMU is at t = {self._time!r} s; nothing advanced")
             return False
         inputs = self._values[self._in]  # a fresh list: the core may keep it
         # One sum catches any NaN or inf; only then look for the culprit (a sum
@@ -229,6 +311,7 @@ class CoreSlave(Fmi2Slave):
             self.log(self._failure, Fmi2Status.error)
             return False
         self._write(outputs)
+        self._time = current_time + step_size
         return True
 
     def _write(self, outputs: tuple[float, ...]) -> None:
@@ -251,6 +334,7 @@ class CoreSlave(Fmi2Slave):
             "values": dict(zip(self._index, self._values)),
             "core": self.core_state() if self._core is not None else None,
             "start_time": self._start_time,
+            "time": self._time,
             "initialized": self._initialized,
             "failure": self._failure,
         }
@@ -259,6 +343,7 @@ class CoreSlave(Fmi2Slave):
         for name, value in state["values"].items():
             self._values[self._index[name]] = value
         self._start_time = state["start_time"]
+        self._time = state["time"]
         self._initialized = state["initialized"]
         self._failure = state["failure"]
         if state["core"] is None:

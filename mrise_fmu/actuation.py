@@ -120,10 +120,8 @@ class RotorActuation:
 
     def outputs(self) -> tuple[float, ...]:
         """(saturated flag, T1..T4 at the end of the last step), interface.ACTUATION order;
-        zeros before the first step."""
-        if not self.stepped:
-            return NO_STEP
-        return (1.0 if self.saturated else 0.0, *self.thrust)
+        before the first step, not saturated and the start thrusts (the true values then)."""
+        return (1.0 if self.saturated and self.stepped else 0.0, *self.thrust)
 
     def get_state(self) -> list[float]:
         return [*self.thrust, float(self.saturated), float(self.stepped)]

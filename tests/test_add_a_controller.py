@@ -54,7 +54,7 @@ def test_the_new_controller_is_in_the_registry_and_the_fmu_list(pd_registered):
         "MriseController"].inputs
     script, source = script_source("PdController")
     assert script == "mrise_pd_controller.py"
-    assert "class PdController(ControllerSlave)" in source and 'law = "pd"' in source
+    assert "class PdController(base.ControllerSlave)" in source and 'law = "pd"' in source
 
 
 def test_the_cli_offers_it(pd_registered):

@@ -32,6 +32,7 @@ import ctypes
 import math
 import re
 import shutil
+import tempfile
 import time as wallclock
 from collections import deque
 from collections.abc import Callable
@@ -286,11 +287,16 @@ class Master:
             s.fresh = False
             s.initialize(specs[name], overrides.get(name, {}), exp.start)
         for name in self.wiring.order:
-            s = self.slaves[name]
-            s.attach_external(next((e.signals for e in self.wiring.externals if e.fmu == name),
-                                   None))
-            s.set_inputs(exp.start)
-            s.get_outputs(exp.start)
+            self.slaves[name].attach_external(next(
+                (e.signals for e in self.wiring.externals if e.fmu == name), None))
+        # The FMUs compute their outputs in initialisation mode from what is set.
+        # No start output depends on an input through another FMU's input (see
+        # harness.model_description.initial_dependencies), so a second pass in
+        # the stepping order gives every input its producer's start value.
+        for _ in range(2):
+            for name in self.wiring.order:
+                self.slaves[name].set_inputs(exp.start)
+                self.slaves[name].get_outputs(exp.start)
         for s in self.slaves.values():
             s.call(s.fmu.exitInitializationMode)
         for s in self.slaves.values():
@@ -399,8 +405,25 @@ def _extracted(path) -> str:
     if key not in _EXTRACTED:
         if not _EXTRACTED:
             atexit.register(_remove_extracted)
-        _EXTRACTED[key] = extract(str(path))
+        _EXTRACTED[key] = extract(str(path), tempfile.mkdtemp(prefix="mrise_fmu_",
+                                                             dir=unpack_root()))
     return _EXTRACTED[key]
+
+
+def unpack_root() -> str:
+    """The folder to unpack FMUs in: the temporary folder if its path is ASCII.
+
+    fmpy hands an FMU its resource folder as a percent-encoded URI, and
+    pythonfmu 0.7.0's library decodes only "%20": under a path with any other
+    such character (a user name with an umlaut) it crashes in fmi2Instantiate.
+    Our FMUs' native adapter decodes the URI; an FMU built without it, or
+    another pythonfmu FMU in a system, does not.
+    """
+    root = tempfile.gettempdir()
+    if root.isascii():
+        return root
+    return next((d for d in ("/tmp", "/var/tmp") if Path(d).is_dir()),
+                str(Path(__file__).resolve().parent.parent / "build"))
 
 
 def _remove_extracted() -> None:

@@ -60,7 +60,7 @@ def test_unlimited_rotors_without_lag_reproduce_the_ideal_plant():
 
 def test_commands_are_clipped_to_zero_and_t_max_and_flagged():
     act = RotorActuation(RotorParams(T_max=6.0, tau_motor=0.0, mixer="+"), HOVER)
-    assert act.outputs() == (0.0,) * 5  # no step yet
+    assert act.outputs() == (0.0, *[HOVER / 4] * 4)  # no step yet: the start thrusts
     U = act.apply(1e-3, act.mix([8.0, 2.0, -1.0, 4.0]))
     np.testing.assert_allclose(U, act.mix([6.0, 2.0, 0.0, 4.0]), rtol=0, atol=1e-14)
     assert act.outputs() == (1.0, 6.0, 2.0, 0.0, 4.0)

@@ -15,21 +15,22 @@ H = 1e-3
 IDEAL = ImuParams(ang_accel="true")
 
 # The letter's case (MRISE, tuned gains, 50 s at 1 ms) as computed before the IMU and
-# the rotor model existed (with the issue-9 sampled-data law): final x .. psi_dot, U1, hex.
+# the rotor model existed, with the issue-9 sampled-data law and the true accelerations
+# at t0 (issue 12): final x .. psi_dot, U1, hex.
 LETTER_FINAL = {
-    "x": "-0x1.ee9c332f01bcep-1",
-    "y": "0x1.f85530247beeep+1",
-    "z": "0x1.90055eb5c0ef3p+5",
-    "vx": "0x1.f8fda7125ac46p+1",
-    "vy": "0x1.eb9b0aec26c31p-1",
-    "vz": "0x1.18724575d775dp+0",
-    "phi": "0x1.1b38676353568p-1",
-    "theta": "0x1.6ceadeda7cc4ap-2",
+    "x": "-0x1.ee9c332f01bccp-1",
+    "y": "0x1.f85530247beedp+1",
+    "z": "0x1.90055eb5c0ef2p+5",
+    "vx": "0x1.f8fda7125ac4cp+1",
+    "vy": "0x1.eb9b0aec26c51p-1",
+    "vz": "0x1.18724575d7792p+0",
+    "phi": "0x1.1b38676353503p-1",
+    "theta": "0x1.6ceadeda7cb80p-2",
     "psi": "-0x1.0a0dcd7728e59p-2",
-    "phi_dot": "0x1.a790a6d38425fp-1",
-    "theta_dot": "-0x1.05f63e8fbcfa2p+0",
-    "psi_dot": "0x1.eebde30e18f62p-1",
-    "U1": "0x1.05b185a5b12a4p+5",
+    "phi_dot": "0x1.a790a6d38436dp-1",
+    "theta_dot": "-0x1.05f63e8fbcf0ap+0",
+    "psi_dot": "0x1.eebde30e18f60p-1",
+    "U1": "0x1.05b185a5b12dcp+5",
 }
 
 

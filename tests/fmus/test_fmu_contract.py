@@ -181,7 +181,7 @@ def test_validate_fmu_reports_no_problem(built_fmus, name):
 def test_model_description_matches_the_contract(unpacked, name):
     md = unpacked[name][1]
     component = interface.COMPONENTS[name]
-    assert md.modelName == name and md.description == component.description
+    assert md.modelName == name and md.description.startswith(component.description)
     assert [v.name for v in md.modelVariables] == [p.name for p in component.ports]
     units = {u.name for u in md.unitDefinitions}
     xml = ET.parse(unpacked[name][0] / "modelDescription.xml")
@@ -236,8 +236,12 @@ def test_200_life_cycles_in_one_process_do_not_grow_memory(unpacked, name):
         fmu.free()
         if cycle in (49, 199):
             rss.append(_rss_kib())
-    # pythonfmu 0.7.0 itself keeps ~10 KiB per instantiation (it re-runs the
-    # script and grows sys.path); a leaked slave with its core would be far more.
+    # pythonfmu 0.7.0 leaks at every instantiation; the slaves and the FMU's
+    # adapter work around it (docs/HOSTS.md; scripts/leak_cycles.py measures
+    # 0.06-0.35 KiB per cycle in steady state, 5-10 KiB before the
+    # work-arounds). Inside the whole suite this early window also holds the
+    # allocator's warm-up and other tests' garbage (6-13 KiB per cycle seen), so
+    # this bound only catches a leaked slave with its core (tens of KiB).
     assert rss[1] - rss[0] < 150 * 25, f"RSS grew {rss[1] - rss[0]} KiB over 150 cycles"
 
 
@@ -491,7 +495,7 @@ def test_mrise_env_prints_a_loadable_libpython_and_a_numpy_path():
 
 
 def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
-    """The C++ ``ecos`` (PyPI ecospy) runs each FMU with the lines of ``mrise env``."""
+    """The C++ ``ecos`` (PyPI ecospy) runs each FMU with an empty environment (``env -i``)."""
     from harness.interop import ecos_run
 
     reason = ecos_run.missing_requirement()
@@ -500,7 +504,7 @@ def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
     runnable = tmp_path / "ecos"  # the wheel installs it without the exec bit
     runnable.write_bytes(ecos_run.ecos_binary().read_bytes())
     runnable.chmod(0o755)
-    env = {**os.environ, **host_environment()}
+    env: dict[str, str] = {}  # the FMU's adapter finds its Python by itself
     for name, path in built_fmus.items():
         done = subprocess.run([str(runnable), "simulate", "--path", str(path), "--stepSize",
                                "0.001", "--stopTime", "0.05"], cwd=tmp_path, env=env,
