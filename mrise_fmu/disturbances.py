@@ -2,7 +2,7 @@
 
 Section V: d_Lambda = i [s(t), c(t), s(t)c(t)], d_Gamma = i [s(.5t), c(.5t), s(.5t)c(.5t)],
 switched on at t_on = 25 s, magnitude i in 1..10. ``evaluate(t)`` returns the six
-values of interface.DISTURBANCES.
+values of interface.DISTURBANCES; the equations are in ``kernels.disturbances``.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import ParameterError
+from .kernels import disturbances as kernel
 from .params import require_nonnegative
 
 ZERO6 = (0.0,) * 6
@@ -24,12 +25,11 @@ class Sinusoid:
     t_on: float = 25.0
 
     def evaluate(self, t: float) -> tuple[float, ...]:
-        if t < self.t_on:
-            return ZERO6
-        i = self.magnitude
-        s, c = math.sin(t), math.cos(t)
-        sh, ch = math.sin(0.5 * t), math.cos(0.5 * t)
-        return (i * s, i * c, i * s * c, i * sh, i * ch, i * sh * ch)
+        return kernel.sinusoid(t, self.magnitude, self.t_on)
+
+    def kernel_arguments(self) -> tuple[int, float, float]:
+        """(code, magnitude, t_on) of ``kernels.disturbances.evaluate``."""
+        return kernel.SINUSOID, self.magnitude, self.t_on
 
 
 @dataclass(frozen=True)
@@ -40,13 +40,19 @@ class Step:
     t_on: float = 25.0
 
     def evaluate(self, t: float) -> tuple[float, ...]:
-        return ZERO6 if t < self.t_on else (self.magnitude,) * 6
+        return kernel.step(t, self.magnitude, self.t_on)
+
+    def kernel_arguments(self) -> tuple[int, float, float]:
+        return kernel.STEP, self.magnitude, self.t_on
 
 
 @dataclass(frozen=True)
 class NoDisturbance:
     def evaluate(self, t: float) -> tuple[float, ...]:
         return ZERO6
+
+    def kernel_arguments(self) -> tuple[int, float, float]:
+        return kernel.NONE, 0.0, 0.0
 
 
 KINDS = ("sinusoid", "step", "none")

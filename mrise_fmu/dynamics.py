@@ -3,53 +3,42 @@
     m * Lambda_ddot = -K1 * Lambda_dot - [0, 0, m g] + G1(Gamma) * U1 + d_Lambda     (1)
     J * Gamma_ddot  = -K2 * Gamma_dot  + G2 * U2 + d_Gamma                            (2)
 
-with G2 = diag(l, l, c) and the standard G1 (the printed y-component is a typo,
-see the README's "Reproducing the paper"):
-
-    G1 = [c(psi)s(theta)c(phi) + s(psi)s(phi),
-          s(psi)s(theta)c(phi) - c(psi)s(phi),
-          c(theta)c(phi)]
-
+The equations are in ``kernels.plant`` (one source for CPython and compiled runs);
+this module holds the plant's state for the FMU and reports leaving the domain.
 State order: x y z vx vy vz phi theta psi phi_dot theta_dot psi_dot.
-Everything is scalar float arithmetic: for a 12-state model it is several
-times faster than small numpy arrays, and this is the co-simulation's hot path.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from math import cos, sin  # one lookup, not two, in the 30 calls per step
 
 from .errors import DomainError, ParameterError
+from .kernels import plant as kernel
+from .kernels.plant import IN_DOMAIN, domain_status, input_terms, rk4_step
 from .params import QuadrotorParams
 
-HALF_PI = 0.5 * math.pi
+HALF_PI = kernel.HALF_PI
 N_STATE = 12
+
+
+def plant_coefficients(p: QuadrotorParams) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(damping, gains) of ``kernels.plant.coefficients`` for the parameters ``p``."""
+    return kernel.coefficients(p.m, p.g, p.l, p.c, *p.J, *p.K1, *p.K2)
 
 
 def derivatives(s: Sequence[float], U1: float, U2_phi: float, U2_theta: float, U2_psi: float,
                 d: Sequence[float], p: QuadrotorParams) -> tuple[float, ...]:
-    """Right-hand side of eq. (1)-(2): d(state)/dt for inputs held constant.
+    """Right-hand side of eq. (1)-(2): d(state)/dt for inputs held constant."""
+    damping, gains = plant_coefficients(p)
+    return kernel.rhs(s, kernel.input_terms((U1, U2_phi, U2_theta, U2_psi), d, gains), damping)
 
-    Reference implementation in the letter's symbols; ``QuadrotorDynamics``
-    evaluates the same expressions with precomputed coefficients.
-    """
-    x, y, z, vx, vy, vz, phi, theta, psi, p_, q_, r_ = s
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
-    G1 = (cpsi * sth * cphi + spsi * sphi, spsi * sth * cphi - cpsi * sphi, cth * cphi)
-    k_x, k_y, k_z = p.K1
-    k_phi, k_theta, k_psi = p.K2
-    J1, J2, J3 = p.J
-    ax = (-k_x * vx + G1[0] * U1 + d[0]) / p.m
-    ay = (-k_y * vy + G1[1] * U1 + d[1]) / p.m
-    az = (-k_z * vz - p.m * p.g + G1[2] * U1 + d[2]) / p.m
-    phi_dd = (-k_phi * p_ + p.l * U2_phi + d[3]) / J1
-    theta_dd = (-k_theta * q_ + p.l * U2_theta + d[4]) / J2
-    psi_dd = (-k_psi * r_ + p.c * U2_psi + d[5]) / J3
-    return (vx, vy, vz, ax, ay, az, p_, q_, r_, phi_dd, theta_dd, psi_dd)
+
+def domain_message(status: int, s: Sequence[float]) -> str:
+    """Why the state ``s`` is out of the model's domain (``kernels.plant.domain_status``)."""
+    if status == kernel.NOT_FINITE:
+        return "plant state is not finite (diverged)"
+    return (f"roll or pitch reached pi/2 (phi={s[6]:.4g}, theta={s[7]:.4g} rad):"
+            " the vehicle flipped (diverged)")
 
 
 class QuadrotorDynamics:
@@ -65,55 +54,21 @@ class QuadrotorDynamics:
         self.params = params
         self.substeps = int(substeps)
         self.initial = tuple(float(v) for v in initial)
-        J1, J2, J3 = params.J
-        inv_m = 1.0 / params.m
-        # Coefficients of eq. (1)-(2) divided through by m and J once, not per evaluation.
-        self._damping = (params.K1[0] * inv_m, params.K1[1] * inv_m, params.K1[2] * inv_m,
-                         params.K2[0] / J1, params.K2[1] / J2, params.K2[2] / J3)
-        self._gains = (inv_m, params.g, params.l / J1, params.l / J2, params.c / J3,
-                       1.0 / J1, 1.0 / J2, 1.0 / J3)
+        self._damping, self._gains = plant_coefficients(params)
         self.reset()
 
     def reset(self) -> None:
         x0, y0, z0, psi0 = self.initial
-        self.state = [x0, y0, z0, 0.0, 0.0, 0.0, 0.0, 0.0, psi0, 0.0, 0.0, 0.0]
+        self.state: tuple[float, ...] = (x0, y0, z0, 0.0, 0.0, 0.0, 0.0, 0.0, psi0,
+                                         0.0, 0.0, 0.0)
         # The letter starts from hover (u1 = 0): the acceleration output before the
         # first step is zero, not the free-fall value of an unpowered vehicle.
         self.accel: tuple[float, ...] = (0.0,) * 6
         self.time = 0.0
 
-    def _input_terms(self, U: Sequence[float], d: Sequence[float]) -> tuple[float, ...]:
-        """The terms of eq. (1)-(2) that depend on the inputs only, pre-divided by m and J:
-        (U1/m, d_Lambda/m - g e3, G2 U2/J + d_Gamma/J). Constant while the inputs are held,
-        so computed once per step, not once per RK4 stage."""
-        inv_m, g, lJ1, lJ2, cJ3, iJ1, iJ2, iJ3 = self._gains
-        return (U[0] * inv_m, d[0] * inv_m, d[1] * inv_m, d[2] * inv_m - g,
-                lJ1 * U[1] + d[3] * iJ1, lJ2 * U[2] + d[4] * iJ2, cJ3 * U[3] + d[5] * iJ3)
-
-    def _accelerations(self, vx: float, vy: float, vz: float, phi: float, theta: float,
-                       psi: float, p: float, q: float, r: float, inputs: tuple[float, ...]
-                       ) -> tuple[float, float, float, float, float, float]:
-        """Linear and angular accelerations of eq. (1)-(2) (``derivatives``, pre-divided),
-        with ``inputs`` from ``_input_terms``."""
-        u1, fx, fy, fz, tp, tq, tr = inputs
-        kx, ky, kz, kphi, ktheta, kpsi = self._damping
-        cphi, sphi = cos(phi), sin(phi)
-        cth, sth = cos(theta), sin(theta)
-        cpsi, spsi = cos(psi), sin(psi)
-        return (
-            fx - kx * vx + (cpsi * sth * cphi + spsi * sphi) * u1,
-            fy - ky * vy + (spsi * sth * cphi - cpsi * sphi) * u1,
-            fz - kz * vz + cth * cphi * u1,
-            tp - kphi * p,
-            tq - ktheta * q,
-            tr - kpsi * r,
-        )
-
     def _rhs(self, s: Sequence[float], U: Sequence[float], d: Sequence[float]) -> list[float]:
-        """d(state)/dt as a list (used by tests; ``step`` unrolls it)."""
-        a = self._accelerations(s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11],
-                                self._input_terms(U, d))
-        return [s[3], s[4], s[5], a[0], a[1], a[2], s[9], s[10], s[11], a[3], a[4], a[5]]
+        """d(state)/dt as a list."""
+        return list(kernel.rhs(s, kernel.input_terms(U, d, self._gains), self._damping))
 
     def step(self, h: float, commands: Sequence[float], disturbance: Sequence[float]) -> None:
         """Advance by ``h`` with ``commands`` (U1, U2_phi, U2_theta, U2_psi) and the
@@ -121,56 +76,21 @@ class QuadrotorDynamics:
 
         Raises DomainError when the state becomes non-finite or |phi|, |theta| reach pi/2.
         """
-        # RK4 unrolled on scalars: the kinematic half of the state (positions,
-        # angles) has the velocities as derivatives, so only the accelerations
-        # are evaluated per stage. This is the co-simulation's hot path.
-        acc, c = self._accelerations, self._input_terms(commands, disturbance)
-        hs = h / self.substeps
-        h2, h6 = 0.5 * hs, hs / 6.0
-        x, y, z, vx, vy, vz, phi, th, psi, p, q, r = self.state
-        for _ in range(self.substeps):
-            a1 = acc(vx, vy, vz, phi, th, psi, p, q, r, c)
-            vx2, vy2, vz2 = vx + h2 * a1[0], vy + h2 * a1[1], vz + h2 * a1[2]
-            p2, q2, r2 = p + h2 * a1[3], q + h2 * a1[4], r + h2 * a1[5]
-            a2 = acc(vx2, vy2, vz2, phi + h2 * p, th + h2 * q, psi + h2 * r, p2, q2, r2, c)
-            vx3, vy3, vz3 = vx + h2 * a2[0], vy + h2 * a2[1], vz + h2 * a2[2]
-            p3, q3, r3 = p + h2 * a2[3], q + h2 * a2[4], r + h2 * a2[5]
-            a3 = acc(vx3, vy3, vz3, phi + h2 * p2, th + h2 * q2, psi + h2 * r2, p3, q3, r3, c)
-            vx4, vy4, vz4 = vx + hs * a3[0], vy + hs * a3[1], vz + hs * a3[2]
-            p4, q4, r4 = p + hs * a3[3], q + hs * a3[4], r + hs * a3[5]
-            a4 = acc(vx4, vy4, vz4, phi + hs * p3, th + hs * q3, psi + hs * r3, p4, q4, r4, c)
-            x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
-            y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
-            z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
-            phi += h6 * (p + 2.0 * (p2 + p3) + p4)
-            th += h6 * (q + 2.0 * (q2 + q3) + q4)
-            psi += h6 * (r + 2.0 * (r2 + r3) + r4)
-            vx += h6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
-            vy += h6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
-            vz += h6 * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2])
-            p += h6 * (a1[3] + 2.0 * (a2[3] + a3[3]) + a4[3])
-            q += h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4])
-            r += h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
-        s = [x, y, z, vx, vy, vz, phi, th, psi, p, q, r]
+        s, a = rk4_step(self.state, input_terms(commands, disturbance, self._gains),
+                        self._damping, h, self.substeps)
         self.time += h
-        self.check_domain(s)
-        self.state = s
-        self.accel = acc(vx, vy, vz, phi, th, psi, p, q, r, c)  # the outputs at t + h
+        if domain_status(s) != IN_DOMAIN:
+            self.check_domain(s)
+        self.state, self.accel = s, a  # the outputs at t + h
 
     def check_domain(self, s: Sequence[float]) -> None:
-        # One sum instead of twelve tests: any NaN or inf makes it non-finite (and a
-        # finite state so large that it overflows has diverged as well).
-        if not math.isfinite(sum(s)):
-            raise DomainError("plant state is not finite (diverged)", self.time)
-        if abs(s[6]) >= HALF_PI or abs(s[7]) >= HALF_PI:
-            raise DomainError(f"roll or pitch reached pi/2 (phi={s[6]:.4g}, theta={s[7]:.4g} rad):"
-                              " the vehicle flipped (diverged)", self.time)
+        status = kernel.domain_status(s)
+        if status != kernel.IN_DOMAIN:
+            raise DomainError(domain_message(status, s), self.time)
 
     def outputs(self) -> tuple[float, ...]:
         """Plant outputs in interface.PLANT_STATE order: x y z, v, a, angles, rates, ang. acc."""
-        s, a = self.state, self.accel
-        return (s[0], s[1], s[2], s[3], s[4], s[5], a[0], a[1], a[2],
-                s[6], s[7], s[8], s[9], s[10], s[11], a[3], a[4], a[5])
+        return kernel.outputs(self.state, self.accel)
 
     def get_state(self) -> list[float]:
         return [*self.state, *self.accel, self.time]
@@ -179,4 +99,4 @@ class QuadrotorDynamics:
         values = [float(v) for v in values]
         if len(values) != N_STATE + 7:
             raise ValueError(f"plant state needs {N_STATE + 7} values, got {len(values)}")
-        self.state, self.accel, self.time = values[:12], tuple(values[12:18]), values[18]
+        self.state, self.accel, self.time = tuple(values[:12]), tuple(values[12:18]), values[18]

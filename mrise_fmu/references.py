@@ -4,7 +4,7 @@ Each reference is stateless: ``evaluate(t)`` returns the 12 values of
 interface.REFERENCE (xd yd zd psid, their rates, their accelerations).
 ``speed`` scales time (the letter's "trajectories of varying speeds"):
 a reference f(t) becomes f(speed*t), so velocities scale by speed and
-accelerations by speed**2.
+accelerations by speed**2. The equations are in ``kernels.references``.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import ParameterError
+from .kernels import references as kernel
 from .params import require_positive
 
 Sample = tuple[float, ...]
@@ -27,11 +28,11 @@ class Helix:
     climb_rate: float = 1.0
 
     def evaluate(self, t: float) -> Sample:
-        w, R, vz = self.speed, self.radius, self.climb_rate
-        s, c = math.sin(w * t), math.cos(w * t)
-        return (R * s, R * c, vz * w * t, s,
-                R * w * c, -R * w * s, vz * w, w * c,
-                -R * w * w * s, -R * w * w * c, 0.0, -w * w * s)
+        return kernel.helix(t, self.speed, self.radius, self.climb_rate)
+
+    def kernel_arguments(self) -> tuple[int, tuple[float, ...]]:
+        """(code, p) of ``kernels.references.evaluate``."""
+        return kernel.HELIX, (self.speed, self.radius, self.climb_rate, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -44,13 +45,10 @@ class FigureEight:
     climb_rate: float = 1.0
 
     def evaluate(self, t: float) -> Sample:
-        w, R = self.speed, self.radius
-        s, c = math.sin(w * t), math.cos(w * t)
-        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
-        z, (vz, az) = _smooth_climb(w * t, self.climb_rate, 2.0)
-        return (R * s, 0.5 * R * s2, z, 0.0,
-                R * w * c, R * w * c2, w * vz, 0.0,
-                -R * w * w * s, -2.0 * R * w * w * s2, w * w * az, 0.0)
+        return kernel.figure_eight(t, self.speed, self.radius, self.climb_rate)
+
+    def kernel_arguments(self) -> tuple[int, tuple[float, ...]]:
+        return kernel.FIGURE8, (self.speed, self.radius, self.climb_rate, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -61,27 +59,10 @@ class HoverToPoint:
     target: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def evaluate(self, t: float) -> Sample:
-        T = 5.0 / self.speed
-        tau = min(max(t / T, 0.0), 1.0)
-        # Quintic 10 tau^3 - 15 tau^4 + 6 tau^5: zero velocity and acceleration at both ends.
-        p = tau ** 3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
-        dp = 30.0 * tau * tau * (1.0 - tau) ** 2 / T
-        ddp = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T)
-        xt, yt, zt = self.target
-        return (xt * p, yt * p, zt * p, 0.0,
-                xt * dp, yt * dp, zt * dp, 0.0,
-                xt * ddp, yt * ddp, zt * ddp, 0.0)
+        return kernel.hover_to_point(t, self.speed, *self.target)
 
-
-def _smooth_climb(t: float, rate: float, duration: float) -> tuple[float, tuple[float, float]]:
-    """Height climbing to rate*duration with a cubic blend; returns z and (z_dot, z_ddot)."""
-    H = rate * duration
-    if t >= duration:
-        return H, (0.0, 0.0)
-    tau = max(t / duration, 0.0)
-    z = H * tau * tau * (3.0 - 2.0 * tau)
-    return z, (6.0 * H * tau * (1.0 - tau) / duration,
-               6.0 * H * (1.0 - 2.0 * tau) / duration ** 2)
+    def kernel_arguments(self) -> tuple[int, tuple[float, ...]]:
+        return kernel.HOVER, (self.speed, 0.0, 0.0, *self.target)
 
 
 TRAJECTORIES = ("helix", "figure8", "hover")

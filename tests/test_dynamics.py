@@ -55,13 +55,27 @@ def test_pure_force_disturbance_gives_d_over_m(axis):
     assert rates[3 + axis] == pytest.approx(1.5 / P.m, rel=1e-12)
 
 
-def test_fast_plant_matches_reference_right_hand_side():
+def letter_right_hand_side(s, U1, U2, d, p):
+    """Eq. (1)-(2) in the letter's symbols, written out independently of the plant's kernel."""
+    x, y, z, vx, vy, vz, phi, theta, psi, p_, q_, r_ = s
+    cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    G1 = (cpsi * sth * cphi + spsi * sphi, spsi * sth * cphi - cpsi * sphi, cth * cphi)
+    g_vec = (0.0, 0.0, p.m * p.g)
+    lin = [(-p.K1[i] * (vx, vy, vz)[i] - g_vec[i] + G1[i] * U1 + d[i]) / p.m for i in range(3)]
+    G2 = (p.l, p.l, p.c)
+    ang = [(-p.K2[i] * (p_, q_, r_)[i] + G2[i] * U2[i] + d[3 + i]) / p.J[i] for i in range(3)]
+    return [vx, vy, vz, *lin, p_, q_, r_, *ang]
+
+
+def test_plant_right_hand_side_is_the_letters():
     state = [0.1, -0.2, 0.3, 1.0, -2.0, 0.5, 0.2, -0.3, 0.4, 0.5, -0.6, 0.7]
     U, d = (21.0, 0.3, -0.2, 0.1), (1.0, -2.0, 0.5, 0.1, 0.2, -0.3)
-    plant = QuadrotorDynamics(P.with_uncertainty(0.2))
-    fast = plant._rhs(state, U, d)
-    slow = derivatives(state, *U, d, P.with_uncertainty(0.2))
-    assert fast == pytest.approx(list(slow), rel=1e-13, abs=1e-13)
+    true = P.with_uncertainty(0.2)
+    expected = letter_right_hand_side(state, U[0], U[1:], d, true)
+    assert QuadrotorDynamics(true)._rhs(state, U, d) == pytest.approx(expected, rel=1e-13,
+                                                                     abs=1e-13)
+    assert list(derivatives(state, *U, d, true)) == pytest.approx(expected, rel=1e-13, abs=1e-13)
 
 
 def test_uncertainty_scales_exactly_the_documented_parameters():

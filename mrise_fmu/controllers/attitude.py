@@ -8,22 +8,12 @@ a given desired yaw psi_d:
     theta_d = atan2( u1x cos psi_d + u1y sin psi_d, u1z + g )              (20)
 
 atan2 replaces the printed tan^-1 so that theta_d keeps its quadrant; the
-caller keeps u1z + g > 0 (a quadrotor cannot pull down).
+caller keeps u1z + g > 0 (a quadrotor cannot pull down). The equations are in
+``mrise_fmu.kernels.cascade``.
 """
 
 from __future__ import annotations
 
-import math
+from ..kernels.cascade import desired_attitude
 
-
-def desired_attitude(u1x: float, u1y: float, u1z: float, psi_d: float,
-                     m: float, g: float) -> tuple[float, float, float]:
-    """Return (U1, phi_d, theta_d) for the virtual acceleration u1 and yaw psi_d."""
-    az = u1z + g
-    U1 = m * math.sqrt(u1x * u1x + u1y * u1y + az * az)
-    sp, cp = math.sin(psi_d), math.cos(psi_d)
-    # Clamp: |m/U1 (...)| <= 1 holds exactly, round-off may push it past.
-    arg = (u1x * sp - u1y * cp) * m / U1
-    phi_d = math.asin(max(-1.0, min(1.0, arg)))
-    theta_d = math.atan2(u1x * cp + u1y * sp, az)
-    return U1, phi_d, theta_d
+__all__ = ["desired_attitude"]

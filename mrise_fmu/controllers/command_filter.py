@@ -15,7 +15,7 @@ which a plant's acceleration output is read.
 
 from __future__ import annotations
 
-import math
+from ..kernels import cascade as kernel
 
 
 class CommandFilter:
@@ -27,34 +27,33 @@ class CommandFilter:
         self.reset()
 
     def reset(self) -> None:
-        self.value = 0.0
-        self.rate = 0.0
-        self.command = 0.0  # the command held over the step that ended now
-        self.started = False
+        self.state: tuple[float, ...] = kernel.FILTER_STATE
+
+    value = property(lambda self: self.state[0])
+    rate = property(lambda self: self.state[1])
+    command = property(lambda self: self.state[2], doc="held over the step that ended now")
+    started = property(lambda self: self.state[3] != 0.0)
 
     def start(self, value: float) -> None:
         """Rest at ``value`` (no start-up transient from 0)."""
-        self.value, self.rate, self.command, self.started = value, 0.0, value, True
+        self.state = kernel.filter_start(value)
 
     def accel(self) -> float:
-        w = self.omega
-        return w * w * (self.command - self.value) - 2.0 * w * self.rate
+        return kernel.filter_accel(self.state, self.omega)
+
+    def decay(self, h: float) -> float:
+        """exp(-omega h), kept for the last h (the step rarely changes)."""
+        if h != self._h:
+            self._h, self._decay = h, kernel.filter_decay(self.omega, h)
+        return self._decay
 
     def advance(self, command: float, h: float) -> None:
         """Move the filter state from t to t + h with ``command`` held."""
-        if h != self._h:
-            self._h = h
-            self._decay = math.exp(-self.omega * h)
-        w, E = self.omega, self._decay
-        ex, v = self.value - command, self.rate
-        k = (v + w * ex) * h
-        self.value = command + (ex + k) * E
-        self.rate = (v - w * k) * E
-        self.command = command
+        self.state = kernel.filter_advance(self.state, command, h, self.omega, self.decay(h))
 
     def get_state(self) -> list[float]:
-        return [self.value, self.rate, self.command, float(self.started)]
+        return list(self.state)
 
     def set_state(self, values: list[float]) -> None:
-        self.value, self.rate, self.command = (float(v) for v in values[:3])
-        self.started = bool(values[3])
+        v = [float(x) for x in values[:4]]
+        self.state = (v[0], v[1], v[2], 1.0 if v[3] else 0.0)

@@ -17,17 +17,11 @@ the linear term is integrated exactly and needs none (see ``sampled_law``).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-
+from ..kernels import law as kernel
 from .sampled_law import SampledRiseLaw
 
 
 class MriseLaw(SampledRiseLaw):
     """Eq. (16)/(31) for one loop: rho = (k_u ||u|| + beta) tanh(r / eps)."""
 
-    def robust(self, e: Sequence[float], e_dot: Sequence[float], e_ddot: Sequence[float],
-               norm_u: float) -> list[float]:
-        gain, c1, c0, ie = self.k_u * norm_u + self.beta, self.c1, self.c0, self.inv_eps
-        return [gain * math.tanh((e_ddot[i] + c1 * e_dot[i] + c0 * e[i]) * ie)
-                for i in range(3)]
+    kind = kernel.MRISE

@@ -12,16 +12,11 @@ are used; k_u does not appear.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-
+from ..kernels import law as kernel
 from .sampled_law import SampledRiseLaw
 
 
 class RiseLaw(SampledRiseLaw):
     """The RISE law for one loop: rho = beta tanh(e2 / eps)."""
 
-    def robust(self, e: Sequence[float], e_dot: Sequence[float], e_ddot: Sequence[float],
-               norm_u: float) -> list[float]:
-        beta, a, ie = self.beta, self.alpha_a, self.inv_eps
-        return [beta * math.tanh((e_dot[i] + a * e[i]) * ie) for i in range(3)]
+    kind = kernel.RISE

@@ -29,61 +29,59 @@ so that:
 The first call, at t_0, only records the sample: u(t_0) = 0 (hover, as in the
 letter). The third component is kept above ``z_floor`` (the thrust floor) by
 clamping the state itself, so neither law winds up against it.
+
+The update is written once in ``mrise_fmu.kernels.law``; this class holds its state.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from typing import ClassVar
+
+from ..kernels import law as kernel
 
 
 class SampledRiseLaw:
     """u_dot = -(k_s + 1) r - rho for one loop (three axes), sampled as described above.
 
-    Subclasses define ``robust(e, e_dot, e_ddot, norm_u)``: the three components of rho.
+    Subclasses set ``kind`` (``kernels.law.MRISE`` or ``RISE``): which robust term rho is.
     """
+
+    kind: ClassVar[float]
 
     def __init__(self, k_u: float, k_s: float, beta: float, alpha_a: float, alpha_b: float,
                  eps: float, z_floor: float | None = None) -> None:
         self.k_u, self.k_s, self.beta = k_u, k_s, beta
         self.alpha_a, self.alpha_b = alpha_a, alpha_b
-        self.c1, self.c0 = alpha_a + alpha_b, alpha_a * alpha_b
-        self.inv_eps = 1.0 / eps
-        self.z_floor = z_floor
+        self.eps, self.z_floor = eps, z_floor
+        self.constants = kernel.constants(self.kind, k_u, k_s, beta, alpha_a, alpha_b, eps,
+                                          -math.inf if z_floor is None else z_floor)
         self.reset()
 
     def reset(self) -> None:
-        self.u = [0.0, 0.0, 0.0]
-        self.e_prev = [0.0, 0.0, 0.0]
-        self.e_dot_prev = [0.0, 0.0, 0.0]
-        self.rho_prev = [0.0, 0.0, 0.0]
-        self.started = False
+        self.state: tuple[float, ...] = kernel.INITIAL_STATE
+
+    @property
+    def u(self) -> list[float]:
+        return list(self.state[0:3])
 
     def robust(self, e: Sequence[float], e_dot: Sequence[float], e_ddot: Sequence[float],
                norm_u: float) -> list[float]:
-        raise NotImplementedError
+        """The three components of rho."""
+        return list(kernel.robust(e, e_dot, e_ddot, norm_u, self.constants))
 
     def command(self, e: Sequence[float], e_dot: Sequence[float], e_ddot: Sequence[float],
                 h: float) -> list[float]:
         """u at this sample, h after the previous one (h is ignored on the first call)."""
-        u = self.u
-        norm_u = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) ** 0.5
-        rho = self.robust(e, e_dot, e_ddot, norm_u)
-        if self.started:
-            K, c1, half_c0h, half_h = self.k_s + 1.0, self.c1, 0.5 * self.c0 * h, 0.5 * h
-            ep, edp, rp = self.e_prev, self.e_dot_prev, self.rho_prev
-            for i in range(3):
-                linear = (e_dot[i] - edp[i]) + c1 * (e[i] - ep[i]) + half_c0h * (e[i] + ep[i])
-                u[i] -= K * linear + half_h * (rho[i] + rp[i])
-            if self.z_floor is not None and u[2] < self.z_floor:
-                u[2] = self.z_floor
-        self.e_prev, self.e_dot_prev, self.rho_prev = list(e), list(e_dot), rho
-        self.started = True
-        return u
+        self.state = kernel.update(self.state, e, e_dot, e_ddot, h, self.constants)
+        return list(self.state[0:3])
 
     def get_state(self) -> list[float]:
-        return [*self.u, *self.e_prev, *self.e_dot_prev, *self.rho_prev, float(self.started)]
+        return list(self.state)
 
     def set_state(self, values: Sequence[float]) -> None:
-        v = [float(x) for x in values]
-        self.u, self.e_prev, self.e_dot_prev, self.rho_prev = v[0:3], v[3:6], v[6:9], v[9:12]
-        self.started = bool(v[12])
+        state = tuple(float(x) for x in values)
+        if len(state) != kernel.N_STATE:
+            raise ValueError(f"law state needs {kernel.N_STATE} values, got {len(state)}")
+        self.state = state

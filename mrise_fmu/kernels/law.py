@@ -1,0 +1,68 @@
+"""The sampled-data update shared by MRISE (16)/(31) and the RISE baseline.
+
+Both laws are a state u whose rate is a linear term in the filtered error r
+plus a robust term:
+
+    u_dot = -(k_s + 1) r - rho,     r = e_ddot + (alpha_a + alpha_b) e_dot + alpha_a alpha_b e
+
+with rho = (k_u ||u|| + beta) tanh(r/eps) for MRISE and rho = beta tanh(e2/eps),
+e2 = e_dot + alpha_a e, for RISE (see ``mrise_fmu.controllers.sampled_law`` for
+the sampling and the quadratures). A law's constants are one tuple (``constants``),
+its state the 13-tuple (u, e_prev, e_dot_prev, rho_prev, started).
+"""
+
+from __future__ import annotations
+
+import math
+
+MRISE = 1.0  # the ``kind`` constant: the robust term reads r (and so the acceleration)
+RISE = 0.0  # the robust term reads e2 only
+
+N_STATE = 13
+INITIAL_STATE = (0.0,) * N_STATE
+
+
+def constants(kind: float, k_u: float, k_s: float, beta: float, alpha_a: float,
+              alpha_b: float, eps: float, z_floor: float) -> tuple:
+    """(kind, k_u, k_s + 1, beta, alpha_a, c1, c0, 1/eps, z_floor) with c1 = alpha_a + alpha_b,
+    c0 = alpha_a alpha_b; z_floor = -inf for no thrust floor."""
+    return (kind, k_u, k_s + 1.0, beta, alpha_a, alpha_a + alpha_b, alpha_a * alpha_b,
+            1.0 / eps, z_floor)
+
+
+def robust(e, e_dot, e_ddot, norm_u: float, k) -> tuple:
+    """rho, the robust term of the law ``k`` (a ``constants`` tuple), per axis."""
+    kind, k_u, _, beta, a, c1, c0, ie, _ = k
+    if kind == MRISE:
+        gain = k_u * norm_u + beta
+        return (gain * math.tanh((e_ddot[0] + c1 * e_dot[0] + c0 * e[0]) * ie),
+                gain * math.tanh((e_ddot[1] + c1 * e_dot[1] + c0 * e[1]) * ie),
+                gain * math.tanh((e_ddot[2] + c1 * e_dot[2] + c0 * e[2]) * ie))
+    return (beta * math.tanh((e_dot[0] + a * e[0]) * ie),
+            beta * math.tanh((e_dot[1] + a * e[1]) * ie),
+            beta * math.tanh((e_dot[2] + a * e[2]) * ie))
+
+
+def update(s, e, e_dot, e_ddot, h: float, k) -> tuple:
+    """The state after the sample (e, e_dot, e_ddot), h after the previous one; u is s[0:3].
+
+    u_n = u_(n-1) - (k_s + 1) [(e_dot_n - e_dot_(n-1)) + c1 (e_n - e_(n-1))
+                               + c0 (h/2)(e_n + e_(n-1))] - (h/2)(rho_n + rho_(n-1)),
+    rho_n with ||u_(n-1)||; the first sample (started = 0) only records (u = 0), and
+    u_z is clamped at z_floor.
+    """
+    u0, u1, u2 = s[0], s[1], s[2]
+    rho = robust(e, e_dot, e_ddot, math.sqrt(u0 * u0 + u1 * u1 + u2 * u2), k)
+    if s[12] != 0.0:
+        K, c1, z_floor = k[2], k[5], k[8]
+        half_c0h, half_h = 0.5 * k[6] * h, 0.5 * h
+        u0 -= K * ((e_dot[0] - s[6]) + c1 * (e[0] - s[3]) + half_c0h * (e[0] + s[3])) \
+            + half_h * (rho[0] + s[9])
+        u1 -= K * ((e_dot[1] - s[7]) + c1 * (e[1] - s[4]) + half_c0h * (e[1] + s[4])) \
+            + half_h * (rho[1] + s[10])
+        u2 -= K * ((e_dot[2] - s[8]) + c1 * (e[2] - s[5]) + half_c0h * (e[2] + s[5])) \
+            + half_h * (rho[2] + s[11])
+        if u2 < z_floor:
+            u2 = z_floor
+    return (u0, u1, u2, e[0], e[1], e[2], e_dot[0], e_dot[1], e_dot[2],
+            rho[0], rho[1], rho[2], 1.0)

@@ -1,0 +1,63 @@
+"""The closed loop's sampled-data schedule (``mrise_fmu.simulate`` describes it).
+
+    for n = 0, 1, ...:  t_n = t0 + n h
+        command_n = cascade.update(t_n, h, plant outputs at t_n, reference at t_n)
+        plant RK4 over [t_n, t_n + h], command_n and the disturbance at t_n held
+
+A run stops at the first t where the plant leaves its domain (plant.domain_status)
+or the position error exceeds the bound (status POSITION_BOUND). Rows go to
+``record(sink, i, t, y, ref, command, d)``: in CPython ``sink`` is the table (one
+row per output interval); compiled code may pass other sinks (``mrise_fmu.compiled``).
+"""
+
+from __future__ import annotations
+
+from . import cascade, disturbances, plant, references
+from .law import INITIAL_STATE as LAW_START
+
+OK = plant.IN_DOMAIN
+POSITION_BOUND = 3  # after plant.NOT_FINITE = 1 and plant.FLIPPED = 2
+
+
+def record(sink, i: int, t: float, y, ref, command, d) -> None:
+    """Row i of the table: time, plant outputs, reference, controller outputs, disturbance."""
+    sink[i] = (t, *y, *ref, *command, *d)
+
+
+def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gains,
+        substeps: int, k_outer, k_inner, nominal, omega: float, ref_code: int, ref_p,
+        dist_code: int, magnitude: float, t_on: float, sink) -> tuple:
+    """n steps of h from t0 and plant state s; returns (rows recorded, status, time of the
+    last step taken, plant state then). ``bound2`` is the squared position-error bound."""
+    decay = cascade.filter_decay(omega, h)
+    outer, inner = LAW_START, LAW_START
+    f_phi, f_theta = cascade.FILTER_STATE, cascade.FILTER_STATE
+    a = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # hover before the first step, as the plant reports
+    y = plant.outputs(s, a)
+    ref = references.evaluate(ref_code, t0, ref_p)
+    d = disturbances.evaluate(dist_code, t0, magnitude, t_on)
+    record(sink, 0, t0, y, ref, cascade.initial_output(nominal), d)
+    n_rows, t_prev, t = 1, 0.0, t0
+    for k in range(n):
+        t_k = t0 + k * h
+        command, outer, inner, f_phi, f_theta = cascade.update(
+            outer, inner, f_phi, f_theta, t_prev, t_k, h, y, ref, k_outer, k_inner, nominal,
+            omega, decay)
+        t_prev = t_k
+        t = t0 + (k + 1) * h
+        s_next, a = plant.rk4_step(s, plant.input_terms(command, d, gains), damping, h,
+                                   substeps)
+        status = plant.domain_status(s_next)
+        if status != OK:
+            return n_rows, status, t, s_next
+        s = s_next
+        y = plant.outputs(s, a)
+        ref = references.evaluate(ref_code, t, ref_p)
+        d = disturbances.evaluate(dist_code, t, magnitude, t_on)
+        ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
+        if ex * ex + ey * ey + ez * ez > bound2:
+            return n_rows, POSITION_BOUND, t, s
+        if (k + 1) % every == 0:
+            record(sink, n_rows, t, y, ref, command, d)
+            n_rows += 1
+    return n_rows, OK, t, s

@@ -1,0 +1,65 @@
+"""The reference trajectories: X1d(t), psi_d(t), their rates and accelerations.
+
+Each returns the 12 values of interface.REFERENCE (xd yd zd psid, their rates, their
+accelerations) at t; ``w`` is the speed factor (f(t) becomes f(w t)). The models are
+described in ``mrise_fmu.references``. ``evaluate`` selects one by its code.
+"""
+
+from __future__ import annotations
+
+import math
+
+HELIX, FIGURE8, HOVER = 0, 1, 2  # codes, in references.TRAJECTORIES order
+
+
+def helix(t: float, w: float, R: float, vz: float) -> tuple:
+    """Eq. (46): [R sin t, R cos t, vz t, sin t] at w t."""
+    s, c = math.sin(w * t), math.cos(w * t)
+    Rw, vzw = R * w, vz * w  # the products R w ... evaluate left to right: same rounding
+    Rww = -Rw * w
+    return (R * s, R * c, vzw * t, s,
+            Rw * c, -Rw * s, vzw, w * c,
+            Rww * s, Rww * c, 0.0, -w * w * s)
+
+
+def smooth_climb(t: float, rate: float, duration: float) -> tuple:
+    """Height climbing to rate*duration with a cubic blend: (z, z_dot, z_ddot)."""
+    H = rate * duration
+    if t >= duration:
+        return H, 0.0, 0.0
+    tau = max(t / duration, 0.0)
+    return (H * tau * tau * (3.0 - 2.0 * tau), 6.0 * H * tau * (1.0 - tau) / duration,
+            6.0 * H * (1.0 - 2.0 * tau) / (duration * duration))
+
+
+def figure_eight(t: float, w: float, R: float, climb_rate: float) -> tuple:
+    """Lemniscate of Gerono; height rising to 2 climb_rate in 2/w s, yaw zero."""
+    s, c = math.sin(w * t), math.cos(w * t)
+    s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+    z, vz, az = smooth_climb(w * t, climb_rate, 2.0)
+    return (R * s, 0.5 * R * s2, z, 0.0,
+            R * w * c, R * w * c2, w * vz, 0.0,
+            -R * w * w * s, -2.0 * R * w * w * s2, w * w * az, 0.0)
+
+
+def hover_to_point(t: float, w: float, xt: float, yt: float, zt: float) -> tuple:
+    """A quintic rise from the origin to (xt, yt, zt) over 5/w s, then hover."""
+    T = 5.0 / w
+    tau = min(max(t / T, 0.0), 1.0)
+    # Quintic 10 tau^3 - 15 tau^4 + 6 tau^5: zero velocity and acceleration at both ends.
+    # Products, not powers: CPython and numba compute x**n differently.
+    p = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+    dp = 30.0 * tau * tau * ((1.0 - tau) * (1.0 - tau)) / T
+    ddp = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T)
+    return (xt * p, yt * p, zt * p, 0.0,
+            xt * dp, yt * dp, zt * dp, 0.0,
+            xt * ddp, yt * ddp, zt * ddp, 0.0)
+
+
+def evaluate(code: int, t: float, p) -> tuple:
+    """The reference ``code`` at t, p = (speed, radius, climb_rate, x_t, y_t, z_t)."""
+    if code == HELIX:
+        return helix(t, p[0], p[1], p[2])
+    if code == FIGURE8:
+        return figure_eight(t, p[0], p[1], p[2])
+    return hover_to_point(t, p[0], p[3], p[4], p[5])
