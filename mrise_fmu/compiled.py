@@ -1,0 +1,308 @@
+"""The closed loop compiled with numba: single runs and batches of runs (sweeps, Monte Carlo).
+
+The equations and the loop are ``mrise_fmu.kernels`` (the functions the FMUs and
+``mrise_fmu.simulate`` run as plain CPython); this module registers them with numba and
+compiles ``kernels.loop.run`` with two sinks for its rows:
+
+- a table (a 2-D array, one row per output interval): ``simulate_compiled(scenario)`` returns
+  the same ``SimulationResult`` as ``mrise_fmu.simulate.simulate``;
+- metric sums (a 1-D array per run): ``simulate_batch(scenarios)`` runs many scenarios in
+  parallel threads (numba ``prange``) and returns, per run, its status, time of divergence,
+  final state and the metrics of ``mrise_fmu.metrics.compute_metrics`` (RMS of X1..X4 over the
+  run and from ``t_on`` on, per axis, control effort, largest position error) without keeping
+  the tables. The sums are compensated (Neumaier), so they agree with numpy's pairwise means
+  on the table to a few ulps.
+
+Compilation is cached on disk in a per-user folder, ``$XDG_CACHE_HOME/mrise-fmu/numba``
+(``~/.cache/...``) or under ``$NUMBA_CACHE_DIR`` when that is set, in a subfolder named by
+a hash of the kernels' sources: numba checks only the compiled function's own file when it
+loads a cache, not the files of the functions it calls. The first run on a machine and
+version prints "compiling ..." on stderr.
+
+Importing this module imports numba; nothing else in ``mrise_fmu`` does (the FMUs bundle
+the package and must run without numba).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import FunctionType
+
+import numpy as np
+
+from . import metrics, simulate
+from .kernels import cascade, disturbances, law, loop, plant, references
+
+KERNEL_MODULES = (plant, law, cascade, references, disturbances, loop)
+
+
+def cache_dir() -> Path:
+    """Where numba keeps this version's compiled code (see the module docstring)."""
+    digest = hashlib.sha256()
+    for module in (*KERNEL_MODULES, sys.modules[__name__]):
+        digest.update(Path(module.__file__).read_bytes())
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user:
+        base = Path(user) / "mrise-fmu"
+    else:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mrise-fmu"
+        base = base / "numba"
+    return base / digest.hexdigest()[:16]
+
+
+CACHE_DIR = cache_dir()
+if "numba" not in sys.modules:
+    os.environ["NUMBA_CACHE_DIR"] = str(CACHE_DIR)
+
+import numba  # noqa: E402 - after NUMBA_CACHE_DIR is set
+from numba.extending import overload, register_jitable  # noqa: E402
+
+numba.config.CACHE_DIR = str(CACHE_DIR)  # also when numba was imported before us
+
+for _module in KERNEL_MODULES:
+    for _fn in list(vars(_module).values()):
+        if (isinstance(_fn, FunctionType) and _fn.__module__ == _module.__name__
+                and _fn is not loop.record):
+            register_jitable(_fn)
+
+
+# -- the argument layout: one float64 row per run -----------------------------------------
+
+# kernels.loop.run's arguments (but the sink), as (name, width): the layout of a run's row.
+LAYOUT = (("n", 1), ("every", 1), ("h", 1), ("t0", 1), ("bound2", 1), ("state", 12),
+          ("damping", 6), ("gains", 8), ("substeps", 1), ("k_outer", 9), ("k_inner", 9),
+          ("nominal", 5), ("omega", 1), ("ref_code", 1), ("ref_p", 6), ("dist_code", 1),
+          ("magnitude", 1), ("t_on", 1))
+ROW_WIDTH = sum(w for _, w in LAYOUT)
+
+
+def flatten(args: tuple) -> np.ndarray:
+    """``simulate.loop_arguments(...)`` as one float64 row (integers are exact in float64)."""
+    row = []
+    for (name, width), value in zip(LAYOUT, args, strict=True):
+        values = tuple(value) if width > 1 else (value,)
+        if len(values) != width:
+            raise ValueError(f"{name}: {len(values)} values, the layout has {width}")
+        row.extend(float(v) for v in values)
+    return np.array(row)
+
+
+@numba.njit(cache=True)
+def _run(a, sink):
+    """kernels.loop.run on the row ``a`` (LAYOUT)."""
+    return loop.run(
+        int(a[0]), int(a[1]), a[2], a[3], a[4],
+        (a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15], a[16]),
+        (a[17], a[18], a[19], a[20], a[21], a[22]),
+        (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
+        int(a[31]),
+        (a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40]),
+        (a[41], a[42], a[43], a[44], a[45], a[46], a[47], a[48], a[49]),
+        (a[50], a[51], a[52], a[53], a[54]),
+        a[55], int(a[56]), (a[57], a[58], a[59], a[60], a[61], a[62]), int(a[63]),
+        a[64], a[65], sink)
+
+
+# -- the sinks ------------------------------------------------------------------------------
+
+# The table's columns the metrics read, from metrics.ERROR_GROUPS and the effort terms.
+_COL = {name: k for k, name in enumerate(simulate.COLUMNS)}
+ERRORS = metrics.ERROR_COLUMNS
+ACTUAL = np.array([_COL[a] for g in metrics.ERROR_GROUPS.values() for _, a, _ in g])
+DESIRED = np.array([_COL[d] for g in metrics.ERROR_GROUPS.values() for _, _, d in g])
+U1, U2 = _COL["U1"], np.array([_COL["U2_phi"], _COL["U2_theta"], _COL["U2_psi"]])
+N_ERR = len(ERRORS)
+N_SUM = N_ERR + 2  # squared errors, U1^2, ||U2||^2
+# A metrics sink: [t_on, max |e_position|^2, then per window (whole run, from t_on on):
+# count, N_SUM sums, N_SUM compensations], then a scratch row of the table.
+T_ON, MAX_POS2, WINDOWS = 0, 1, 2
+WINDOW = 1 + 2 * N_SUM
+SCRATCH = WINDOWS + 2 * WINDOW
+SINK_WIDTH = SCRATCH + len(simulate.COLUMNS)
+N_Y, N_REF, N_CMD, N_D = 18, 12, 11, 6
+
+
+@register_jitable
+def _add(sink, j, x):
+    """Neumaier-compensated sink[j] += x (the compensation at j + N_SUM)."""
+    s = sink[j]
+    t = s + x
+    if abs(s) >= abs(x):
+        sink[j + N_SUM] += (s - t) + x
+    else:
+        sink[j + N_SUM] += (x - t) + s
+    sink[j] = t
+
+
+@register_jitable
+def _write(row, off, t, y, ref, command, d):
+    row[off] = t
+    for j in range(N_Y):
+        row[off + 1 + j] = y[j]
+    for j in range(N_REF):
+        row[off + 1 + N_Y + j] = ref[j]
+    for j in range(N_CMD):
+        row[off + 1 + N_Y + N_REF + j] = command[j]
+    for j in range(N_D):
+        row[off + 1 + N_Y + N_REF + N_CMD + j] = d[j]
+
+
+@overload(loop.record)
+def _record(sink, i, t, y, ref, command, d):
+    if sink.ndim == 2:  # the table
+        def to_table(sink, i, t, y, ref, command, d):
+            _write(sink[i], 0, t, y, ref, command, d)
+        return to_table
+
+    def to_metrics(sink, i, t, y, ref, command, d):
+        _write(sink, SCRATCH, t, y, ref, command, d)
+        row = sink[SCRATCH:]
+        e0 = row[ACTUAL[0]] - row[DESIRED[0]]
+        e1 = row[ACTUAL[1]] - row[DESIRED[1]]
+        e2 = row[ACTUAL[2]] - row[DESIRED[2]]
+        pos2 = e0 * e0 + e1 * e1 + e2 * e2
+        if pos2 > sink[MAX_POS2]:
+            sink[MAX_POS2] = pos2
+        u2 = row[U2[0]] * row[U2[0]] + row[U2[1]] * row[U2[1]] + row[U2[2]] * row[U2[2]]
+        for w in range(2):
+            if w == 1 and not t >= sink[T_ON]:
+                break
+            base = WINDOWS + w * WINDOW
+            sink[base] += 1.0
+            for j in range(N_ERR):
+                e = row[ACTUAL[j]] - row[DESIRED[j]]
+                _add(sink, base + 1 + j, e * e)
+            _add(sink, base + 1 + N_ERR, row[U1] * row[U1])
+            _add(sink, base + 2 + N_ERR, u2)
+    return to_metrics
+
+
+@numba.njit(cache=True)
+def _run_table(a, rows):
+    return _run(a, rows)
+
+
+@numba.njit(cache=True, parallel=True)
+def _run_batch(args, sinks, status, times, states, n_rows):
+    for c in numba.prange(args.shape[0]):
+        n, code, t, s = _run(args[c], sinks[c])
+        n_rows[c], status[c], times[c] = n, code, t
+        for j in range(12):
+            states[c, j] = s[j]
+
+
+# -- compiling, once per machine and version -------------------------------------------------
+
+_announced = False
+
+
+def _announce(dispatcher) -> None:
+    """Say "compiling" when this version has no cache yet (once per process)."""
+    global _announced
+    if _announced or dispatcher.signatures:
+        return
+    _announced = True
+    name = dispatcher.py_func.__name__
+    if not any(CACHE_DIR.rglob(f"*{name}*.nbi")):
+        print(f"mrise-fmu: compiling the closed loop with numba (once per machine and version; "
+              f"cache in {CACHE_DIR}) ...", file=sys.stderr, flush=True)
+
+
+# -- public API ------------------------------------------------------------------------------
+
+
+def simulate_compiled(scenario: simulate.Scenario | None = None) -> simulate.SimulationResult:
+    """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result."""
+    sc = scenario or simulate.Scenario()
+    a = flatten(simulate.loop_arguments(sc))
+    rows = simulate.table_rows(sc)
+    _announce(_run_table)
+    start = time.perf_counter()
+    n_rows, status, t, state = _run_table(a, rows)
+    return simulate.result_of(sc, rows, n_rows, status, t, state, time.perf_counter() - start)
+
+
+@dataclass
+class BatchResult:
+    """One run of a batch: what ``simulate`` reports, but the table, and its metrics."""
+
+    status: str  # "ok" | "diverged"
+    diverged_at: float | None
+    message: str
+    final_state: tuple[float, ...]  # the plant state at the last step taken
+    metrics: dict  # as mrise_fmu.metrics.compute_metrics(table, t_on)
+
+
+def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None = None,
+                   t_on: Sequence[float | None] | float | None = None) -> list[BatchResult]:
+    """Run every scenario in compiled code, in parallel threads (all cores by default).
+
+    ``t_on``: start of each run's second metrics window (default: each scenario's ``t_on``,
+    as the sweeps use; None for none), as ``compute_metrics(table, t_on)``.
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        return []
+    if t_on is None or isinstance(t_on, (int, float)):
+        windows = [sc.t_on if t_on is None else t_on for sc in scenarios]
+    else:
+        windows = list(t_on)
+        if len(windows) != len(scenarios):
+            raise ValueError(f"t_on: {len(windows)} values for {len(scenarios)} scenarios")
+    args = np.array([flatten(simulate.loop_arguments(sc)) for sc in scenarios])
+    sinks = np.zeros((len(scenarios), SINK_WIDTH))
+    sinks[:, T_ON] = [math.inf if w is None else float(w) for w in windows]
+    status = np.zeros(len(scenarios), np.int64)
+    times = np.zeros(len(scenarios))
+    states = np.zeros((len(scenarios), 12))
+    n_rows = np.zeros(len(scenarios), np.int64)
+    _announce(_run_batch)
+    previous = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(threads)
+    chunk = numba.get_parallel_chunksize()
+    numba.set_parallel_chunksize(1)  # runs differ in length (divergence): balance per run
+    try:
+        _run_batch(args, sinks, status, times, states, n_rows)
+    finally:
+        numba.set_parallel_chunksize(chunk)
+        numba.set_num_threads(previous)
+    results = []
+    for c, sc in enumerate(scenarios):
+        state = tuple(float(v) for v in states[c])
+        outcome = simulate.outcome_of(sc, int(status[c]), float(times[c]), state)
+        results.append(BatchResult(*outcome, state, metrics_of(sinks[c], windows[c] is not None)))
+    return results
+
+
+def _rms(total: float, count: float) -> float:
+    return math.sqrt(total / count)
+
+
+def metrics_of(sink: np.ndarray, has_t_on: bool) -> dict:
+    """compute_metrics' dict (without the hover-thrust term) from a metrics sink."""
+    out: dict = {}
+    names = ["rms"] + (["rms_after_disturbance"] if has_t_on else [])
+    effort = {"rms": "control_effort", "rms_after_disturbance": "control_effort_after_disturbance"}
+    for w, key in enumerate(names):
+        base = WINDOWS + w * WINDOW
+        count = sink[base]
+        if count == 0:
+            out[key] = out[key + "_per_axis"] = out[effort[key]] = None
+            continue
+        sums = sink[base + 1:base + 1 + N_SUM] + sink[base + 1 + N_SUM:base + 1 + 2 * N_SUM]
+        out[key] = {group: _rms(float(sum(sums[j] for j in range(3 * g, 3 * g + 3))), count)
+                    for g, group in enumerate(metrics.ERROR_GROUPS)}
+        out[key + "_per_axis"] = {name: _rms(float(sums[j]), count)
+                                  for j, name in enumerate(ERRORS)}
+        out[effort[key]] = {"U1_rms": _rms(float(sums[N_ERR]), count),
+                            "U2_rms": _rms(float(sums[N_ERR + 1]), count)}
+    out["max_position_error"] = math.sqrt(sink[MAX_POS2])
+    return out
