@@ -15,9 +15,9 @@ compiles ``kernels.loop.run`` with two sinks for its rows:
 
 Compilation is cached on disk in a per-user folder, ``$XDG_CACHE_HOME/mrise-fmu/numba``
 (``~/.cache/...``) or under ``$NUMBA_CACHE_DIR`` when that is set, in a subfolder named by
-a hash of the kernels' sources: numba checks only the compiled function's own file when it
-loads a cache, not the files of the functions it calls. The first run on a machine and
-version prints "compiling ..." on stderr.
+a hash of the package's sources: numba checks only the compiled function's own file when it
+loads a cache, not the files of the functions it calls nor the constants it froze in. The
+first run on a machine and version prints "compiling ..." on stderr.
 
 Importing this module imports numba; nothing else in ``mrise_fmu`` does (the FMUs bundle
 the package and must run without numba).
@@ -46,8 +46,9 @@ KERNEL_MODULES = (plant, law, cascade, references, disturbances, loop)
 def cache_dir() -> Path:
     """Where numba keeps this version's compiled code (see the module docstring)."""
     digest = hashlib.sha256()
-    for module in (*KERNEL_MODULES, sys.modules[__name__]):
-        digest.update(Path(module.__file__).read_bytes())
+    package = Path(__file__).resolve().parent
+    for path in sorted(package.rglob("*.py")):  # the kernels and the constants frozen in
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
     user = os.environ.get("NUMBA_CACHE_DIR")
     if user:
         base = Path(user) / "mrise-fmu"

@@ -28,7 +28,7 @@ from . import interface
 from .controllers import Gains, make_controller
 from .controllers.cascade import nominal_constants
 from .disturbances import make_disturbance
-from .dynamics import QuadrotorDynamics, domain_message
+from .dynamics import QuadrotorDynamics, domain_message, plant_coefficients
 from .errors import DomainError, ParameterError
 from .kernels import loop
 from .params import QuadrotorParams
@@ -102,7 +102,9 @@ def loop_arguments(sc: Scenario) -> tuple:
     n = n_steps(sc.start_time, sc.stop_time, sc.step)
     if int(sc.output_every) != sc.output_every or sc.output_every < 1:
         raise ParameterError("output_every", f"must be an integer >= 1, got {sc.output_every!r}")
-    plant = QuadrotorDynamics(sc.true_plant(), sc.substeps)
+    true = sc.true_plant()
+    plant = QuadrotorDynamics(true, sc.substeps)  # checks substeps; the initial state
+    damping, gains = plant_coefficients(true)
     controller = make_controller(sc.controller, sc.gains, sc.nominal)
     ref_code, ref_p = make_reference(sc.trajectory, sc.speed).kernel_arguments()
     dist_code, magnitude, t_on = make_disturbance(sc.disturbance, sc.magnitude,
@@ -111,7 +113,7 @@ def loop_arguments(sc: Scenario) -> tuple:
     if not bound > 0.0:
         raise ParameterError("error_bound", f"must be a number > 0, got {sc.error_bound!r}")
     return (n, int(sc.output_every), float(sc.step), float(sc.start_time), bound * bound,
-            plant.state, plant._damping, plant._gains, plant.substeps,
+            plant.state, damping, gains, plant.substeps,
             controller.outer.constants, controller.inner.constants,
             nominal_constants(sc.nominal), float(sc.gains.omega_f),
             ref_code, ref_p, dist_code, magnitude, t_on)

@@ -7,7 +7,11 @@ the best (smallest) CPU time per call over the interleaved repeats, the figure l
 by other load on shared cores; ratios are this tree / base (below 1 is faster). With numba
 installed it also times ``mrise_fmu.compiled`` on the letter's case.
 
-    .venv/bin/python scripts/kernel_bench.py [--base main] [--repeats 7]
+``--fmu`` also builds the base revision's five FMUs (its own fmu_src, mrise_fmu and build)
+and runs the letter's case (5 s at 1 ms, Gauss-Seidel) on this tree's master over both FMU
+sets, interleaved: the FMU path before and after, per communication step.
+
+    .venv/bin/python scripts/kernel_bench.py [--base main] [--repeats 7] [--fmu]
 """
 
 from __future__ import annotations
@@ -26,12 +30,16 @@ ROOT = Path(__file__).resolve().parent.parent
 BASE_NAME = "mrise_fmu_base"
 
 
-def import_base(rev: str, into: Path):
-    """``mrise_fmu`` at ``rev`` as the package ``BASE_NAME``."""
-    data = subprocess.run(["git", "archive", rev, "mrise_fmu"], cwd=ROOT, check=True,
+def extract(rev: str, into: Path, *paths: str) -> None:
+    data = subprocess.run(["git", "archive", rev, *paths], cwd=ROOT, check=True,
                           capture_output=True).stdout
     with tarfile.open(fileobj=io.BytesIO(data)) as tar:
         tar.extractall(into, filter="data")
+
+
+def import_base(rev: str, into: Path):
+    """``mrise_fmu`` at ``rev`` as the package ``BASE_NAME``."""
+    extract(rev, into, "mrise_fmu")
     (into / "mrise_fmu").rename(into / BASE_NAME)
     sys.path.insert(0, str(into))
     return importlib.import_module(BASE_NAME)
@@ -110,11 +118,59 @@ def compiled_per_step(repeats: int) -> float | None:
     return min(samples)
 
 
+def fmu_worker(fmu_dir: Path, repeats: int) -> float:
+    """Best CPU time per step of the letter's case on the FMUs in ``fmu_dir``, in this process.
+
+    One FMU set per process: FMUs built from different trees bundle modules of the same
+    names, and a process imports each name once.
+    """
+    from harness.experiment import LetterCase, letter_system
+    from harness.master import Master
+    from harness.wiring import default_locator, resolve
+
+    system = letter_system(LetterCase(stop_time=5.0, step=1e-3, output_interval=1e-3,
+                                      algorithm="gauss-seidel"))
+    master = Master(resolve(system, default_locator(fmu_dir)))
+    samples = []
+    for _ in range(repeats):
+        start = time.process_time()
+        result = master.run()
+        samples.append((time.process_time() - start) / 5000 * 1e6)
+        assert result.status == "ok", result.message
+    return min(samples)
+
+
+def fmu_per_step(rev: str, repeats: int) -> tuple[float, float]:
+    """Best CPU time per step on the FMUs of ``rev`` and of this tree, one process per
+    FMU set and measurement, alternating."""
+    from harness.fmus import ensure_fmus
+    from harness.wiring import DEFAULT_FMU_DIR
+
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "src"
+        extract(rev, src, "mrise_fmu", "fmu_src", "harness")
+        subprocess.run([sys.executable, "-m", "harness.build", "build", "--out",
+                        str(src / "fmus")], cwd=src, check=True, stdout=subprocess.DEVNULL)
+        ensure_fmus(DEFAULT_FMU_DIR)
+        samples: list[list[float]] = [[], []]
+        for _ in range(repeats):
+            for k, fmu_dir in enumerate((src / "fmus", DEFAULT_FMU_DIR)):
+                out = subprocess.run([sys.executable, __file__, "--fmu-worker", str(fmu_dir)],
+                                     cwd=ROOT, check=True, capture_output=True, text=True)
+                samples[k].append(float(out.stdout))
+        return min(samples[0]), min(samples[1])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", default="main")
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--fmu", action="store_true", help="also time the FMU co-simulation")
+    ap.add_argument("--fmu-worker", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.fmu_worker:
+        print(fmu_worker(args.fmu_worker, 3))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         import_base(args.base, Path(tmp))
         base, here = workloads(BASE_NAME), workloads("mrise_fmu")
@@ -128,6 +184,9 @@ def main() -> None:
                 h_samples.append(cpu_per_call(fn, calls, 1))
             b, h = min(b_samples), min(h_samples)
             print(f"{name:28s} {b:10.3f} {h:10.3f} {h / b:7.3f}")
+        if args.fmu:
+            b, h = fmu_per_step(args.base, args.repeats)
+            print(f"{'FMUs, Gauss-Seidel (per step)':28s} {b:10.3f} {h:10.3f} {h / b:7.3f}")
         compiled = compiled_per_step(args.repeats)
         if compiled is not None:
             print(f"{'compiled closed loop (per step)':28s} {'':10s} {compiled:10.3f}   "
