@@ -37,7 +37,7 @@ from types import FunctionType
 
 import numpy as np
 
-from . import metrics, simulate
+from . import kernel_loop, metrics, simulate
 from .kernels import cascade, disturbances, law, loop, plant, references
 
 KERNEL_MODULES = (plant, law, cascade, references, disturbances, loop)
@@ -85,7 +85,7 @@ ROW_WIDTH = sum(w for _, w in LAYOUT)
 
 
 def flatten(args: tuple) -> np.ndarray:
-    """``simulate.loop_arguments(...)`` as one float64 row (integers are exact in float64)."""
+    """``kernel_loop.loop_arguments(...)`` as one float64 row (integers are exact in float64)."""
     row = []
     for (name, width), value in zip(LAYOUT, args, strict=True):
         values = tuple(value) if width > 1 else (value,)
@@ -127,6 +127,8 @@ T_ON, MAX_POS2, WINDOWS = 0, 1, 2
 WINDOW = 1 + 2 * N_SUM
 SCRATCH = WINDOWS + 2 * WINDOW
 SINK_WIDTH = SCRATCH + len(simulate.COLUMNS)
+# Where each part of a row starts (the table's other columns, if any, stay zero).
+Y0, REF0, CMD0, D0 = _COL["x"], _COL["xd"], _COL["U1"], _COL["d_x"]
 N_Y, N_REF, N_CMD, N_D = 18, 12, 11, 6
 
 
@@ -146,13 +148,13 @@ def _add(sink, j, x):
 def _write(row, off, t, y, ref, command, d):
     row[off] = t
     for j in range(N_Y):
-        row[off + 1 + j] = y[j]
+        row[off + Y0 + j] = y[j]
     for j in range(N_REF):
-        row[off + 1 + N_Y + j] = ref[j]
+        row[off + REF0 + j] = ref[j]
     for j in range(N_CMD):
-        row[off + 1 + N_Y + N_REF + j] = command[j]
+        row[off + CMD0 + j] = command[j]
     for j in range(N_D):
-        row[off + 1 + N_Y + N_REF + N_CMD + j] = d[j]
+        row[off + D0 + j] = d[j]
 
 
 @overload(loop.record)
@@ -222,12 +224,12 @@ def _announce(dispatcher) -> None:
 def simulate_compiled(scenario: simulate.Scenario | None = None) -> simulate.SimulationResult:
     """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result."""
     sc = scenario or simulate.Scenario()
-    a = flatten(simulate.loop_arguments(sc))
-    rows = simulate.table_rows(sc)
+    a = flatten(kernel_loop.loop_arguments(sc))
+    rows = kernel_loop.table_rows(sc)
     _announce(_run_table)
     start = time.perf_counter()
     n_rows, status, t, state = _run_table(a, rows)
-    return simulate.result_of(sc, rows, n_rows, status, t, state, time.perf_counter() - start)
+    return kernel_loop.result_of(sc, rows, n_rows, status, t, state, time.perf_counter() - start)
 
 
 @dataclass
@@ -257,7 +259,7 @@ def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None =
         windows = list(t_on)
         if len(windows) != len(scenarios):
             raise ValueError(f"t_on: {len(windows)} values for {len(scenarios)} scenarios")
-    args = np.array([flatten(simulate.loop_arguments(sc)) for sc in scenarios])
+    args = np.array([flatten(kernel_loop.loop_arguments(sc)) for sc in scenarios])
     sinks = np.zeros((len(scenarios), SINK_WIDTH))
     sinks[:, T_ON] = [math.inf if w is None else float(w) for w in windows]
     status = np.zeros(len(scenarios), np.int64)
@@ -278,7 +280,7 @@ def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None =
     results = []
     for c, sc in enumerate(scenarios):
         state = tuple(float(v) for v in states[c])
-        outcome = simulate.outcome_of(sc, int(status[c]), float(times[c]), state)
+        outcome = kernel_loop.outcome_of(sc, int(status[c]), float(times[c]), state)
         results.append(BatchResult(*outcome, state, metrics_of(sinks[c], windows[c] is not None)))
     return results
 

@@ -11,9 +11,6 @@ A table row at t_n holds the plant outputs, reference and disturbance at t_n
 and the controller outputs visible at t_n, i.e. the command held over
 [t_(n-1), t_n] (the hover command in the first row), which is what a
 co-simulation master sees at that communication point.
-
-The loop itself is ``kernels.loop.run`` over the kernels' equations, the same function
-``mrise_fmu.compiled`` compiles; this module builds its arguments and its result.
 """
 
 from __future__ import annotations
@@ -26,11 +23,9 @@ import numpy as np
 
 from . import interface
 from .controllers import Gains, make_controller
-from .controllers.cascade import nominal_constants
 from .disturbances import make_disturbance
-from .dynamics import QuadrotorDynamics, domain_message, plant_coefficients
+from .dynamics import QuadrotorDynamics
 from .errors import DomainError, ParameterError
-from .kernels import loop
 from .params import QuadrotorParams
 from .references import make_reference
 from .uncertainty import true_plant
@@ -97,58 +92,44 @@ def n_steps(start_time: float, stop_time: float, step: float) -> int:
     return n
 
 
-def loop_arguments(sc: Scenario) -> tuple:
-    """The arguments of ``kernels.loop.run`` for ``sc`` (all but the sink), validated."""
-    n = n_steps(sc.start_time, sc.stop_time, sc.step)
-    if int(sc.output_every) != sc.output_every or sc.output_every < 1:
-        raise ParameterError("output_every", f"must be an integer >= 1, got {sc.output_every!r}")
-    true = sc.true_plant()
-    plant = QuadrotorDynamics(true, sc.substeps)  # checks substeps; the initial state
-    damping, gains = plant_coefficients(true)
-    controller = make_controller(sc.controller, sc.gains, sc.nominal)
-    ref_code, ref_p = make_reference(sc.trajectory, sc.speed).kernel_arguments()
-    dist_code, magnitude, t_on = make_disturbance(sc.disturbance, sc.magnitude,
-                                                  sc.t_on).kernel_arguments()
-    bound = float(sc.error_bound)
-    if not bound > 0.0:
-        raise ParameterError("error_bound", f"must be a number > 0, got {sc.error_bound!r}")
-    return (n, int(sc.output_every), float(sc.step), float(sc.start_time), bound * bound,
-            plant.state, damping, gains, plant.substeps,
-            controller.outer.constants, controller.inner.constants,
-            nominal_constants(sc.nominal), float(sc.gains.omega_f),
-            ref_code, ref_p, dist_code, magnitude, t_on)
-
-
-def table_rows(sc: Scenario) -> np.ndarray:
-    """The (empty) table of ``sc``, one row per output interval, as a 2-D float array."""
-    return np.empty((n_steps(sc.start_time, sc.stop_time, sc.step) // sc.output_every + 1,
-                     len(COLUMNS)))
-
-
-def outcome_of(sc: Scenario, status: int, t: float,
-               state: tuple[float, ...]) -> tuple[str, float | None, str]:
-    """(status, diverged_at, message) of a ``kernels.loop.run`` that returned ``status`` at t
-    with the plant state ``state``."""
-    if status == loop.OK:
-        return "ok", None, ""
-    if status == loop.POSITION_BOUND:
-        return "diverged", t, (f"t = {t:.6g} s: position error exceeds {sc.error_bound:g} m"
-                               " (diverged)")
-    return "diverged", t, str(DomainError(domain_message(status, state), t))
-
-
-def result_of(sc: Scenario, rows: np.ndarray, n_rows: int, status: int, t: float,
-              state: tuple[float, ...], wall: float) -> SimulationResult:
-    """The SimulationResult of a ``kernels.loop.run`` that returned (n_rows, status, t, state)."""
-    table = np.ascontiguousarray(rows[:n_rows]).view(TABLE_DTYPE).reshape(n_rows)
-    return SimulationResult(*outcome_of(sc, status, t, state), table, wall)
+def bound_message(t: float, error_bound: float) -> str:
+    return f"t = {t:.6g} s: position error exceeds {error_bound:g} m (diverged)"
 
 
 def simulate(scenario: Scenario | None = None) -> SimulationResult:
     """Run one closed loop in-process (see the module docstring for the semantics)."""
     sc = scenario or Scenario()
-    args = loop_arguments(sc)
-    rows = table_rows(sc)
+    n = n_steps(sc.start_time, sc.stop_time, sc.step)
+    if sc.output_every < 1:
+        raise ParameterError("output_every", f"must be >= 1, got {sc.output_every!r}")
+    plant = QuadrotorDynamics(sc.true_plant(), sc.substeps)
+    controller = make_controller(sc.controller, sc.gains, sc.nominal)
+    reference = make_reference(sc.trajectory, sc.speed)
+    disturbance = make_disturbance(sc.disturbance, sc.magnitude, sc.t_on)
+
+    h, t0, every, bound2 = sc.step, sc.start_time, sc.output_every, sc.error_bound ** 2
+    rows = np.empty((n // every + 1, len(COLUMNS)))
+    y, ref, d = plant.outputs(), reference.evaluate(t0), disturbance.evaluate(t0)
+    rows[0] = (t0, *y, *ref, *controller.initial_output(), *d)
+    n_rows, status, diverged_at, message = 1, "ok", None, ""
     start = _time.perf_counter()
-    n_rows, status, t, state = loop.run(*args, rows)
-    return result_of(sc, rows, n_rows, status, t, state, _time.perf_counter() - start)
+    plant.time = t0
+    for k in range(n):
+        command = controller.update(t0 + k * h, h, y, ref)
+        t = t0 + (k + 1) * h
+        try:
+            plant.step(h, command, d)
+        except DomainError as exc:
+            status, diverged_at, message = "diverged", t, str(exc)
+            break
+        y, ref, d = plant.outputs(), reference.evaluate(t), disturbance.evaluate(t)
+        ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
+        if ex * ex + ey * ey + ez * ez > bound2:
+            status, diverged_at, message = "diverged", t, bound_message(t, sc.error_bound)
+            break
+        if (k + 1) % every == 0:
+            rows[n_rows] = (t, *y, *ref, *command, *d)
+            n_rows += 1
+    wall = _time.perf_counter() - start
+    table = np.ascontiguousarray(rows[:n_rows]).view(TABLE_DTYPE).reshape(n_rows)
+    return SimulationResult(status, diverged_at, message, table, wall)

@@ -3,14 +3,14 @@
 Every equation of the closed loop lives here and nowhere else: the plant's RK4 of
 eq. (1)-(2) (``plant``), the sampled-data laws (16)/(31) and the RISE baseline
 (``law``), the command filter and eq. (19)-(21) (``cascade``), the references
-(``references``) and the disturbances (``disturbances``), and the closed loop's
-sampled-data schedule (``loop``).
+(``references``) and the disturbances (``disturbances``); ``loop`` is the closed loop's
+schedule over them, the form the compiled engine runs.
 
 The same functions run two ways:
 
 - as plain CPython (the FMUs, which need only CPython and numpy, and
-  ``mrise_fmu.simulate``): the object classes of ``dynamics``, ``controllers``,
-  ``references`` and ``disturbances`` hold the state and call these functions;
+  ``mrise_fmu.simulate``): the classes of ``dynamics``, ``controllers``, ``references``
+  and ``disturbances`` hold the state and call these functions;
 - compiled by numba (``mrise_fmu.compiled``), which registers them as jitable.
   Nothing here imports numba.
 

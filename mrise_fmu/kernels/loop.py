@@ -1,13 +1,15 @@
-"""The closed loop's sampled-data schedule (``mrise_fmu.simulate`` describes it).
+"""The closed loop's sampled-data schedule over the kernels, the form numba compiles.
 
     for n = 0, 1, ...:  t_n = t0 + n h
         command_n = cascade.update(t_n, h, plant outputs at t_n, reference at t_n)
         plant RK4 over [t_n, t_n + h], command_n and the disturbance at t_n held
 
-A run stops at the first t where the plant leaves its domain (plant.domain_status)
-or the position error exceeds the bound (status POSITION_BOUND). Rows go to
-``record(sink, i, t, y, ref, command, d)``: in CPython ``sink`` is the table (one
-row per output interval); compiled code may pass other sinks (``mrise_fmu.compiled``).
+It is ``mrise_fmu.simulate``'s schedule (described there), which runs it over the objects
+the FMUs use; the tests hold the two equal (``mrise_fmu.kernel_loop`` runs this one as
+plain Python, ``mrise_fmu.compiled`` compiled). A run stops at the first t where the plant
+leaves its domain (plant.domain_status) or the position error exceeds the bound (status
+POSITION_BOUND). Rows go to ``record(sink, i, t, y, ref, command, d)``: in CPython ``sink``
+is the table (one row per output interval); compiled code may pass other sinks.
 """
 
 from __future__ import annotations
