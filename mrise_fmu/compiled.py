@@ -59,13 +59,13 @@ def cache_dir() -> Path:
 
 
 CACHE_DIR = cache_dir()
-if "numba" not in sys.modules:
-    os.environ["NUMBA_CACHE_DIR"] = str(CACHE_DIR)
 
-import numba  # noqa: E402 - after NUMBA_CACHE_DIR is set
+import numba  # noqa: E402
 from numba.extending import overload, register_jitable  # noqa: E402
 
-numba.config.CACHE_DIR = str(CACHE_DIR)  # also when numba was imported before us
+# Set in numba's config, before any function is compiled, not in the environment: worker
+# processes must see the user's NUMBA_CACHE_DIR (or none), not ours, to find the same folder.
+numba.config.CACHE_DIR = str(CACHE_DIR)
 
 for _module in KERNEL_MODULES:
     for _fn in list(vars(_module).values()):

@@ -185,6 +185,8 @@ def test_the_fmu_side_imports_and_needs_no_numba(host):
 
 
 def test_cache_folder_is_per_user_and_per_version(monkeypatch, tmp_path):
+    # Importing compiled leaves the environment alone: a worker process finds the same folder.
+    assert compiled.cache_dir() == compiled.CACHE_DIR
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     folder = compiled.cache_dir()
