@@ -64,6 +64,9 @@ def main() -> None:
     print(f"Monte Carlo: {len(draws)} draws x {T:g} s in {wall:.1f} s wall ({cpu:.1f} s CPU, "
           f"{cpu / len(draws) / steps * 1e6:.3f} us CPU per step); {ok} ok, "
           f"{len(draws) - ok} diverged")
+    for k, r in enumerate(results):
+        if r.status != "ok":
+            print(f"  draw {k} (seed 0): {r.message}")
 
 
 if __name__ == "__main__":
