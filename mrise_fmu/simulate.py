@@ -98,6 +98,10 @@ def n_steps(start_time: float, stop_time: float, step: float) -> int:
     return check_grid(span, step)
 
 
+def bound_message(t: float, error_bound: float) -> str:
+    return f"t = {t:.6g} s: position error exceeds {error_bound:g} m (diverged)"
+
+
 def simulate(scenario: Scenario | None = None) -> SimulationResult:
     """Run one closed loop in-process (see the module docstring for the semantics)."""
     sc = scenario or Scenario()
@@ -134,8 +138,7 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
         y, ref, d = plant.outputs(), reference.evaluate(t), disturbance.evaluate(t)
         ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
         if ex * ex + ey * ey + ez * ez > bound2:
-            status, diverged_at = "diverged", t
-            message = f"t = {t:.6g} s: position error exceeds {sc.error_bound:g} m (diverged)"
+            status, diverged_at, message = "diverged", t, bound_message(t, sc.error_bound)
             break
         if (k + 1) % every == 0:
             rows[n_rows] = (t, *y, *plant.actuation_outputs(), *ref, *command, *d)
