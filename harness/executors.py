@@ -17,7 +17,6 @@ import multiprocessing
 import os
 import shutil
 import signal
-import tempfile
 import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -26,6 +25,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import workdirs
+from .lifecycle import die_with_parent
 from .sweep import Case, CaseRunner, Executor, Row, error_row, run_case
 
 RunnerFactory = Callable[[], CaseRunner]
@@ -98,33 +99,31 @@ def _mark_path() -> Path | None:
     return None if _MARKS is None else _MARKS / str(os.getpid())
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    # The pool terminates the surviving workers when one dies: they remove their mark so
-    # that only the worker that really crashed points at its case.
+def _end_worker() -> None:
+    """End this pool worker, cleanly: its mark and its scratch folder (extracted FMUs) go.
+
+    The pool terminates the surviving workers when one dies: they remove their mark so
+    that only the worker that really crashed points at its case."""
     path = _mark_path()
     if path is not None:
         with contextlib.suppress(OSError):
             path.unlink()
+    workdirs.cleanup()
     os._exit(0)
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to kill this worker if the sweep process dies (even by SIGKILL), so a killed
-    sweep leaves no orphan simulations behind."""
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+def _on_sigterm(signum: int, frame: object) -> None:
+    _end_worker()
 
 
-def _init_worker(factory: RunnerFactory, marks: str) -> None:
+def _init_worker(factory: RunnerFactory, marks: str, parent_pid: int) -> None:
     global _RUNNER, _SETUP_ERROR, _MARKS
-    _die_with_parent()
+    _MARKS = Path(marks)
     # Ctrl-C reaches the whole process group; the parent alone decides what to stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
-    _MARKS = Path(marks)
+    # A killed sweep leaves no orphan simulations behind (see harness.lifecycle).
+    die_with_parent(parent_pid, _end_worker)
     try:
         _RUNNER = factory()
     except Exception as exc:  # noqa: BLE001 - every case of this worker reports it
@@ -168,7 +167,7 @@ class ProcessExecutor:
         pending = list(cases)
         if not pending:
             return
-        marks = Path(tempfile.mkdtemp(prefix="mrise-sweep-marks-"))
+        marks = workdirs.new_dir("sweep-marks")
         try:
             for _ in range(self.max_pool_restarts + 1):
                 pending, crashed = yield from self._one_pool(pending, marks)
@@ -186,7 +185,7 @@ class ProcessExecutor:
         ctx = multiprocessing.get_context("spawn")
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(cases)), mp_context=ctx,
                                    initializer=_init_worker,
-                                   initargs=(self.factory, str(marks)))
+                                   initargs=(self.factory, str(marks), os.getpid()))
         futures: dict[Future[Row], Case] = {pool.submit(_pool_task, c): c for c in cases}
         broken = False
         try:

@@ -26,12 +26,10 @@ diverged, the status is "diverged" at the end of the failed step; otherwise
 
 from __future__ import annotations
 
-import atexit
 import contextlib
 import ctypes
 import math
 import re
-import shutil
 import time as wallclock
 from collections import deque
 from collections.abc import Callable
@@ -52,6 +50,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.simulation import Input
 
+from harness import workdirs
 from harness.inputs import make_input
 from harness.recorder import Recorder
 from harness.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
@@ -385,7 +384,8 @@ _EXTRACTED: dict[tuple[str, int, int], str] = {}
 
 
 def _extracted(path) -> str:
-    """One extraction per FMU file and process, removed at exit.
+    """One extraction per FMU file and process, in the process's scratch folder
+    (harness.workdirs: removed at exit, on SIGTERM, or by the next run after a kill).
 
     Every extraction is a new path, and every new path a new copy of the FMU's
     shared library in the process (dlopen keys on the path). pythonfmu's
@@ -396,15 +396,8 @@ def _extracted(path) -> str:
     stat = Path(path).stat()
     key = (str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
     if key not in _EXTRACTED:
-        if not _EXTRACTED:
-            atexit.register(_remove_extracted)
-        _EXTRACTED[key] = extract(str(path))
+        _EXTRACTED[key] = extract(str(path), unzipdir=str(workdirs.new_dir("fmu")))
     return _EXTRACTED[key]
-
-
-def _remove_extracted() -> None:
-    for d in _EXTRACTED.values():
-        shutil.rmtree(d, ignore_errors=True)
 
 
 def _text(value: bytes | str | None) -> str:
