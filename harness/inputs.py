@@ -19,24 +19,20 @@ import numpy as np
 from fmpy.fmi2 import FMU2Slave
 from fmpy.model_description import ScalarVariable
 from fmpy.simulation import Input
+from numpy.lib.recfunctions import repack_fields
 
+from harness.signal_csv import SignalFileError, read_signal_csv
 from harness.system import InputSpec
 
 
 def read_csv(path: Path) -> np.ndarray:
     """A CSV with a header into a structured float array with 'time' first."""
     try:
-        data = np.genfromtxt(path, delimiter=",", names=True, dtype=np.float64,
-                             deletechars="", autostrip=True, invalid_raise=True)
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"input {path}: cannot read CSV: {exc}") from exc
-    data = np.atleast_1d(data)
-    if data.dtype.names is None:
-        raise ValueError(f"input {path}: no header row")
-    if "time" not in data.dtype.names:
-        raise ValueError(f"input {path}: no 'time' column (columns: {list(data.dtype.names)})")
+        data = read_signal_csv(path)
+    except SignalFileError as exc:
+        raise ValueError(f"input {exc}") from None
     names = ["time"] + [n for n in data.dtype.names if n != "time"]
-    return np.asarray(data[names].copy())
+    return repack_fields(data[names])
 
 
 def load_signals(spec: InputSpec) -> np.ndarray:
@@ -68,6 +64,11 @@ def load_signals(spec: InputSpec) -> np.ndarray:
     if np.any(np.diff(out["time"]) < 0):
         i = int(np.flatnonzero(np.diff(out["time"]) < 0)[0])
         raise ValueError(f"input {label}: time decreases after row {i + 1}")
+    if len(out) == 1:
+        # One sample is a constant input. fmpy's interpolation needs two: the same values
+        # again one second later give that constant at every time (held outside the span).
+        out = np.concatenate([out, out])
+        out["time"][1] = out["time"][0] + 1.0
     return out
 
 

@@ -150,6 +150,11 @@ def _externals(system: System, by_name: dict[str, FmuInfo],
             signals = load_signals(spec)
         except ValueError as exc:
             problems.append(str(exc))
+            # The inputs this file was to feed are not also "without a source": one bad
+            # file is one message.
+            meant = spec.columns if spec.columns is not None else [
+                v.name for v in info.variables.values() if v.causality == "input"]
+            fed |= {(spec.fmu, c) for c in meant}
             continue
         for col in signals.dtype.names[1:]:
             v = info.variables.get(col)

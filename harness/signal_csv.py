@@ -1,0 +1,138 @@
+"""Read an input-signal CSV (a header row, a ``time`` column, one column per input).
+
+The fast path is numpy's C reader (``np.loadtxt``), which fills one float array as it reads,
+so a file of N rows and k columns costs about 8*N*k bytes, not the tens of times that of
+``genfromtxt``'s Python lists. When that reader refuses the file, or the values break a
+rule (finite, time never decreasing), the file is read again line by line with the ``csv``
+module to say exactly where and why: every message names ``file:line:column``.
+
+Accepted: a UTF-8 byte-order mark, blank lines, spaces around cells. Refused, each with its
+own message: a missing or empty file, no header, a header without ``time`` or with an empty
+or repeated name, no data rows, a row with another number of cells, an empty cell, a cell
+that is not a number, a non-finite number, a time that goes back.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+
+class SignalFileError(ValueError):
+    """A signal CSV cannot be used; the message names the file, line and column."""
+
+
+def read_signal_csv(path: Path | str) -> np.ndarray:
+    """The CSV as a structured float array, columns in file order (``time`` included)."""
+    path = Path(path)
+    names = _header(path)
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            fh.readline()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "input contained no data": checked below
+                data = np.loadtxt(fh, delimiter=",", comments=None, ndmin=2,
+                                  dtype=np.float64)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise SignalFileError(_diagnose(path, names) or f"{path}: cannot read: {exc}") from None
+    if data.shape[0] == 0:
+        raise SignalFileError(f"{path}:1: no data rows after the header (one row is the "
+                              "least: a constant input)")
+    t = data[:, names.index("time")]
+    if not np.isfinite(data).all() or np.any(np.diff(t) < 0):
+        raise SignalFileError(_diagnose(path, names) or f"{path}: non-finite values")
+    table = np.ascontiguousarray(data)
+    return table.view([(n, np.float64) for n in names]).reshape(-1)
+
+
+def _header(path: Path) -> list[str]:
+    if not path.exists():
+        raise SignalFileError(f"{path}: no such file")
+    if path.is_dir():
+        raise SignalFileError(f"{path}: is a folder, not a CSV file")
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            first = fh.readline()
+    except UnicodeDecodeError:
+        raise SignalFileError(_diagnose(path, [])) from None
+    except OSError as exc:
+        raise SignalFileError(f"{path}: cannot read: {exc.strerror}") from None
+    if not first.strip():
+        raise SignalFileError(f"{path}: the file is empty; it needs a header row naming "
+                              "'time' and the input columns, then one row per sample"
+                              if not first else f"{path}:1: the first line is blank; it "
+                              "must be the header row ('time' and the input names)")
+    names = [n.strip() for n in next(csv.reader([first]))]
+    for col, name in enumerate(names, 1):
+        if not name:
+            raise SignalFileError(f"{path}:1:{col}: empty column name in the header")
+        if _is_number(name):
+            raise SignalFileError(f"{path}:1:{col}: the first row must be a header naming "
+                                  f"the columns, got the number {name!r}")
+        if names.index(name) != col - 1:
+            raise SignalFileError(f"{path}:1:{col}: column {name!r} appears twice")
+    if "time" not in names:
+        raise SignalFileError(f"{path}:1: no 'time' column (columns: {names})")
+    return names
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _lines(path: Path) -> Iterator[tuple[int, list[str]]]:
+    """(line number, cells) of every non-blank line after the header."""
+    with open(path, encoding="utf-8-sig", newline="") as fh:
+        reader = csv.reader(fh)
+        next(reader, None)
+        for cells in reader:
+            if cells and any(c.strip() for c in cells):
+                yield reader.line_num, cells
+
+
+def _diagnose(path: Path, names: list[str]) -> str | None:
+    """The first problem of the file, as ``file:line:column: what``; None if none found."""
+    try:
+        previous = -math.inf
+        for line, cells in _lines(path):
+            if len(cells) != len(names):
+                return (f"{path}:{line}: {len(cells)} cells, the header has {len(names)} "
+                        f"({', '.join(names)})")
+            values = []
+            for col, (name, cell) in enumerate(zip(names, cells), 1):
+                text = cell.strip()
+                where = f"{path}:{line}:{col}"
+                if not text:
+                    return f"{where}: empty cell in column {name!r}"
+                try:
+                    value = float(text)
+                except ValueError:
+                    return f"{where}: {text!r} in column {name!r} is not a number"
+                if not math.isfinite(value):
+                    return f"{where}: {text} in column {name!r} is not a finite number"
+                values.append(value)
+            t = values[names.index("time")]
+            if t < previous:
+                return (f"{path}:{line}:{names.index('time') + 1}: time {t:g} is before the "
+                        f"previous row's {previous:g} (time must not decrease)")
+            previous = t
+    except UnicodeDecodeError:
+        data = path.read_bytes()
+        try:
+            data.decode("utf-8")  # a byte-order mark is valid UTF-8: offsets stay exact
+        except UnicodeDecodeError as exc:
+            offset = exc.start
+            line = data.count(b"\n", 0, offset) + 1
+            col = offset - (data.rfind(b"\n", 0, offset) + 1) + 1
+            return (f"{path}:{line}:{col}: byte 0x{data[offset]:02x} is not UTF-8 text "
+                    "(save the file as UTF-8)")
+    return None
