@@ -24,16 +24,16 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .runs_scan import SweepDirError, read_manifest_file, scan_runs
+
+__all__ = ["SweepDirError", "RunsTable", "read_runs", "read_manifest"]
+
 RUNS_FILE = "runs.csv"
 MANIFEST_FILE = "sweep.json"
 LOCK_FILE = ".sweep.lock"
 MANIFEST_FORMAT = 1
 
 Row = dict[str, Any]
-
-
-class SweepDirError(RuntimeError):
-    """The output directory cannot be used for this sweep (other arguments, locked, foreign)."""
 
 
 def format_value(value: Any) -> str:
@@ -83,31 +83,22 @@ class RunsTable:
         self.path = Path(path)
         self.columns: list[str] = []
         self._rows: list[dict[str, str]] = []
+        self.dropped: list[str] = []  # "file:line: what" of each row not trusted on load
         self._load()
 
     # Reading -----------------------------------------------------------------
 
     def _load(self) -> None:
-        if not self.path.exists():
-            return
-        data = self.path.read_bytes()
-        # Everything after the last newline is a row torn by a kill: drop it on disk too,
-        # so the next append starts on a fresh line.
-        end = data.rfind(b"\n") + 1
-        if end != len(data):
+        scan = scan_runs(self.path)  # raises on damage that dropping rows cannot repair
+        if scan.torn:
+            # Everything after the last newline is a row torn by a kill: drop it on disk
+            # too, so the next append starts on a fresh line.
             with open(self.path, "r+b") as fh:
-                fh.truncate(end)
-            data = data[:end]
-        records = list(csv.reader(io.StringIO(data.decode("utf-8"), newline="")))
-        if not records:
-            return
-        self.columns = records[0]
-        for rec in records[1:]:
-            # A short record can only be a torn write that happened to end on a newline
-            # boundary of a previous crash; it is not a finished run.
-            if len(rec) == len(self.columns):
-                self._rows.append(dict(zip(self.columns, rec)))
-        if len(self._rows) != len(records) - 1:
+                fh.truncate(scan.valid_bytes)
+        self.columns, self._rows = scan.columns, scan.rows
+        # Damaged and duplicated rows are not trusted: they go, and their runs are redone.
+        self.dropped = scan.problems
+        if scan.problems:
             self._rewrite()
 
     @property
@@ -149,12 +140,20 @@ class RunsTable:
 
 
 def read_runs(path: Path | str) -> list[Row]:
-    """Read a ``runs.csv`` (or the directory holding it) with numbers parsed."""
+    """Read a ``runs.csv`` (or the directory holding it) with numbers parsed.
+
+    Raises :class:`SweepDirError` naming file and line if any row is damaged or duplicated
+    (a torn last line, an unfinished write, is left out)."""
     path = Path(path)
-    if path.is_dir():
+    if path.is_dir() and path.name != RUNS_FILE:
         path = path / RUNS_FILE
-    with open(path, encoding="utf-8", newline="") as fh:
-        return [{k: parse_value(v) for k, v in rec.items()} for rec in csv.DictReader(fh)]
+    scan = scan_runs(path)
+    if scan.problems:
+        more = f" (and {len(scan.problems) - 1} more)" if len(scan.problems) > 1 else ""
+        raise SweepDirError(f"{scan.problems[0]}{more}: run the same `mrise sweep` command "
+                            "to repair the table (damaged and duplicated rows are dropped "
+                            "and their runs redone)")
+    return [{k: parse_value(v) for k, v in rec.items()} for rec in scan.rows]
 
 
 def finite_or_none(value: Any) -> float | None:
@@ -182,8 +181,7 @@ def check_or_write_manifest(out_dir: Path, spec: Mapping[str, Any], n_cases: int
     manifest_path = out_dir / MANIFEST_FILE
     spec = _normalise(dict(spec))
     if manifest_path.exists():
-        stored = json.loads(manifest_path.read_text(encoding="utf-8"))
-        old = stored.get("spec", {})
+        old = read_manifest_file(manifest_path)["spec"]
         if old != spec:
             diffs = [f"{k}: {old.get(k)!r} in {MANIFEST_FILE}, {spec.get(k)!r} now"
                      for k in sorted(set(old) | set(spec)) if old.get(k) != spec.get(k)]
@@ -204,7 +202,7 @@ def read_manifest(out_dir: Path) -> dict[str, Any]:
     path = Path(out_dir) / MANIFEST_FILE
     if not path.exists():
         raise SweepDirError(f"{out_dir} has no {MANIFEST_FILE}: not a sweep directory")
-    return json.loads(path.read_text(encoding="utf-8"))
+    return read_manifest_file(path)
 
 
 @contextlib.contextmanager

@@ -30,6 +30,7 @@ from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
 from mrise_fmu.references import TRAJECTORIES
 
+from .runs_scan import STATUSES
 from .runs_table import (
     RUNS_FILE,
     Row,
@@ -56,7 +57,6 @@ NOMINAL_PLANT: dict[str, float] = {
 }
 MC_PARAMETERS = tuple(NOMINAL_PLANT)
 
-STATUSES = ("ok", "diverged", "error")
 
 
 class SpecError(ValueError):
@@ -330,6 +330,9 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, executor: Executor,
     with exclusive(out_dir):
         check_or_write_manifest(out_dir, spec.to_dict(), len(cases))
         table = RunsTable(out_dir / RUNS_FILE)
+        for problem in table.dropped:
+            print(f"sweep: warning: {problem}; not trusted: dropped, that run is redone",
+                  file=sys.stderr)
         done = table.case_ids()
         todo = [c for c in cases if c.case_id not in done]
         counts = dict.fromkeys(STATUSES, 0)

@@ -1,0 +1,162 @@
+"""Damaged sweep folders: ``sweep`` and ``report`` name the file and line and say what to
+do; a resumed sweep never trusts a damaged or duplicated row (it runs that case again)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from sweep_fakes import FakeFactory
+
+from harness.cli import main
+from harness.executors import SerialExecutor
+from harness.runs_table import MANIFEST_FILE, RUNS_FILE, SweepDirError, read_runs
+from harness.sweep import Scenario, SweepSpec, run_sweep
+
+SPEC = SweepSpec(controllers=("mrise",), unc=(0.0, 0.1), magnitudes=(1.0, 2.0), stop_time=1.0,
+                 scenario=Scenario(t_on=0.5))
+# The same sweep from the command line (the fake runner is swapped in below).
+ARGS = ["--engine", "fmu", "--controllers", "mrise", "--unc", "0,0.1", "--magnitude", "1,2",
+        "--stop-time", "1", "--t-on", "0.5", "--no-progress", "--workers", "1"]
+
+
+@pytest.fixture
+def finished(tmp_path) -> Path:
+    out = tmp_path / "sweep"
+    run_sweep(SPEC, out, SerialExecutor(FakeFactory()), progress=False)
+    return out
+
+
+@pytest.fixture
+def fake_runner(monkeypatch):
+    import harness.sweep_cli as cli
+
+    monkeypatch.setattr(cli, "runner_factory", lambda spec: FakeFactory())
+    monkeypatch.setattr(cli, "make_executor", lambda settings, factory: SerialExecutor(factory))
+
+
+def lines(out: Path) -> list[str]:
+    return (out / RUNS_FILE).read_text().splitlines(keepends=True)
+
+
+def write(out: Path, text: str | bytes) -> None:
+    path = out / RUNS_FILE
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+
+
+def sweep(out: Path, capsys) -> tuple[int, str]:
+    code = main(["sweep", "--out", str(out), *ARGS])
+    return code, capsys.readouterr().err
+
+
+def report(out: Path, capsys) -> tuple[int, str]:
+    code = main(["report", str(out)])
+    return code, capsys.readouterr().err
+
+
+def test_a_duplicated_row_is_never_trusted(finished, capsys, fake_runner):
+    rows = lines(finished)
+    write(finished, "".join(rows) + rows[2])  # row of line 3 again, as line 6
+    code, err = report(finished, capsys)
+    assert code == 2 and f"{finished / RUNS_FILE}:3: case" in err
+    assert "also on line(s) 6: a duplicated row" in err and "mrise sweep" in err
+    assert not (finished / "report.html").exists()  # no "5 of 4 runs"
+    before = {r["case_id"] for r in read_runs_ignoring(finished)}
+    code, err = sweep(finished, capsys)
+    assert code == 0
+    assert f"{RUNS_FILE}:3: case" in err and "dropped, that run is redone" in err
+    after = read_runs(finished)
+    assert len(after) == 4 and {r["case_id"] for r in after} == before
+    assert main(["report", str(finished)]) == 0
+    assert "4 of 4 runs done" in (finished / "report.html").read_text()
+
+
+def read_runs_ignoring(out: Path) -> list[dict]:
+    import csv
+
+    with open(out / RUNS_FILE, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.parametrize("damage, where", [
+    (lambda rows: rows[:2] + [rows[2][: len(rows[2]) // 2] + "\n"] + rows[3:], ":3: a damaged row"),
+    (lambda rows: rows[:2] + [rows[2].rstrip("\n") + ",extra\n"] + rows[3:], ":3: a damaged row"),
+    (lambda rows: rows[:3] + [rows[3].replace(",ok,", ",weird,")] + rows[4:],
+     ":4: a damaged row (case id 'mrise-u0.1-i1-"),
+])
+def test_a_damaged_row_is_named_and_its_run_redone(finished, capsys, fake_runner, damage,
+                                                    where):
+    reference = read_runs(finished)
+    write(finished, "".join(damage(lines(finished))))
+    code, err = report(finished, capsys)
+    assert code == 2 and f"{RUNS_FILE}{where}" in err and "Traceback" not in err
+    code, err = sweep(finished, capsys)
+    assert code == 0 and f"{RUNS_FILE}{where}" in err
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in read_runs(finished)]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in reference]
+
+
+def test_an_undecodable_byte_is_refused_with_the_line(finished, capsys, fake_runner):
+    rows = lines(finished)
+    data = "".join(rows[:2]).encode() + b"\xff" + "".join(rows[2:]).encode()
+    write(finished, data)
+    for command in (sweep, report):
+        code, err = command(finished, capsys)
+        assert code == 2 and "Traceback" not in err
+        assert f"{RUNS_FILE}:3: byte 0xff is not UTF-8 text" in err
+        assert "delete line 3" in err
+    assert (finished / RUNS_FILE).read_bytes() == data  # nothing rewritten
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ('{"format": 1, "spec": {"controll', "sweep.json:1:24: not valid JSON"),
+    ("", ":1:1: not valid JSON"),
+    ("[1, 2]", "has no 'spec' object"),
+    (b"\xff\xfe", "not UTF-8 text"),
+])
+def test_a_truncated_manifest_is_named(finished, capsys, fake_runner, text, fragment):
+    path = finished / MANIFEST_FILE
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    for command in (sweep, report):
+        code, err = command(finished, capsys)
+        assert code == 2 and "Traceback" not in err
+        assert f"{path}" in err and fragment in err and "restore it" in err
+
+
+def test_folders_where_files_belong(tmp_path, capsys, fake_runner):
+    out = tmp_path / "s"
+    assert sweep(out, capsys)[0] == 0
+    (out / RUNS_FILE).unlink()
+    (out / RUNS_FILE).mkdir()
+    for command in (sweep, report):
+        code, err = command(out, capsys)
+        assert code == 2 and f"{out / RUNS_FILE} is a folder" in err
+    other = tmp_path / "t"
+    assert sweep(other, capsys)[0] == 0
+    (other / MANIFEST_FILE).unlink()
+    (other / MANIFEST_FILE).mkdir()
+    for command in (sweep, report):
+        code, err = command(other, capsys)
+        assert code == 2 and f"{other / MANIFEST_FILE} is a folder" in err
+
+
+def test_a_header_without_case_ids_is_refused(finished, capsys, fake_runner):
+    rows = lines(finished)
+    write(finished, rows[0].replace("case_id", "id") + "".join(rows[1:]))
+    for command in (sweep, report):
+        code, err = command(finished, capsys)
+        assert code == 2 and f"{RUNS_FILE}:1: the header has no 'case_id' column" in err
+
+
+def test_a_torn_last_line_is_an_unfinished_write_not_damage(finished):
+    rows = lines(finished)
+    write(finished, "".join(rows[:-1]) + rows[-1][:10])
+    assert len(read_runs(finished)) == 3
+    with pytest.raises(SweepDirError, match="a damaged row"):
+        write(finished, "".join(rows[:2]) + rows[2][:10] + "\n" + "".join(rows[3:]))
+        read_runs(finished)
+
+
+def test_manifest_spec_is_kept(finished):
+    assert json.loads((finished / MANIFEST_FILE).read_text())["cases"] == 4
