@@ -17,6 +17,7 @@ import multiprocessing
 import os
 import shutil
 import signal
+import socket
 import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -43,6 +44,15 @@ class ExecutorSettings:
     workers: int | None = None  # None: every core this process may use
     scheduler: str | None = None
 
+    def oversubscription(self) -> str | None:
+        """A warning when more than twice as many local workers as cores are asked for:
+        they only add memory (each holds its own FMU set), not speed."""
+        cores = default_workers()
+        if self.scheduler or self.workers is None or self.workers <= 2 * cores:
+            return None
+        return (f"--workers {self.workers} is more than twice the {cores} core(s) this "
+                f"process may use; the extra workers add memory, not speed")
+
 
 def default_workers() -> int:
     try:
@@ -53,7 +63,9 @@ def default_workers() -> int:
 
 def make_executor(settings: ExecutorSettings, factory: RunnerFactory) -> Executor:
     if settings.scheduler:
-        return DaskExecutor(factory, settings.scheduler)
+        executor = DaskExecutor(factory, settings.scheduler)
+        executor.check_reachable()  # before the sweep writes anything
+        return executor
     workers = settings.workers or default_workers()
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
@@ -268,11 +280,33 @@ class DaskExecutor:
         self.factory = factory
         self.address = address
 
+    def check_reachable(self) -> None:
+        """Refuse a malformed or unreachable address at once. A ``Client`` that fails to
+        connect is left half-built, and its finaliser then blocks the exit for twice the
+        timeout before printing "Exception ignored ... TimeoutError"."""
+        from distributed.comm.addressing import parse_address, parse_host_port
+
+        try:
+            scheme, location = parse_address(self.address)
+            host, port = parse_host_port(location)
+        except ValueError as exc:
+            raise ExecutorError(f"--scheduler {self.address!r} is not a Dask scheduler address "
+                                f"({exc}); give e.g. tcp://host:8786") from None
+        if scheme not in ("tcp", "tls"):
+            return
+        timeout = float(self.connect_timeout.rstrip("s"))
+        try:
+            socket.create_connection((host, port), timeout=timeout).close()
+        except OSError as exc:
+            raise ExecutorError(f"cannot connect to the Dask scheduler at {self.address!r}: "
+                                f"{exc.strerror or exc}") from None
+
     def run(self, cases: Sequence[Case]) -> Iterator[Row]:
         if not cases:
             return
         from distributed import Client, as_completed
 
+        self.check_reachable()
         try:
             client = Client(self.address, set_as_default=False, timeout=self.connect_timeout)
         except (OSError, TimeoutError, ValueError) as exc:

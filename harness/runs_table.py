@@ -131,6 +131,13 @@ class RunsTable:
             fh.flush()
             os.fsync(fh.fileno())
 
+    def drop(self, case_ids: set[str]) -> None:
+        """Forget the rows of these cases (atomically: the file never lacks other rows)."""
+        kept = [r for r in self._rows if r["case_id"] not in case_ids]
+        if len(kept) != len(self._rows):
+            self._rows = kept
+            self._rewrite()
+
     def reorder(self, case_order: Sequence[str]) -> None:
         """Rewrite the rows in the given case order (a finished sweep reads the same whatever
         executor or interruptions produced it); ids not in the order go last."""

@@ -38,7 +38,9 @@ from .runs_table import (
     check_or_write_manifest,
     exclusive,
 )
+from .system import Experiment
 
+LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
 CONTROLLERS = ("mrise", "rise")
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
@@ -92,6 +94,7 @@ class SweepSpec:
     seed: int = 0
     scenario: Scenario = field(default_factory=Scenario)
     engine: str = "fmu"
+    output_interval: float | None = None  # None: the system file's (fmu), every step (core)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controllers", tuple(self.controllers))
@@ -122,6 +125,9 @@ class SweepSpec:
                             f"{self.stop_time!r} s into whole steps")
         if self.monte_carlo < 0:
             raise SpecError(f"monte-carlo: must be >= 0, got {self.monte_carlo}")
+        if self.seed < 0:
+            raise SpecError(f"seed: must be a whole number >= 0, got {self.seed}")
+        self._check_output_interval()
         sc = self.scenario
         if not math.isfinite(sc.t_on) or sc.t_on < 0:
             raise SpecError(f"t-on: must be a finite number >= 0, got {sc.t_on!r}")
@@ -134,11 +140,35 @@ class SweepSpec:
                 raise SpecError(f"{name}: unknown {name} {value!r} "
                                 f"(choose from {', '.join(allowed)})")
 
+    def _check_output_interval(self) -> None:
+        given = self.output_interval
+        if given is not None and not (math.isfinite(given) and given > 0):
+            raise SpecError(f"output-interval: must be a finite number > 0, got {given!r}")
+        if given is None and self.engine != "fmu":
+            return  # the core records every step
+        interval = given if given is not None else letter_output_interval()
+        grid = Experiment(stop=self.stop_time, step=self.step, output_interval=interval)
+        if any("output_interval" in p for p in grid.problems()):
+            source = "" if given is not None else " (the system file's, as no --output-interval)"
+            raise SpecError(f"output-interval: {interval:g} s{source} is not a positive "
+                            f"multiple of step = {self.step:g} s; give --output-interval as "
+                            f"a multiple of the step, e.g. --output-interval {self.step:g}")
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         if not self.monte_carlo:
             del d["seed"]  # the seed changes nothing on a grid; do not let it block a resume
+        if self.output_interval is None:
+            del d["output_interval"]  # as before the option existed: old sweeps resume
         return d
+
+
+def letter_output_interval() -> float:
+    """The recording interval of the letter's system file, which the FMU runner keeps."""
+    from .system import load_system
+
+    interval = load_system(LETTER_SYSTEM).experiment.output_interval
+    return float(interval) if interval is not None else 0.0
 
 
 def _check_list(name: str, values: Sequence[float], ok: Callable[[float], bool],
@@ -170,6 +200,7 @@ class Case:
     scenario: Scenario = field(default_factory=Scenario)
     draw: int | None = None
     plant: tuple[tuple[str, float], ...] = ()
+    output_interval: float | None = None  # None: the runner's default
 
     @property
     def plant_unc(self) -> float:
@@ -184,6 +215,8 @@ class Case:
             "step": self.step, **{k: v for k, v in asdict(self.scenario).items()},
         }
         row.update({f"plant_{k}": v for k, v in self.plant})
+        if self.output_interval is not None:  # absent otherwise: ids of older sweeps hold
+            row["output_interval"] = self.output_interval
         return row
 
     @property
@@ -219,7 +252,8 @@ def make_cases(spec: SweepSpec) -> list[Case]:
                 plant = () if draw is None else draw_plant(spec.seed, draw, unc)
                 for controller in spec.controllers:
                     cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
-                                      spec.step, spec.scenario, draw, plant))
+                                      spec.step, spec.scenario, draw, plant,
+                                      spec.output_interval))
     return cases
 
 
@@ -318,8 +352,12 @@ class SweepSummary:
 
 
 def run_sweep(spec: SweepSpec, out_dir: Path | str, executor: Executor,
-              progress: bool = True) -> SweepSummary:
+              progress: bool = True, retry_errors: bool = False) -> SweepSummary:
     """Run (or resume) a sweep into ``out_dir``; rows are stored as they finish.
+
+    ``retry_errors``: the cases whose stored row is an ``error`` are run again (their old
+    row is replaced), for errors whose cause is now fixed: a runner that could not be
+    built, workers that ran out of memory, a lost Dask cluster, a bug fixed since.
 
     When every case has a row, the table is rewritten in case order, so a finished table
     does not depend on the executor or on interruptions (except for ``wall_time_s``).
@@ -333,6 +371,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, executor: Executor,
         for problem in table.dropped:
             print(f"sweep: warning: {problem}; not trusted: dropped, that run is redone",
                   file=sys.stderr)
+        if retry_errors:
+            table.drop({r["case_id"] for r in table.rows if r.get("status") == "error"})
         done = table.case_ids()
         todo = [c for c in cases if c.case_id not in done]
         counts = dict.fromkeys(STATUSES, 0)

@@ -73,6 +73,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="disturbance magnitudes i")
     p.add_argument("--stop-time", type=float, default=50.0, help="horizon [s]")
     p.add_argument("--step", type=float, default=0.001, help="communication step [s]")
+    p.add_argument("--output-interval", type=float, default=None, metavar="SECONDS",
+                   help="recording interval the metrics are computed on, a multiple of "
+                   "--step (default: the system file's, 0.01 s; the core engine: every step)")
     p.add_argument("--preset", choices=PRESETS, default="tuned", help="controller gains")
     p.add_argument("--t-on", type=float, default=25.0, help="disturbance switch-on time [s]")
     p.add_argument("--trajectory", choices=TRAJECTORIES, default="helix")
@@ -88,6 +91,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on this dask.distributed scheduler (e.g. tcp://host:8786)")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="when resuming, run again every case whose row is an error (e.g. "
+                   "workers out of memory: resume with fewer --workers; a lost Dask "
+                   "cluster: resume with another --scheduler or none); other rows are kept")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
@@ -108,6 +115,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
         controllers=args.controllers, unc=unc, magnitudes=args.magnitude,
         stop_time=args.stop_time, step=args.step, preset=args.preset,
         monte_carlo=args.monte_carlo, seed=args.seed, engine=args.engine,
+        output_interval=args.output_interval,
         scenario=Scenario(trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
                           disturbance=args.disturbance))
 
@@ -133,11 +141,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except SpecError as exc:
         print(f"mrise sweep: error: {exc}", file=sys.stderr)
         return 2
+    settings = ExecutorSettings(args.workers, args.scheduler)
+    warning = settings.oversubscription()
+    if warning:
+        print(f"mrise sweep: warning: {warning}", file=sys.stderr)
     signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
-        executor = make_executor(ExecutorSettings(args.workers, args.scheduler),
-                                 runner_factory(spec))
-        summary = run_sweep(spec, args.out, executor, progress=not args.no_progress)
+        executor = make_executor(settings, runner_factory(spec))
+        summary = run_sweep(spec, args.out, executor, progress=not args.no_progress,
+                            retry_errors=args.retry_errors)
     except (SweepDirError, ExecutorError) as exc:
         print(f"mrise sweep: error: {exc}", file=sys.stderr)
         return 2

@@ -40,7 +40,9 @@ class CoreRunner:
             controller=case.controller, gains=Gains.preset(case.preset), unc=case.plant_unc,
             plant=plant, trajectory=sc.trajectory, speed=sc.speed,
             disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
-            stop_time=case.stop_time, step=case.step))
+            stop_time=case.stop_time, step=case.step,
+            output_every=1 if case.output_interval is None
+            else round(case.output_interval / case.step)))
         return Outcome(result.status, result.diverged_at, result.message,
                        compute_metrics(result.table, sc.t_on))
 
@@ -104,7 +106,8 @@ class FmuRunner:
 
     def __call__(self, case: Case) -> Outcome:
         result = self._runner(case.controller).run(
-            overrides=case_overrides(case), stop_time=case.stop_time, step=case.step)
+            overrides=case_overrides(case), stop_time=case.stop_time, step=case.step,
+            output_interval=case.output_interval)
         return Outcome(result.status, result.diverged_at, result.message, result.metrics)
 
     def close(self) -> None:
