@@ -26,7 +26,6 @@ diverged, the status is "diverged" at the end of the failed step; otherwise
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import math
 import re
@@ -38,19 +37,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy import calloc, extract, free
+from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
     fmi2True,
 )
 from fmpy.simulation import Input
 
-from harness import workdirs
+from harness import instances, workdirs
 from harness.inputs import make_input
 from harness.recorder import Recorder
 from harness.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
@@ -98,20 +93,21 @@ class StepFailedError(Exception):
 class _Slave:
     """One FMU instance with its value references and buffers, resolved once."""
 
-    def __init__(self, info: FmuInfo, unzipdir: str, callbacks: fmi2CallbackFunctions,
+    def __init__(self, info: FmuInfo, unzipdir: str, sink: instances.Sink,
                  signals: np.ndarray, offset: int, sources: list[int], inputs: list[str]):
         md = info.description
         self.name, self.info = info.name, info
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=info.name)
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        # A kept instance when there is one (harness.instances: pythonfmu leaks memory
+        # at every fmi2Instantiate); reset before its first run here.
+        acquired = instances.acquire(unzipdir, md.coSimulation.modelIdentifier, md.guid,
+                                     info.name, sink)
+        self.fmu = acquired.fmu
         # After fmi2Fatal an FMI 2.0 instance may not be called at all, not even
         # freed; pythonfmu 0.7.0 also releases its Python objects at that point
         # and again in reset()/freeInstance(), which corrupts the heap. So a
         # fatal instance is left alone (it leaks) and replaced before the next run.
         self.dead = False
-        self.fresh = True  # instantiated, never initialised: no reset() needed
+        self.fresh = acquired.fresh  # never initialised: no reset() needed
         self.outputs = [v.name for v in md.modelVariables
                         if v.causality == "output" and v.type == "Real"]
         self.offset = offset
@@ -199,7 +195,6 @@ class Master:
         self.wiring, self.progress = wiring, progress
         # Bounded: an FMU with debug logging on must not fill the memory of a long run.
         self.log: deque[LogMessage] = deque(maxlen=_MAX_LOG)
-        self._callbacks = self._make_callbacks()
         self.index: dict[tuple[str, str], int] = {}  # (fmu, output) -> position in signals
         offsets = {}
         for info in wiring.fmus:
@@ -215,24 +210,12 @@ class Master:
             unzipdir = _extracted(info.path)
             inputs = [v.name for v in info.description.modelVariables
                       if v.causality == "input" and (info.name, v.name) in source]
-            self.slaves[info.name] = _Slave(info, unzipdir, self._callbacks,
+            self.slaves[info.name] = _Slave(info, unzipdir, self._log_message,
                                             self.signals, offsets[info.name],
                                             [source[(info.name, n)] for n in inputs], inputs)
 
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
-        def logger(env, instance, status, category, message) -> None:
-            self.log.append(LogMessage(_text(instance), int(status), _text(category),
-                                       _text(message)))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)  # fmpy's, typed
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        # No fmpy.logging.addLoggerProxy here: with it, pythonfmu's fatal-error
-        # message (NULL category) corrupts the heap now and then. pythonfmu passes
-        # its messages verbatim, so only printf arguments of other FMUs are lost.
-        self._logger_ref = logger  # the C side keeps only a pointer: keep it alive
-        return cb
+    def _log_message(self, instance: str, status: int, category: str, message: str) -> None:
+        self.log.append(LogMessage(instance, status, category, message))
 
     # Running ------------------------------------------------------------
 
@@ -272,7 +255,7 @@ class Master:
     def _replace_dead(self) -> None:
         for name, s in list(self.slaves.items()):
             if s.dead:
-                self.slaves[name] = _Slave(s.info, s.fmu.unzipDirectory, self._callbacks,
+                self.slaves[name] = _Slave(s.info, s.fmu.unzipDirectory, self._log_message,
                                            self.signals, s.offset, list(s.in_src), s.inputs)
 
     def _initialize(self, overrides: dict[str, dict[str, Scalar]], exp: Experiment) -> None:
@@ -363,14 +346,11 @@ class Master:
                             wallclock.perf_counter() - t_wall)
 
     def close(self) -> None:
-        """Free the instances (not the fatal ones, see _Slave)."""
+        """Hand the instances back for reuse (harness.instances); a fatal one is left
+        alone (see _Slave). They are freed when the process ends."""
         for s in self.slaves.values():
-            if s.dead:
-                continue
-            # Do not dlclose the library, as fmpy's freeInstance does: the shared
-            # interpreter still holds objects whose code lives in it.
-            with contextlib.suppress(Exception):
-                s.fmu.fmi2FreeInstance(s.fmu.component)
+            if not s.dead:
+                instances.release(s.fmu)
         self.slaves.clear()
 
     def __enter__(self) -> Master:
@@ -398,12 +378,6 @@ def _extracted(path) -> str:
     if key not in _EXTRACTED:
         _EXTRACTED[key] = extract(str(path), unzipdir=str(workdirs.new_dir("fmu")))
     return _EXTRACTED[key]
-
-
-def _text(value: bytes | str | None) -> str:
-    if value is None:
-        return ""
-    return value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
 
 
 def _progress(total: int):
