@@ -124,21 +124,15 @@ def test_a_truncated_manifest_is_named(finished, capsys, fake_runner, text, frag
         assert f"{path}" in err and fragment in err and "restore it" in err
 
 
-def test_folders_where_files_belong(tmp_path, capsys, fake_runner):
+@pytest.mark.parametrize("name", [RUNS_FILE, MANIFEST_FILE])
+def test_folders_where_files_belong(tmp_path, capsys, fake_runner, name):
     out = tmp_path / "s"
     assert sweep(out, capsys)[0] == 0
-    (out / RUNS_FILE).unlink()
-    (out / RUNS_FILE).mkdir()
+    (out / name).unlink()
+    (out / name).mkdir()
     for command in (sweep, report):
         code, err = command(out, capsys)
-        assert code == 2 and f"{out / RUNS_FILE} is a folder" in err
-    other = tmp_path / "t"
-    assert sweep(other, capsys)[0] == 0
-    (other / MANIFEST_FILE).unlink()
-    (other / MANIFEST_FILE).mkdir()
-    for command in (sweep, report):
-        code, err = command(other, capsys)
-        assert code == 2 and f"{other / MANIFEST_FILE} is a folder" in err
+        assert code == 2 and f"{out / name} is a folder" in err
 
 
 def test_a_header_without_case_ids_is_refused(finished, capsys, fake_runner):
