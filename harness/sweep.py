@@ -40,7 +40,6 @@ from .runs_table import (
 )
 from .system import Experiment
 
-LETTER_SYSTEM = Path(__file__).resolve().parent / "systems" / "letter.toml"
 CONTROLLERS = ("mrise", "rise")
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
@@ -165,6 +164,7 @@ class SweepSpec:
 
 def letter_output_interval() -> float:
     """The recording interval of the letter's system file, which the FMU runner keeps."""
+    from .experiment import LETTER_SYSTEM
     from .system import load_system
 
     interval = load_system(LETTER_SYSTEM).experiment.output_interval

@@ -7,9 +7,12 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+import pytest
 
 from harness import instances
 from harness.experiment import ExperimentRunner, LetterCase, letter_system, run_experiment
+
+pytestmark = pytest.mark.slow  # every test here runs the FMUs
 
 CASE = LetterCase(stop_time=0.3, t_on=0.1, unc=0.2, magnitude=5.0)
 

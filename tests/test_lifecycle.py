@@ -145,6 +145,7 @@ def test_no_worker_outlives_a_sweep_killed_during_pool_start_up(tmp_path, delay)
     assert workers_with(token) == [], "pool workers outlived the killed sweep"
 
 
+@pytest.mark.slow
 def test_a_sweep_leaves_no_scratch_folder(tmp_path):
     """The real FMU sweep: each worker extracts five FMUs; none is left afterwards."""
     cache = tmp_path / "cache"
@@ -163,6 +164,7 @@ def test_a_sweep_leaves_no_scratch_folder(tmp_path):
     assert leaked == []
 
 
+@pytest.mark.slow
 def test_fmus_are_extracted_under_the_process_scratch_folder(small_fmus):
     from harness.master import _extracted
 

@@ -89,6 +89,7 @@ def run(tmp_path, csv_text: bytes | None, capsys) -> tuple[int, str, str]:
     return code, captured.out, captured.err
 
 
+@pytest.mark.slow
 def test_a_single_row_is_a_constant_input(tmp_path, capsys):
     code, out, err = run(tmp_path, f"{D}\n0,1,2,3,0.1,0.2,0.3\n".encode(), capsys)
     assert code == 0, err
@@ -109,6 +110,7 @@ def test_a_constant_held_from_a_late_single_sample(tmp_path):
     assert signals["time"].tolist()[0] == 5.0 and signals["w"].tolist() == [2.0, 2.0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("content", "fragment"), [
     (None, "d.csv: no such file"),
     (b"", "d.csv: the file is empty"),

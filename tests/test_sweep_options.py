@@ -39,7 +39,7 @@ def test_a_sweep_that_cannot_run_is_refused_before_anything(tmp_path, capsys, ar
     assert not out.exists()
 
 
-@pytest.mark.parametrize("engine", ["core", "fmu"])
+@pytest.mark.parametrize("engine", ["core", pytest.param("fmu", marks=pytest.mark.slow)])
 def test_a_coarse_step_runs_with_a_matching_output_interval(tmp_path, capsys, engine):
     out = tmp_path / engine
     argv = ["sweep", "--engine", engine, "--controllers", "mrise", "--unc", "0", "--magnitude",
