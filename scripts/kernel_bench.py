@@ -124,9 +124,9 @@ def fmu_worker(fmu_dir: Path, repeats: int) -> float:
     One FMU set per process: FMUs built from different trees bundle modules of the same
     names, and a process imports each name once.
     """
-    from harness.experiment import LetterCase, letter_system
-    from harness.master import Master
-    from harness.wiring import default_locator, resolve
+    from harness.cosim.experiment import LetterCase, letter_system
+    from harness.cosim.master import Master
+    from harness.cosim.wiring import default_locator, resolve
 
     system = letter_system(LetterCase(stop_time=5.0, step=1e-3, output_interval=1e-3,
                                       algorithm="gauss-seidel"))
@@ -143,8 +143,7 @@ def fmu_worker(fmu_dir: Path, repeats: int) -> float:
 def fmu_per_step(rev: str, repeats: int) -> tuple[float, float]:
     """Best CPU time per step on the FMUs of ``rev`` and of this tree, one process per
     FMU set and measurement, alternating."""
-    from harness.wiring import DEFAULT_FMU_DIR
-
+    from harness.cosim.wiring import DEFAULT_FMU_DIR
     from harness.fmus import ensure_fmus
 
     with tempfile.TemporaryDirectory() as tmp:

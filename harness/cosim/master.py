@@ -26,12 +26,9 @@ diverged, the status is "diverged" at the end of the failed step; otherwise
 
 from __future__ import annotations
 
-import atexit
-import contextlib
 import ctypes
 import math
 import re
-import shutil
 import tempfile
 import time as wallclock
 from collections import deque
@@ -41,18 +38,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy import calloc, extract, free
+from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
     fmi2True,
 )
 from fmpy.simulation import Input
 
+from harness.cosim import instances, workdirs
 from harness.cosim.inputs import make_input
 from harness.cosim.recorder import Recorder
 from harness.cosim.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
@@ -100,20 +94,21 @@ class StepFailedError(Exception):
 class _Slave:
     """One FMU instance with its value references and buffers, resolved once."""
 
-    def __init__(self, info: FmuInfo, unzipdir: str, callbacks: fmi2CallbackFunctions,
+    def __init__(self, info: FmuInfo, unzipdir: str, sink: instances.Sink,
                  signals: np.ndarray, offset: int, sources: list[int], inputs: list[str]):
         md = info.description
         self.name, self.info = info.name, info
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=info.name)
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        # A kept instance when there is one (harness.instances: pythonfmu leaks memory
+        # at every fmi2Instantiate); reset before its first run here.
+        acquired = instances.acquire(unzipdir, md.coSimulation.modelIdentifier, md.guid,
+                                     info.name, sink)
+        self.fmu = acquired.fmu
         # After fmi2Fatal an FMI 2.0 instance may not be called at all, not even
         # freed; pythonfmu 0.7.0 also releases its Python objects at that point
         # and again in reset()/freeInstance(), which corrupts the heap. So a
         # fatal instance is left alone (it leaks) and replaced before the next run.
         self.dead = False
-        self.fresh = True  # instantiated, never initialised: no reset() needed
+        self.fresh = acquired.fresh  # never initialised: no reset() needed
         self.outputs = [v.name for v in md.modelVariables
                         if v.causality == "output" and v.type == "Real"]
         self.offset = offset
@@ -201,7 +196,6 @@ class Master:
         self.wiring, self.progress = wiring, progress
         # Bounded: an FMU with debug logging on must not fill the memory of a long run.
         self.log: deque[LogMessage] = deque(maxlen=_MAX_LOG)
-        self._callbacks = self._make_callbacks()
         self.index: dict[tuple[str, str], int] = {}  # (fmu, output) -> position in signals
         offsets = {}
         for info in wiring.fmus:
@@ -217,24 +211,12 @@ class Master:
             unzipdir = _extracted(info.path)
             inputs = [v.name for v in info.description.modelVariables
                       if v.causality == "input" and (info.name, v.name) in source]
-            self.slaves[info.name] = _Slave(info, unzipdir, self._callbacks,
+            self.slaves[info.name] = _Slave(info, unzipdir, self._log_message,
                                             self.signals, offsets[info.name],
                                             [source[(info.name, n)] for n in inputs], inputs)
 
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
-        def logger(env, instance, status, category, message) -> None:
-            self.log.append(LogMessage(_text(instance), int(status), _text(category),
-                                       _text(message)))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)  # fmpy's, typed
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        # No fmpy.logging.addLoggerProxy here: with it, pythonfmu's fatal-error
-        # message (NULL category) corrupts the heap now and then. pythonfmu passes
-        # its messages verbatim, so only printf arguments of other FMUs are lost.
-        self._logger_ref = logger  # the C side keeps only a pointer: keep it alive
-        return cb
+    def _log_message(self, instance: str, status: int, category: str, message: str) -> None:
+        self.log.append(LogMessage(instance, status, category, message))
 
     # Running ------------------------------------------------------------
 
@@ -275,7 +257,7 @@ class Master:
     def _replace_dead(self) -> None:
         for name, s in list(self.slaves.items()):
             if s.dead:
-                self.slaves[name] = _Slave(s.info, s.fmu.unzipDirectory, self._callbacks,
+                self.slaves[name] = _Slave(s.info, s.fmu.unzipDirectory, self._log_message,
                                            self.signals, s.offset, list(s.in_src), s.inputs)
 
     def _initialize(self, overrides: dict[str, dict[str, Scalar]], exp: Experiment) -> None:
@@ -371,14 +353,11 @@ class Master:
                             wallclock.perf_counter() - t_wall)
 
     def close(self) -> None:
-        """Free the instances (not the fatal ones, see _Slave)."""
+        """Hand the instances back for reuse (harness.instances); a fatal one is left
+        alone (see _Slave). They are freed when the process ends."""
         for s in self.slaves.values():
-            if s.dead:
-                continue
-            # Do not dlclose the library, as fmpy's freeInstance does: the shared
-            # interpreter still holds objects whose code lives in it.
-            with contextlib.suppress(Exception):
-                s.fmu.fmi2FreeInstance(s.fmu.component)
+            if not s.dead:
+                instances.release(s.fmu)
         self.slaves.clear()
 
     def __enter__(self) -> Master:
@@ -392,7 +371,8 @@ _EXTRACTED: dict[tuple[str, int, int], str] = {}
 
 
 def _extracted(path) -> str:
-    """One extraction per FMU file and process, removed at exit.
+    """One extraction per FMU file and process, in the process's scratch folder
+    (harness.workdirs: removed at exit, on SIGTERM, or by the next run after a kill).
 
     Every extraction is a new path, and every new path a new copy of the FMU's
     shared library in the process (dlopen keys on the path). pythonfmu's
@@ -403,32 +383,28 @@ def _extracted(path) -> str:
     stat = Path(path).stat()
     key = (str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
     if key not in _EXTRACTED:
-        if not _EXTRACTED:
-            atexit.register(_remove_extracted)
-        _EXTRACTED[key] = extract(str(path), tempfile.mkdtemp(prefix="mrise_fmu_",
-                                                             dir=unpack_root()))
+        folder = workdirs.new_dir("fmu")
+        if not str(folder).isascii():  # see unpack_root
+            folder = Path(tempfile.mkdtemp(prefix="mrise_fmu_", dir=unpack_root()))
+        _EXTRACTED[key] = extract(str(path), unzipdir=str(folder))
     return _EXTRACTED[key]
 
 
 def unpack_root() -> str:
-    """The folder to unpack FMUs in: the temporary folder if its path is ASCII.
+    """A folder to unpack FMUs in whose path is ASCII: the temporary folder if it is.
 
     fmpy hands an FMU its resource folder as a percent-encoded URI, and
     pythonfmu 0.7.0's library decodes only "%20": under a path with any other
     such character (a user name with an umlaut) it crashes in fmi2Instantiate.
     Our FMUs' native adapter decodes the URI; an FMU built without it, or
-    another pythonfmu FMU in a system, does not.
+    another pythonfmu FMU in a system, does not. FMUs are unpacked in the
+    process's scratch folder (harness.cosim.workdirs) unless its path is not ASCII.
     """
     root = tempfile.gettempdir()
     if root.isascii():
         return root
     return next((d for d in ("/tmp", "/var/tmp") if Path(d).is_dir()),
                 str(Path(__file__).resolve().parent.parent / "build"))
-
-
-def _remove_extracted() -> None:
-    for d in _EXTRACTED.values():
-        shutil.rmtree(d, ignore_errors=True)
 
 
 def _text(value: bytes | str | None) -> str:

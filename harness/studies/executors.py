@@ -17,7 +17,7 @@ import multiprocessing
 import os
 import shutil
 import signal
-import tempfile
+import socket
 import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -26,6 +26,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.cosim import workdirs
+from harness.studies.lifecycle import die_with_parent
 from harness.studies.sweep import Case, CaseRunner, Executor, Row, error_row, run_case
 
 RunnerFactory = Callable[[], CaseRunner]
@@ -42,6 +44,15 @@ class ExecutorSettings:
     workers: int | None = None  # None: every core this process may use
     scheduler: str | None = None
 
+    def oversubscription(self) -> str | None:
+        """A warning when more than twice as many local workers as cores are asked for:
+        they only add memory (each holds its own FMU set), not speed."""
+        cores = default_workers()
+        if self.scheduler or self.workers is None or self.workers <= 2 * cores:
+            return None
+        return (f"--workers {self.workers} is more than twice the {cores} core(s) this "
+                f"process may use; the extra workers add memory, not speed")
+
 
 def default_workers() -> int:
     try:
@@ -52,7 +63,9 @@ def default_workers() -> int:
 
 def make_executor(settings: ExecutorSettings, factory: RunnerFactory) -> Executor:
     if settings.scheduler:
-        return DaskExecutor(factory, settings.scheduler)
+        executor = DaskExecutor(factory, settings.scheduler)
+        executor.check_reachable()  # before the sweep writes anything
+        return executor
     workers = settings.workers or default_workers()
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
@@ -98,33 +111,31 @@ def _mark_path() -> Path | None:
     return None if _MARKS is None else _MARKS / str(os.getpid())
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    # The pool terminates the surviving workers when one dies: they remove their mark so
-    # that only the worker that really crashed points at its case.
+def _end_worker() -> None:
+    """End this pool worker, cleanly: its mark and its scratch folder (extracted FMUs) go.
+
+    The pool terminates the surviving workers when one dies: they remove their mark so
+    that only the worker that really crashed points at its case."""
     path = _mark_path()
     if path is not None:
         with contextlib.suppress(OSError):
             path.unlink()
+    workdirs.cleanup()
     os._exit(0)
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to kill this worker if the sweep process dies (even by SIGKILL), so a killed
-    sweep leaves no orphan simulations behind."""
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+def _on_sigterm(signum: int, frame: object) -> None:
+    _end_worker()
 
 
-def _init_worker(factory: RunnerFactory, marks: str) -> None:
+def _init_worker(factory: RunnerFactory, marks: str, parent_pid: int) -> None:
     global _RUNNER, _SETUP_ERROR, _MARKS
-    _die_with_parent()
+    _MARKS = Path(marks)
     # Ctrl-C reaches the whole process group; the parent alone decides what to stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
-    _MARKS = Path(marks)
+    # A killed sweep leaves no orphan simulations behind (see harness.lifecycle).
+    die_with_parent(parent_pid, _end_worker)
     try:
         _RUNNER = factory()
     except Exception as exc:  # noqa: BLE001 - every case of this worker reports it
@@ -168,7 +179,7 @@ class ProcessExecutor:
         pending = list(cases)
         if not pending:
             return
-        marks = Path(tempfile.mkdtemp(prefix="mrise-sweep-marks-"))
+        marks = workdirs.new_dir("sweep-marks")
         try:
             for _ in range(self.max_pool_restarts + 1):
                 pending, crashed = yield from self._one_pool(pending, marks)
@@ -187,7 +198,7 @@ class ProcessExecutor:
         before = set(multiprocessing.active_children())  # the pool's workers are the new ones
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(cases)), mp_context=ctx,
                                    initializer=_init_worker,
-                                   initargs=(self.factory, str(marks)))
+                                   initargs=(self.factory, str(marks), os.getpid()))
         futures: dict[Future[Row], Case] = {pool.submit(_pool_task, c): c for c in cases}
         broken = False
         try:
@@ -274,11 +285,33 @@ class DaskExecutor:
         self.factory = factory
         self.address = address
 
+    def check_reachable(self) -> None:
+        """Refuse a malformed or unreachable address at once. A ``Client`` that fails to
+        connect is left half-built, and its finaliser then blocks the exit for twice the
+        timeout before printing "Exception ignored ... TimeoutError"."""
+        from distributed.comm.addressing import parse_address, parse_host_port
+
+        try:
+            scheme, location = parse_address(self.address)
+            host, port = parse_host_port(location)
+        except ValueError as exc:
+            raise ExecutorError(f"--scheduler {self.address!r} is not a Dask scheduler address "
+                                f"({exc}); give e.g. tcp://host:8786") from None
+        if scheme not in ("tcp", "tls"):
+            return
+        timeout = float(self.connect_timeout.rstrip("s"))
+        try:
+            socket.create_connection((host, port), timeout=timeout).close()
+        except OSError as exc:
+            raise ExecutorError(f"cannot connect to the Dask scheduler at {self.address!r}: "
+                                f"{exc.strerror or exc}") from None
+
     def run(self, cases: Sequence[Case]) -> Iterator[Row]:
         if not cases:
             return
         from distributed import Client, as_completed
 
+        self.check_reachable()
         try:
             client = Client(self.address, set_as_default=False, timeout=self.connect_timeout)
         except (OSError, TimeoutError, ValueError) as exc:

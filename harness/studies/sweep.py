@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -25,6 +26,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from harness.studies.runs_scan import STATUSES
 from harness.studies.runs_table import (
     RUNS_FILE,
     Row,
@@ -67,7 +69,6 @@ NOMINAL_PLANT: dict[str, float] = {
 }
 MC_PARAMETERS = tuple(NOMINAL_PLANT)
 
-STATUSES = ("ok", "diverged", "error")
 
 
 class SpecError(ValueError):
@@ -109,6 +110,7 @@ class SweepSpec:
     scenario: Scenario = field(default_factory=Scenario)
     engine: str = "fmu"
     uncertainty: str = "letter"
+    output_interval: float | None = None  # None: the letter's (both engines)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controllers", tuple(self.controllers))
@@ -137,7 +139,8 @@ class SweepSpec:
         _check("t-on", lambda: check_t_on(sc.t_on))
         _check("speed", lambda: check_positive(sc.speed, "speed"))
         if self.seed < 0:
-            raise SpecError(f"seed: must be an integer >= 0, got {self.seed}")
+            raise SpecError(f"seed: must be a whole number >= 0, got {self.seed}")
+        self._check_output_interval()
         for name, value, allowed in (("engine", self.engine, ENGINES),
                                      ("uncertainty", self.uncertainty, UNCERTAINTY_MODELS),
                                      ("trajectory", sc.trajectory, TRAJECTORIES),
@@ -146,12 +149,30 @@ class SweepSpec:
                 raise SpecError(f"{name}: unknown {name} {value!r} "
                                 f"(choose from {', '.join(allowed)})")
 
+    def _check_output_interval(self) -> None:
+        given = self.output_interval
+        if given is not None and not (math.isfinite(given) and given > 0):
+            raise SpecError(f"output-interval: must be a finite number > 0, got {given!r}")
+        interval = given if given is not None else LETTER.output_interval
+        try:
+            check_grid(self.stop_time, self.step, interval)
+        except ParameterError as exc:
+            if exc.name != "output_interval":
+                return  # the step's own problem is reported as the step's
+            source = "" if given is not None else " (the letter's, as no --output-interval)"
+            raise SpecError(f"output-interval: {interval:g} s{source} is not a positive "
+                            f"multiple of step = {self.step:g} s; give --output-interval as "
+                            f"a multiple of the step, e.g. --output-interval {self.step:g}"
+                            ) from None
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         if not self.monte_carlo and self.uncertainty == "letter":
             del d["seed"]  # the seed changes nothing here; do not let it block a resume
         if self.uncertainty == "letter":
             del d["uncertainty"]  # sweeps written before the option resume unchanged
+        if self.output_interval is None:
+            del d["output_interval"]  # as before the option existed: old sweeps resume
         return d
 
 
@@ -192,6 +213,7 @@ class Case:
     plant: tuple[tuple[str, float], ...] = ()
     # Gains that differ from the preset (the comparison studies scale k_s, for example).
     gains: tuple[tuple[str, float], ...] = ()
+    output_interval: float | None = None  # None: the runner's default
 
     @property
     def plant_unc(self) -> float:
@@ -218,6 +240,8 @@ class Case:
         }
         row.update({f"plant_{k}": v for k, v in self.plant})
         row.update({f"gain_{k}": v for k, v in self.gains})
+        if self.output_interval is not None:  # absent otherwise: ids of older sweeps hold
+            row["output_interval"] = self.output_interval
         return row
 
     @property
@@ -256,7 +280,8 @@ def make_cases(spec: SweepSpec) -> list[Case]:
                     plant = ()
                 for controller in spec.controllers:
                     cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
-                                      spec.step, spec.scenario, draw, plant))
+                                      spec.step, spec.scenario, draw, plant,
+                                      output_interval=spec.output_interval))
     return cases
 
 
@@ -355,8 +380,12 @@ class SweepSummary:
 
 
 def run_sweep(spec: SweepSpec, out_dir: Path | str, executor: Executor,
-              progress: bool = True) -> SweepSummary:
+              progress: bool = True, retry_errors: bool = False) -> SweepSummary:
     """Run (or resume) a sweep into ``out_dir``; rows are stored as they finish.
+
+    ``retry_errors``: the cases whose stored row is an ``error`` are run again (their old
+    row is replaced), for errors whose cause is now fixed: a runner that could not be
+    built, workers that ran out of memory, a lost Dask cluster, a bug fixed since.
 
     When every case has a row, the table is rewritten in case order, so a finished table
     does not depend on the executor or on interruptions (except for ``wall_time_s``).
@@ -367,6 +396,11 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, executor: Executor,
     with exclusive(out_dir):
         check_or_write_manifest(out_dir, spec.to_dict(), len(cases))
         table = RunsTable(out_dir / RUNS_FILE)
+        for problem in table.dropped:
+            print(f"sweep: warning: {problem}; not trusted: dropped, that run is redone",
+                  file=sys.stderr)
+        if retry_errors:
+            table.drop({r["case_id"] for r in table.rows if r.get("status") == "error"})
         done = table.case_ids()
         todo = [c for c in cases if c.case_id not in done]
         counts = dict.fromkeys(STATUSES, 0)

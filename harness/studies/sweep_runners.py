@@ -38,9 +38,10 @@ class CoreRunner:
             plant=case.true_plant(), trajectory=sc.trajectory, speed=sc.speed,
             disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
             stop_time=case.stop_time, step=case.step,
-            # The FMU engine's recording interval (the letter's system), so both engines
-            # compute the metrics from the same samples.
-            output_every=max(1, round(LETTER.output_interval / case.step))))
+            # Both engines compute the metrics from the same samples: the recording
+            # interval (the letter's system's unless the sweep sets one).
+            output_every=max(1, round((case.output_interval or LETTER.output_interval)
+                                      / case.step))))
         return Outcome(result.status, result.diverged_at, result.message,
                        case_metrics(case, result.table))
 
@@ -110,7 +111,8 @@ class FmuRunner:
 
     def __call__(self, case: Case) -> Outcome:
         result = self._runner(case.controller).run(
-            overrides=case_overrides(case), stop_time=case.stop_time, step=case.step)
+            overrides=case_overrides(case), stop_time=case.stop_time, step=case.step,
+            output_interval=case.output_interval)
         metrics = dict(result.metrics)
         if len(result.table):
             metrics.update(case_metrics(case, result.table))

@@ -185,8 +185,9 @@ def test_the_fmu_side_imports_and_needs_no_numba(host):
 
 
 def test_cache_folder_is_per_user_and_per_version(monkeypatch, tmp_path):
-    # Importing compiled leaves the environment alone: a worker process finds the same folder.
-    assert compiled.cache_dir() == compiled.CACHE_DIR
+    # Importing compiled leaves the environment alone (numba's config holds the folder), so
+    # a worker process computes the same folder from the same environment.
+    assert os.environ.get("NUMBA_CACHE_DIR") != str(compiled.CACHE_DIR)
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     folder = compiled.cache_dir()
