@@ -115,6 +115,14 @@ class ImuParams:
             raise ParameterError(sorted(unknown)[0], "is not an IMU parameter")
         return cls(**flat, **vectors)
 
+    def to_mapping(self) -> dict[str, Any]:
+        """The flat FMU parameters (interface.IMU_PARAMETERS), the inverse of from_mapping."""
+        flat: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self)
+                                if f.name not in self.FLAT_BIASES}
+        for name, parts in self.FLAT_BIASES.items():
+            flat.update(zip(parts, getattr(self, name)))
+        return flat
+
     @property
     def stochastic(self) -> bool:
         return any((self.accel_noise, self.gyro_noise, self.accel_bias_walk,

@@ -32,6 +32,20 @@ magnitude = rule(check_magnitude, "magnitude")
 t_on = rule(check_t_on, "t_on")
 
 
+def controllers(text: str) -> tuple[str, ...]:
+    """A comma-separated list of registered controller names, e.g. ``mrise,rise,se3``."""
+    from mrise_fmu.controllers import CONTROLLERS
+
+    names = tuple(p.strip().lower() for p in text.split(",") if p.strip())
+    unknown = [n for n in names if n not in CONTROLLERS]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(
+            f"{', '.join(unknown) or 'empty list'}: choose from {', '.join(CONTROLLERS)}")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"{text!r} names a controller twice")
+    return names
+
+
 def positive_int(text: str) -> int:
     """A whole number >= 1."""
     try:

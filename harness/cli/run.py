@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from harness.cli import args as argtypes
+from harness.cli import hardware
 from harness.cosim.experiment import (
     LETTER_SYSTEM,
     ExperimentRunner,
@@ -42,8 +43,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     _case_options(run)
-    run.add_argument("--compare", action="store_true",
-                     help="run every registered controller (MRISE, RISE) under the same conditions")
+    run.add_argument("--compare", nargs="?", const=LETTER.compared, type=argtypes.controllers,
+                     metavar="LIST",
+                     help="run several controllers under the same conditions: a comma-separated "
+                          f"list of {', '.join(CONTROLLERS)} (default: the letter's "
+                          f"{','.join(LETTER.compared)})")
     run.add_argument("--out", type=Path, default=Path("out/run"), help="output directory")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
@@ -56,7 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demo = subparsers.add_parser("demo", help="the letter's Fig. 1-3, MRISE against RISE")
     demo.add_argument("--out", type=Path, default=Path("out/letter"), help="output directory")
     # `mrise run --compare` with the letter's case: the same command, preset by the parser.
-    demo.set_defaults(func=cmd_demo, compare=True, system=None, no_progress=False,
+    demo.set_defaults(func=cmd_demo, compare=LETTER.compared, system=None, no_progress=False,
                       **dict.fromkeys(_CASE_OPTIONS))
 
 
@@ -86,6 +90,7 @@ def _case_options(p: argparse.ArgumentParser) -> None:
                    help="feed the plant's d_* inputs from this CSV (a time column and "
                         "d_x d_y d_z d_phi d_theta d_psi) "
                         "instead of the DisturbanceGenerator FMU")
+    hardware.add_options(p)
 
 
 def _system(args: argparse.Namespace, controller: str | None = None):
@@ -96,7 +101,7 @@ def _system(args: argparse.Namespace, controller: str | None = None):
         letter = LetterCase()
         given = {k: (v if v is not None else getattr(letter, k)) for k, v in given.items()}
     base = load_system(args.system or LETTER_SYSTEM)
-    return adjust_system(base, **given), given
+    return hardware.apply(adjust_system(base, **given), args), given
 
 
 def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
@@ -129,7 +134,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                            result, args.out)
             return 1 if result.status == "error" else 0
         results = {}
-        for controller in LETTER.compared:
+        for controller in args.compare:
             out = args.out / controller
             results[controller] = _run_one(args, controller, out, progress)
             _print_summary(controller, results[controller], out)
@@ -208,4 +213,10 @@ def _print_summary(name: str, result: RunResult, out: Path) -> None:
         print("  RMS error     " + "  ".join(f"{k} {v:.4g}" for k, v in rms.items()))
     if after:
         print("  after onset   " + "  ".join(f"{k} {v:.4g}" for k, v in after.items()))
+    saturation = result.metrics.get("saturation")
+    if saturation is not None:
+        line = f"  rotors saturated {saturation['saturated_s']:.3g} s"
+        if "saturated_after_disturbance_s" in saturation:
+            line += f" ({saturation['saturated_after_disturbance_s']:.3g} s after onset)"
+        print(line)
     print(f"  results in {out}/ (result.csv, metrics.json, figures)")

@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.lib.recfunctions import repack_fields
+from numpy.lib.recfunctions import rename_fields, repack_fields
 
 from harness.cosim.master import Master
 from harness.cosim.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
@@ -114,7 +114,7 @@ def adjust_system(system: System, **changes: Any) -> System:
         system = system.replace_fmu("controller", source=CONTROLLERS[given["controller"]].fmu)
     overrides: dict[str, dict[str, Scalar]] = {}
     if "preset" in given:
-        overrides["controller"] = dict(Gains.preset(given["preset"]).to_mapping())
+        overrides["controller"] = preset_parameters(system, given["preset"])
     for key, (role, parameter) in _PARAMETER_OF.items():
         if key in given:
             overrides.setdefault(role, {})[parameter] = given[key]
@@ -126,6 +126,15 @@ def adjust_system(system: System, **changes: Any) -> System:
     return system.with_experiment(stop=given.get("stop_time"), step=given.get("step"),
                                   output_interval=given.get("output_interval"),
                                   algorithm=given.get("algorithm"))
+
+
+def preset_parameters(system: System, preset: str) -> dict[str, Scalar]:
+    """The gain parameters of `preset` for the system's controller FMU: its registry
+    entry's presets (SE(3) has its own gains), a cascade's for an unregistered FMU."""
+    source = system.fmu("controller").source
+    entry = next((c for c in CONTROLLERS.values() if c.fmu == source), None)
+    gains = Gains.preset(preset) if entry is None else entry.presets[preset]
+    return dict(gains.to_mapping())
 
 
 _PARAMETER_OF = {"unc": ("plant", "unc"), "magnitude": ("disturbance", "magnitude"),
@@ -226,13 +235,25 @@ class ExperimentRunner:
 
 def result_table(raw: np.ndarray) -> np.ndarray:
     """The master's table in the core's column order, with the tracking errors appended
-    when the table has what they need (mrise_fmu.metrics.ERROR_GROUPS)."""
+    when the table has what they need (mrise_fmu.metrics.ERROR_GROUPS).
+
+    Where another FMU repeats the plant's output names (a sensor: ``plant.x`` and
+    ``sensor.x``), the plant's columns take the plain names, so the errors and metrics
+    are those of the true states; the other FMU's keep their ``fmu.`` prefix."""
+    raw = _plant_names_plain(raw)
     names = raw.dtype.names
     ordered = ["time"] + [n for n in _SIGNAL_ORDER if n in names]
     ordered += [n for n in names if n not in ordered]
     table = repack_fields(raw[ordered])
     needed = {name for group in ERROR_GROUPS.values() for _, a, d in group for name in (a, d)}
     return with_errors(table) if needed <= set(names) else table
+
+
+def _plant_names_plain(raw: np.ndarray) -> np.ndarray:
+    names = raw.dtype.names
+    plain = {n: n.removeprefix("plant.") for n in names
+             if n.startswith("plant.") and n.removeprefix("plant.") not in names}
+    return rename_fields(raw, plain) if plain else raw
 
 
 def run_experiment(case: LetterCase | None = None, system: System | None = None,
