@@ -73,9 +73,6 @@ class Scenario:
     error_bound: float = 100.0  # position error [m] beyond which the run counts as diverged
     rotors: RotorParams | None = None  # rotor limits and lag; None: the letter's ideal actuation
     sensor: ImuParams | None = None  # IMU between plant and controller; None: the true outputs
-    # Initial x, y, z [m] and yaw [rad] of the vehicle at rest (the plant's x_0, y_0, z_0,
-    # psi_0); the letter's case starts at the origin.
-    initial: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     def true_plant(self) -> QuadrotorParams:
         if self.plant is not None:
@@ -109,7 +106,7 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
         raise ParameterError("output_every", f"must be >= 1, got {sc.output_every!r}")
     true = sc.true_plant()
     rotors = None if sc.rotors is None else RotorActuation(sc.rotors, true.m * true.g)
-    plant = QuadrotorDynamics(true, sc.substeps, sc.initial, actuation=rotors)
+    plant = QuadrotorDynamics(true, sc.substeps, actuation=rotors)
     sensor = None if sc.sensor is None else ImuSensor(sc.sensor)
     controller = make_controller(sc.controller, sc.gains, sc.nominal)
     reference = make_reference(sc.trajectory, sc.speed)
