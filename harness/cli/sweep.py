@@ -9,7 +9,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from harness.cli import hardware
 from harness.cli.args import positive_int
+from harness.cosim.system import SystemDescriptionError
 from harness.studies.executors import ExecutorError, ExecutorSettings, make_executor
 from harness.studies.runs_table import SweepDirError
 from harness.studies.sweep import (
@@ -86,6 +88,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
     p.add_argument("--engine", choices=ENGINES, default="fmu",
                    help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI)")
+    hardware.add_options(p)
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes (default: all cores)")
@@ -107,7 +110,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     unc = args.unc if args.unc is not None else (
         LETTER_MC_UNC if args.monte_carlo else LETTER_UNC)
+    try:
+        sensor = hardware.sensor_from_args(args, None) or None
+        rotors = hardware.rotors_from_args(args, None) or None
+    except SystemDescriptionError as exc:
+        raise SpecError("; ".join(exc.problems)) from None
     return SweepSpec(
+        sensor=sensor, rotors=rotors,
         controllers=args.controllers, unc=unc, magnitudes=args.magnitude,
         stop_time=args.stop_time, step=args.step, preset=args.preset,
         monte_carlo=args.monte_carlo, seed=args.seed, engine=args.engine,

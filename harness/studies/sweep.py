@@ -32,6 +32,7 @@ from harness.studies.runs_table import (
     check_or_write_manifest,
     exclusive,
 )
+from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
@@ -45,6 +46,7 @@ from mrise_fmu.scenario import (
     check_t_on,
     check_unc,
 )
+from mrise_fmu.sensors import ImuParams
 
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
@@ -87,6 +89,11 @@ class SweepSpec:
     ``monte_carlo = 0`` is the full-factorial grid controllers x unc x magnitudes; ``N > 0``
     runs, for every controller, unc level and magnitude, N plants whose parameters are drawn
     independently and uniformly in nominal*(1 +/- unc).
+
+    ``sensor`` puts an IMU between plant and controller and ``rotors`` gives the plant its
+    rotor model (``mrise sweep --sensor imu``, ``--mixer``); None is the letter's ideal
+    sensing and actuation, and leaves the manifest and the case ids as they were before
+    these options existed.
     """
 
     controllers: tuple[str, ...] = LETTER.compared
@@ -99,6 +106,8 @@ class SweepSpec:
     seed: int = 0
     scenario: Scenario = field(default_factory=Scenario)
     engine: str = "fmu"
+    sensor: ImuParams | None = None
+    rotors: RotorParams | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controllers", tuple(self.controllers))
@@ -126,6 +135,10 @@ class SweepSpec:
             raise SpecError(f"monte-carlo: must be >= 0, got {self.monte_carlo}")
         _check("t-on", lambda: check_t_on(sc.t_on))
         _check("speed", lambda: check_positive(sc.speed, "speed"))
+        for name, kind in (("sensor", ImuParams), ("rotors", RotorParams)):
+            if not isinstance(getattr(self, name), (kind, type(None))):
+                raise SpecError(f"{name}: must be a {kind.__name__} or None, "
+                                f"got {getattr(self, name)!r}")
         for name, value, allowed in (("engine", self.engine, ENGINES),
                                      ("trajectory", sc.trajectory, TRAJECTORIES),
                                      ("disturbance", sc.disturbance, DISTURBANCES)):
@@ -137,6 +150,9 @@ class SweepSpec:
         d = asdict(self)
         if not self.monte_carlo:
             del d["seed"]  # the seed changes nothing on a grid; do not let it block a resume
+        for name in ("sensor", "rotors"):
+            if d[name] is None:
+                del d[name]  # the letter's ideal hardware: the manifest of older sweeps
         return d
 
 
@@ -175,6 +191,8 @@ class Case:
     scenario: Scenario = field(default_factory=Scenario)
     draw: int | None = None
     plant: tuple[tuple[str, float], ...] = ()
+    sensor: ImuParams | None = None  # None: the plant's outputs feed the controller
+    rotors: RotorParams | None = None  # None: the letter's ideal actuation
 
     @property
     def plant_unc(self) -> float:
@@ -189,6 +207,11 @@ class Case:
             "step": self.step, **{k: v for k, v in asdict(self.scenario).items()},
         }
         row.update({f"plant_{k}": v for k, v in self.plant})
+        # Only when set, so the letter's ideal hardware keeps the ids of older sweeps.
+        if self.sensor is not None:
+            row.update({f"imu_{k}": v for k, v in self.sensor.to_mapping().items()})
+        if self.rotors is not None:
+            row.update({f"rotor_{k}": v for k, v in asdict(self.rotors).items()})
         return row
 
     @property
@@ -224,7 +247,8 @@ def make_cases(spec: SweepSpec) -> list[Case]:
                 plant = () if draw is None else draw_plant(spec.seed, draw, unc)
                 for controller in spec.controllers:
                     cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
-                                      spec.step, spec.scenario, draw, plant))
+                                      spec.step, spec.scenario, draw, plant, spec.sensor,
+                                      spec.rotors))
     return cases
 
 

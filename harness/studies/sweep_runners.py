@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.studies.sweep import Case, Outcome
-from mrise_fmu.controllers import Gains
+from mrise_fmu.controllers import controller as registry_entry
 from mrise_fmu.metrics import compute_metrics
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.scenario import LETTER
@@ -37,7 +37,8 @@ class CoreRunner:
         sc = case.scenario
         plant = QuadrotorParams.from_mapping(dict(case.plant)) if case.plant else None
         result = simulate(CoreScenario(
-            controller=case.controller, gains=Gains.preset(case.preset), unc=case.plant_unc,
+            controller=case.controller, gains=registry_entry(case.controller).presets[case.preset],
+            unc=case.plant_unc, sensor=case.sensor, rotors=case.rotors,
             plant=plant, trajectory=sc.trajectory, speed=sc.speed,
             disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
             stop_time=case.stop_time, step=case.step,
@@ -53,13 +54,18 @@ class CoreRunner:
 
 def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
     """The FMU parameters that make the letter's system run ``case`` (by instance name)."""
+    from harness.cosim.hardware import SENSOR, rotor_parameters
+
     sc = case.scenario
-    return {
-        "plant": {"unc": case.plant_unc, **dict(case.plant)},
-        "controller": dict(Gains.preset(case.preset).to_mapping()),
+    overrides: dict[str, dict[str, Scalar]] = {
+        "plant": {"unc": case.plant_unc, **dict(case.plant), **rotor_parameters(case.rotors)},
+        "controller": dict(registry_entry(case.controller).presets[case.preset].to_mapping()),
         "reference": {"trajectory": sc.trajectory, "speed": sc.speed},
         "disturbance": {"kind": sc.disturbance, "magnitude": case.magnitude, "t_on": sc.t_on},
     }
+    if case.sensor is not None:
+        overrides[SENSOR] = case.sensor.to_mapping()
+    return overrides
 
 
 @dataclass(frozen=True)
@@ -87,26 +93,32 @@ class FmuRunnerFactory:
 
 
 class FmuRunner:
-    """One FMU set per controller, built on first use and reused (reset) for every case."""
+    """One FMU set per controller (and with or without a sensor), built on first use and
+    reused (reset) for every case."""
 
     def __init__(self, factory: FmuRunnerFactory) -> None:
         self.factory = factory
         self._runners: dict[str, Any] = {}
 
-    def _runner(self, controller: str) -> Any:
-        if controller not in self._runners:
+    def _runner(self, controller: str, sensor: bool) -> Any:
+        key = (controller, sensor)
+        if key not in self._runners:
             from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+            from harness.cosim.hardware import with_sensor
             from harness.cosim.system import load_system
+            from mrise_fmu.sensors import ImuParams
 
             base = (None if self.factory.system_file is None
                     else load_system(self.factory.system_file))
             system = letter_system(LetterCase(controller=controller), base)
+            # The case's IMU settings are overrides of this sensor's parameters.
+            system = with_sensor(system, ImuParams() if sensor else None)
             fmu_dir = None if self.factory.fmu_dir is None else Path(self.factory.fmu_dir)
-            self._runners[controller] = ExperimentRunner(system, fmu_dir)
-        return self._runners[controller]
+            self._runners[key] = ExperimentRunner(system, fmu_dir)
+        return self._runners[key]
 
     def __call__(self, case: Case) -> Outcome:
-        result = self._runner(case.controller).run(
+        result = self._runner(case.controller, case.sensor is not None).run(
             overrides=case_overrides(case), stop_time=case.stop_time, step=case.step)
         return Outcome(result.status, result.diverged_at, result.message, result.metrics)
 
