@@ -16,7 +16,6 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from harness.studies.runs_table import Row, read_manifest, read_runs
 from harness.results.sweep_plots import fig4, heatmaps, monte_carlo_spread
 from harness.results.sweep_stats import (
     GROUP_LABELS,
@@ -29,6 +28,8 @@ from harness.results.sweep_stats import (
     label,
     status_counts,
 )
+from harness.studies.runs_table import Row, read_manifest, read_runs
+from mrise_fmu.controllers import CONTROLLERS
 
 REPORT_FILE = "report.html"
 MAX_LISTED_FAILURES = 200
@@ -77,11 +78,28 @@ def _figure(title: str, fig: Figure, caption: str) -> str:
 
 def _arguments(manifest: dict[str, Any]) -> str:
     spec = dict(manifest.get("spec", {}))
-    scenario = spec.pop("scenario", {})
-    items = [(k, ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in val)
-              if isinstance(val, list) else val) for k, val in spec.items()]
-    items += [(f"scenario.{k}", v) for k, v in scenario.items()]
+    # Nested settings (scenario, and the sensor and rotors when set) one row per value.
+    nested = {k: spec.pop(k) for k in [k for k, v in spec.items() if isinstance(v, dict)]}
+    items = [(k, _listing(val) if isinstance(val, list) else val) for k, val in spec.items()]
+    items += [(f"{k}.{name}", _listing(v) if isinstance(v, list) else v)
+              for k, values in nested.items() for name, v in values.items()]
     return _table(["argument", "value"], items, left=2)
+
+
+def _sensing(manifest: dict[str, Any]) -> str:
+    spec = manifest.get("spec", {})
+    text = ("The controllers read an IMU's measurements (sensor.* in the arguments); the "
+            "errors are those of the plant's true states." if spec.get("sensor") else
+            "MRISE reads the plant's true linear and angular accelerations (an ideal "
+            "accelerometer / angular-acceleration sensor); the RISE baseline does not need "
+            "them.")
+    if spec.get("rotors"):
+        text += " The plant has rotor limits (rotors.* in the arguments)."
+    return html.escape(text)
+
+
+def _listing(values: list[Any]) -> str:
+    return ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in values)
 
 
 def _status(rows: Sequence[Row]) -> str:
@@ -111,17 +129,25 @@ def _fig4_table(rows: Sequence[Row], window: str) -> str:
 
 
 def _comparison(rows: Sequence[Row], window: str) -> str:
-    comps = compare(rows, window)
+    """MRISE against each other controller of the sweep (RISE, SE(3), ...)."""
+    present = {r["controller"] for r in rows}
+    others = [c for c in CONTROLLERS if c != "mrise" and c in present]
+    return "".join(_comparison_with(rows, window, other) for other in others)
+
+
+def _comparison_with(rows: Sequence[Row], window: str, other: str) -> str:
+    comps = compare(rows, window, "mrise", other)
     if not comps:
         return ""
+    a, b = label("mrise"), label(other)
     body = [(GROUP_LABELS[c.group], c.cells,
              f"{c.mrise_better} ({100 * c.mrise_better / c.cells:.0f} %)",
              c.median_ratio, c.best_ratio, c.worst_ratio) for c in comps]
-    return (f"<h3>MRISE against RISE, {html.escape(WINDOWS[window])}</h3>"
-            + _table(["state group", "paired cells", "MRISE lower", "median MRISE/RISE",
-                      "best", "worst"], body)
+    return (f"<h3>{a} against {html.escape(b)}, {html.escape(WINDOWS[window])}</h3>"
+            + _table(["state group", "paired cells", f"{a} lower",
+                      f"median {a}/{b}", "best", "worst"], body)
             + '<p class="note">Ratio of the RMS errors of the two controllers on the same '
-              "(unc, i, draw) cell; below 1 means MRISE tracks better.</p>")
+              f"(unc, i, draw) cell; below 1 means {a} tracks better.</p>")
 
 
 def _failures(rows: Sequence[Row]) -> str:
@@ -152,9 +178,7 @@ def build_report(out_dir: Path) -> str:
                 if total else "")
              + f"; {wall / 3600:.2f} CPU-hours of simulation ({wall / max(1, len(rows)):.2f} s "
                "per run).</p>",
-             '<p class="note">MRISE reads the plant\'s true linear and angular accelerations '
-             "(an ideal accelerometer / angular-acceleration sensor); the RISE baseline "
-             "does not need them. RMS values are per state group (units differ), over the "
+             '<p class="note">' + _sensing(manifest) + " RMS values are per state group (units differ), over the "
              "window named with each figure. Means are over the (unc, i, draw) cells where "
              "every controller finished ok.</p>",
              "<h2>Arguments</h2>", _arguments(manifest), "<h2>Runs</h2>", _status(rows)]
@@ -167,7 +191,7 @@ def build_report(out_dir: Path) -> str:
                                  "Grouped bars: mean RMS error per state group and "
                                  "uncertainty level; the lower the better."))
             parts.append(_fig4_table(rows, window))
-            if len(controllers_of(rows)) == 2:
+            if len(controllers_of(rows)) >= 2:
                 parts.append(_comparison(rows, window))
         window = ("rms_after_disturbance" if has_window(rows, "rms_after_disturbance")
                   else "rms")

@@ -112,3 +112,18 @@ def test_a_core_sweep_with_rotors_resumes_only_with_the_same_rotors(tmp_path, ca
     assert sweep("--T-max", "40") == 2
     assert "different arguments (rotors:" in capsys.readouterr().err
     assert json.loads((tmp_path / "sweep.json").read_text())["spec"]["rotors"]["T_max"] == 30
+
+
+def test_report_compares_mrise_with_each_other_controller_and_lists_the_hardware(tmp_path):
+    from harness.results.report import write_report
+    from harness.studies.executors import SerialExecutor
+    from harness.studies.sweep import run_sweep
+    from tests.helpers.sweep_fakes import FakeFactory
+
+    spec = SweepSpec(controllers=("mrise", "rise", "se3"), unc=(0.0, 0.2), magnitudes=(1.0,),
+                     stop_time=1.0, scenario=Scenario(t_on=0.5), sensor=IMU, rotors=ROTORS)
+    run_sweep(spec, tmp_path, SerialExecutor(FakeFactory()), progress=False)
+    page = write_report(tmp_path).read_text()
+    assert "MRISE against RISE" in page and "MRISE against SE(3)" in page
+    assert "median MRISE/SE(3)" in page
+    assert "sensor.accel_noise" in page and "rotors.T_max" in page
