@@ -1,0 +1,241 @@
+"""The "Beyond the letter" study (docs/RESULTS.md): MRISE, RISE and SE(3) with an IMU and
+rotor limits.
+
+Each setting is one sweep of :mod:`harness.studies.sweep` (resumable, one directory per
+setting under ``--out``) on the reduced grid unc 0, 0.1, 0.2, 0.3 x i 1, 5, 10, which
+holds the letter's case (unc 0.2, i = 10). The settings:
+
+- ``ideal``: the letter's ideal sensing and actuation;
+- ``imu``: an IMU of consumer-grade MEMS class sampled at 1 kHz (``CONSUMER_IMU``);
+- ``rotors``: four rotors (X mixer) limited to twice the nominal hover thrust each, with
+  a 20 ms motor lag (``mrise_fmu.actuation.RotorParams``' defaults);
+- ``rotors-hover``: the same rotors on the hover-to-point reference instead of the helix
+  (no 4 m initial error and no initial 4 m/s, 1 rad/s reference motion), the variant
+  that is feasible before the disturbance starts.
+
+``tables(dirs)`` turns the sweeps' rows into the Markdown tables of docs/RESULTS.md;
+``verify`` runs the letter's case of a setting on the FMU engine and compares it with the
+core engine's row. Run it with ``scripts/beyond_study.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from harness.studies.executors import ExecutorSettings, make_executor
+from harness.studies.runs_table import Row, read_runs
+from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
+from mrise_fmu.actuation import RotorParams
+from mrise_fmu.controllers import CONTROLLERS
+from mrise_fmu.scenario import LETTER
+from mrise_fmu.sensors import ImuParams
+
+CONTROLLERS_COMPARED = ("mrise", "rise", "se3")
+GRID_UNC = (0.0, 0.1, 0.2, 0.3)
+GRID_MAGNITUDES = (1.0, 5.0, 10.0)
+
+G0 = 9.80665  # m/s2 per g
+IMU_RATE = 1000.0  # Hz
+ACCEL_DENSITY_UG = 200.0  # ug/sqrt(Hz), consumer MEMS accelerometers: ~150-300
+GYRO_DENSITY_DPS = 0.007  # deg/s/sqrt(Hz), consumer MEMS gyros: ~0.005-0.01
+
+
+def per_sample_std(density: float, sample_rate: float) -> float:
+    """White noise of density N per sqrt(Hz) sampled at f_s: std N sqrt(f_s) per sample
+    (mrise_fmu.sensors' convention)."""
+    return density * math.sqrt(sample_rate)
+
+
+CONSUMER_IMU = ImuParams(
+    accel_noise=round(per_sample_std(ACCEL_DENSITY_UG * 1e-6 * G0, IMU_RATE), 4),  # m/s2
+    gyro_noise=round(per_sample_std(math.radians(GYRO_DENSITY_DPS), IMU_RATE), 5),  # rad/s
+    sample_rate=IMU_RATE,
+    ang_accel="difference",
+    # The raw 1 kHz gyro difference has a noise of sqrt(2) * 0.0039 * 1000 = 5.5 rad/s2;
+    # a 10 ms low-pass brings it to about 1.2 rad/s2 at a 10 ms lag.
+    ang_accel_tau=0.01,
+)
+
+
+@dataclass(frozen=True)
+class Setting:
+    name: str
+    title: str
+    sensor: ImuParams | None = None
+    rotors: RotorParams | None = None
+    trajectory: str = LETTER.trajectory
+
+
+SETTINGS = (
+    Setting("ideal", "(a) ideal sensing and actuation (the letter's)"),
+    Setting("imu", "(b) consumer-grade IMU at 1 kHz", sensor=CONSUMER_IMU),
+    Setting("rotors", "(c) rotor limits at 2x hover thrust per rotor", rotors=RotorParams()),
+    Setting("rotors-hover", "(c') rotor limits at 2x hover, hover-to-point reference "
+            "(variant)", rotors=RotorParams(), trajectory="hover"),
+)
+
+
+def spec(setting: Setting, unc: Sequence[float] = GRID_UNC,
+         magnitudes: Sequence[float] = GRID_MAGNITUDES, engine: str = "core") -> SweepSpec:
+    """The sweep of one setting: the letter's case and scenario otherwise (step 0.25 ms)."""
+    return SweepSpec(controllers=CONTROLLERS_COMPARED, unc=tuple(unc),
+                     magnitudes=tuple(magnitudes), engine=engine,
+                     scenario=Scenario(trajectory=setting.trajectory),
+                     sensor=setting.sensor, rotors=setting.rotors)
+
+
+def run(out: Path, settings: Sequence[Setting] = SETTINGS, workers: int | None = None,
+        progress: bool = True) -> dict[str, Path]:
+    """Run (or resume) every setting's sweep on the core engine; their directories."""
+    from harness.studies.sweep_runners import CoreRunnerFactory
+
+    dirs = {}
+    for setting in settings:
+        executor = make_executor(ExecutorSettings(workers), CoreRunnerFactory())
+        dirs[setting.name] = out / setting.name
+        run_sweep(spec(setting), dirs[setting.name], executor, progress=progress)
+    return dirs
+
+
+# Tables -----------------------------------------------------------------------------
+
+
+def _letter_row(rows: Sequence[Row], controller: str) -> Row | None:
+    return next((r for r in rows if r["controller"] == controller
+                 and r["unc"] == LETTER.unc and r["magnitude"] == LETTER.magnitude), None)
+
+
+def _num(value: Any, fmt: str = ".4g") -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return format(value, fmt)
+
+
+def _outcome(row: Row) -> str:
+    if row["status"] == "ok":
+        return "ok"
+    if row["status"] == "diverged":
+        return f"diverged at {row['diverged_at']:.3g} s"
+    return "error"
+
+
+def letter_table(rows_by_setting: Mapping[str, Sequence[Row]]) -> str:
+    """The letter's case (unc 0.2, i = 10) per setting and controller."""
+    head = ("| setting | controller | outcome | X1 [m] | X2 [m/s] | X3 [rad] | X4 [rad/s] "
+            "| U1 RMS [N] | \\|U2\\| RMS | saturated [s] |")
+    lines = [head, "|" + "---|" * 10]
+    for setting in SETTINGS:
+        rows = rows_by_setting.get(setting.name)
+        if not rows:
+            continue
+        for c in CONTROLLERS_COMPARED:
+            r = _letter_row(rows, c)
+            if r is None:
+                continue
+            after = "rms_after_disturbance"
+            ok = r["status"] == "ok"
+            cells = [_num(r.get(f"{after}.X{k}")) if ok else "-" for k in range(1, 5)]
+            effort = [_num(r.get(f"control_effort_after_disturbance.{u}_rms")) if ok else "-"
+                      for u in ("U1", "U2")]
+            sat = r.get("saturation.saturated_s")
+            lines.append(f"| {setting.name} | {CONTROLLERS[c].label} | {_outcome(r)} | "
+                         + " | ".join(cells + effort) + f" | {_num(sat, '.3g')} |")
+    return "\n".join(lines)
+
+
+def failure_table(rows_by_setting: Mapping[str, Sequence[Row]]) -> str:
+    """Failures on the reduced grid per setting and controller, with the failing cells."""
+    lines = ["| setting | controller | failed / runs | failing (unc, i) |", "|---|---|---|---|"]
+    for setting in SETTINGS:
+        rows = rows_by_setting.get(setting.name)
+        if not rows:
+            continue
+        for c in CONTROLLERS_COMPARED:
+            mine = [r for r in rows if r["controller"] == c]
+            bad = [r for r in mine if r["status"] != "ok"]
+            cells = ", ".join(f"({r['unc']:g}, {r['magnitude']:g})" for r in bad)
+            if len(bad) == len(mine):
+                cells = "all"
+            lines.append(f"| {setting.name} | {CONTROLLERS[c].label} | {len(bad)} / {len(mine)}"
+                         f" | {cells or 'none'} |")
+    return "\n".join(lines)
+
+
+def grid_table(rows_by_setting: Mapping[str, Sequence[Row]], group: str = "X1") -> str:
+    """Mean RMS of `group` after t_on over the grid cells every controller finished ok."""
+    lines = ["| setting | cells ok for all | " + " | ".join(
+        f"{CONTROLLERS[c].label} {group}" for c in CONTROLLERS_COMPARED) + " |",
+        "|---|---|" + "---|" * len(CONTROLLERS_COMPARED)]
+    key = f"rms_after_disturbance.{group}"
+    for setting in SETTINGS:
+        rows = rows_by_setting.get(setting.name)
+        if not rows:
+            continue
+        cells: dict[tuple, dict[str, Row]] = {}
+        for r in rows:
+            cells.setdefault((r["unc"], r["magnitude"]), {})[r["controller"]] = r
+        paired = [runs for runs in cells.values()
+                  if all(c in runs and runs[c]["status"] == "ok" for c in CONTROLLERS_COMPARED)]
+        means = [sum(runs[c][key] for runs in paired) / len(paired) if paired else None
+                 for c in CONTROLLERS_COMPARED]
+        lines.append(f"| {setting.name} | {len(paired)} / {len(cells)} | "
+                     + " | ".join(_num(m) for m in means) + " |")
+    return "\n".join(lines)
+
+
+def tables(dirs: Mapping[str, Path]) -> str:
+    rows = {name: read_runs(d) for name, d in dirs.items() if (d / "runs.csv").exists()}
+    return "\n\n".join([
+        "Letter's case (unc 0.2, i = 10), RMS after t_on = 25 s:", letter_table(rows),
+        "Failures on the grid unc 0, 0.1, 0.2, 0.3 x i 1, 5, 10:", failure_table(rows),
+        "Mean RMS after t_on over the grid cells where all three finished:",
+        grid_table(rows, "X1"), grid_table(rows, "X4")])
+
+
+def verify(setting: Setting, dirs: Mapping[str, Path]) -> list[tuple[str, str, float, float]]:
+    """The letter's case of `setting` on the FMU engine against the core engine's row:
+    (controller, metric, core value, FMU value)."""
+    from harness.studies.sweep_runners import FmuRunnerFactory
+
+    rows = read_runs(dirs[setting.name])
+    letter = replace(spec(setting, (LETTER.unc,), (LETTER.magnitude,)), engine="fmu")
+    runner = FmuRunnerFactory.prepare()()
+    out = []
+    try:
+        for case in make_cases(letter):
+            fmu_row = run_case(runner, case)
+            core_row = _letter_row(rows, case.controller)
+            for key in ("rms_after_disturbance.X1", "rms_after_disturbance.X4",
+                        "saturation.saturated_s"):
+                if core_row is not None and key in core_row and key in fmu_row:
+                    out.append((case.controller, key, core_row[key], fmu_row[key]))
+            if core_row is not None and core_row["status"] != "ok":
+                out.append((case.controller, "diverged_at", core_row["diverged_at"],
+                            fmu_row.get("diverged_at") or math.nan))
+    finally:
+        runner.close()
+    return out
+
+
+def figures(dirs: Mapping[str, Path], out_dir: Path) -> list[Path]:
+    """Fig. 4-style bars (mean RMS after t_on per unc level, cells all finished) per
+    setting, as beyond_<setting>.png; settings where no cell finished for all are skipped."""
+    from harness.results.sweep_plots import fig4
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    titles = {s.name: s.title for s in SETTINGS}
+    for name, d in dirs.items():
+        rows = read_runs(d)
+        if not any(r["status"] == "ok" for r in rows):
+            continue
+        fig = fig4(rows, "rms_after_disturbance")
+        fig.suptitle(f"{titles.get(name, name)}: mean RMS error after t_on per unc level")
+        path = out_dir / f"beyond_{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        paths.append(path)
+    return paths
