@@ -14,7 +14,27 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from harness.results.sweep_plots import fig4
 from harness.studies import beyond
+from harness.studies.runs_table import read_runs
+
+
+def figures(dirs: dict[str, Path], out_dir: Path) -> list[Path]:
+    """Fig. 4-style bars (mean RMS after t_on per unc level, cells all finished) per
+    setting, as beyond_<setting>.png; settings where no cell finished for all are skipped."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    titles = {s.name: s.title for s in beyond.SETTINGS}
+    for name, d in dirs.items():
+        rows = read_runs(d)
+        if not any(r["status"] == "ok" for r in rows):
+            continue
+        fig = fig4(rows, "rms_after_disturbance")
+        fig.suptitle(f"{titles.get(name, name)}: mean RMS error after t_on per unc level")
+        path = out_dir / f"beyond_{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        paths.append(path)
+    return paths
 
 
 def main() -> int:
@@ -41,7 +61,7 @@ def main() -> int:
     (args.out / "tables.md").write_text(text + "\n")
     print(text)
     if args.figures is not None:
-        for path in beyond.figures(dirs, args.figures):
+        for path in figures(dirs, args.figures):
             print("figure:", path)
     if args.verify:
         print("\nFMU engine against the core engine, letter's case:")

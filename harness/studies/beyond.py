@@ -220,22 +220,3 @@ def verify(setting: Setting, dirs: Mapping[str, Path]) -> list[tuple[str, str, f
         runner.close()
     return out
 
-
-def figures(dirs: Mapping[str, Path], out_dir: Path) -> list[Path]:
-    """Fig. 4-style bars (mean RMS after t_on per unc level, cells all finished) per
-    setting, as beyond_<setting>.png; settings where no cell finished for all are skipped."""
-    from harness.results.sweep_plots import fig4
-
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    titles = {s.name: s.title for s in SETTINGS}
-    for name, d in dirs.items():
-        rows = read_runs(d)
-        if not any(r["status"] == "ok" for r in rows):
-            continue
-        fig = fig4(rows, "rms_after_disturbance")
-        fig.suptitle(f"{titles.get(name, name)}: mean RMS error after t_on per unc level")
-        path = out_dir / f"beyond_{name}.png"
-        fig.savefig(path, dpi=110, bbox_inches="tight")
-        paths.append(path)
-    return paths
