@@ -6,7 +6,7 @@ sensor, a consumer-grade IMU, rotor limits, and a feasible rotor-limit variant.
 Runs (or resumes) one core-engine sweep per setting into OUT/<setting>/ (mrise report
 reads each), prints the Markdown tables and writes them to OUT/tables.md; --figures
 writes docs/img/beyond_<setting>.png (mean RMS per uncertainty level); --verify reruns
-the letter's case of the ideal and IMU settings on the FMU engine and prints both values.
+the letter's case of every setting on the FMU engine and prints both values.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def main() -> int:
     p.add_argument("--figures", type=Path, nargs="?", const=Path("docs/img"), default=None,
                    metavar="DIR", help="write the figures into DIR (docs/img)")
     p.add_argument("--verify", action="store_true",
-                   help="the letter's case of ideal and imu on the FMU engine too")
+                   help="the letter's case of every setting on the FMU engine too")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args()
     names = [n.strip() for n in args.settings.split(",") if n.strip()]
@@ -65,12 +65,11 @@ def main() -> int:
             print("figure:", path)
     if args.verify:
         print("\nFMU engine against the core engine, letter's case:")
-        for name in ("ideal", "imu"):
-            if name in dirs:
-                for controller, key, core, fmu in beyond.verify(by_name[name], dirs):
-                    rel = abs(fmu - core) / abs(core) if core else abs(fmu - core)
-                    print(f"  {name:6s} {controller:6s} {key:28s} core {core:.6g}  "
-                          f"fmu {fmu:.6g}  rel. diff {rel:.1e}")
+        for name in dirs:
+            for controller, key, core, fmu in beyond.verify(by_name[name], dirs):
+                rel = abs(fmu - core) / abs(core) if core else abs(fmu - core)
+                print(f"  {name:12s} {controller:6s} {key:28s} core {core:.6g}  "
+                      f"fmu {fmu:.6g}  rel. diff {rel:.1e}")
     return 0
 
 

@@ -11,7 +11,8 @@ holds the letter's case (unc 0.2, i = 10). The settings:
   a 20 ms motor lag (``mrise_fmu.actuation.RotorParams``' defaults);
 - ``rotors-hover``: the same rotors on the hover-to-point reference instead of the helix
   (no 4 m initial error and no initial 4 m/s, 1 rad/s reference motion), the variant
-  that is feasible before the disturbance starts.
+  that is feasible before the disturbance starts, and ``ideal-hover``, the same
+  reference with ideal actuation, its baseline.
 
 ``tables(dirs)`` turns the sweeps' rows into the Markdown tables of docs/RESULTS.md;
 ``verify`` runs the letter's case of a setting on the FMU engine and compares it with the
@@ -76,6 +77,8 @@ SETTINGS = (
     Setting("rotors", "(c) rotor limits at 2x hover thrust per rotor", rotors=RotorParams()),
     Setting("rotors-hover", "(c') rotor limits at 2x hover, hover-to-point reference "
             "(variant)", rotors=RotorParams(), trajectory="hover"),
+    Setting("ideal-hover", "(c'') ideal actuation, hover-to-point reference (the baseline "
+            "of c')", trajectory="hover"),
 )
 
 
@@ -104,9 +107,10 @@ def run(out: Path, settings: Sequence[Setting] = SETTINGS, workers: int | None =
 # Tables -----------------------------------------------------------------------------
 
 
-def _letter_row(rows: Sequence[Row], controller: str) -> Row | None:
+def _letter_row(rows: Sequence[Row], controller: str, unc: float = LETTER.unc,
+                magnitude: float = LETTER.magnitude) -> Row | None:
     return next((r for r in rows if r["controller"] == controller
-                 and r["unc"] == LETTER.unc and r["magnitude"] == LETTER.magnitude), None)
+                 and r["unc"] == unc and r["magnitude"] == magnitude), None)
 
 
 def _num(value: Any, fmt: str = ".4g") -> str:
@@ -123,8 +127,10 @@ def _outcome(row: Row) -> str:
     return "error"
 
 
-def letter_table(rows_by_setting: Mapping[str, Sequence[Row]]) -> str:
-    """The letter's case (unc 0.2, i = 10) per setting and controller."""
+def letter_table(rows_by_setting: Mapping[str, Sequence[Row]], unc: float = LETTER.unc,
+                 magnitude: float = LETTER.magnitude) -> str:
+    """One grid cell (default the letter's case, unc 0.2, i = 10) per setting and
+    controller."""
     head = ("| setting | controller | outcome | X1 [m] | X2 [m/s] | X3 [rad] | X4 [rad/s] "
             "| U1 RMS [N] | \\|U2\\| RMS | saturated [s] |")
     lines = [head, "|" + "---|" * 10]
@@ -133,7 +139,7 @@ def letter_table(rows_by_setting: Mapping[str, Sequence[Row]]) -> str:
         if not rows:
             continue
         for c in CONTROLLERS_COMPARED:
-            r = _letter_row(rows, c)
+            r = _letter_row(rows, c, unc, magnitude)
             if r is None:
                 continue
             after = "rms_after_disturbance"
@@ -191,6 +197,7 @@ def tables(dirs: Mapping[str, Path]) -> str:
     rows = {name: read_runs(d) for name, d in dirs.items() if (d / "runs.csv").exists()}
     return "\n\n".join([
         "Letter's case (unc 0.2, i = 10), RMS after t_on = 25 s:", letter_table(rows),
+        "The same with i = 1 (unc 0.2):", letter_table(rows, magnitude=1.0),
         "Failures on the grid unc 0, 0.1, 0.2, 0.3 x i 1, 5, 10:", failure_table(rows),
         "Mean RMS after t_on over the grid cells where all three finished:",
         grid_table(rows, "X1"), grid_table(rows, "X4")])
