@@ -193,14 +193,55 @@ def grid_table(rows_by_setting: Mapping[str, Sequence[Row]], group: str = "X1") 
     return "\n".join(lines)
 
 
-def tables(dirs: Mapping[str, Path]) -> str:
+DEMAND_CASES = (("helix", 10.0, "mrise"), ("helix", 10.0, "rise"), ("helix", 10.0, "se3"),
+                ("hover", 1.0, "mrise"), ("hover", 5.0, "mrise"), ("hover", 10.0, "mrise"))
+
+
+def thrust_demand(trajectory: str, magnitude: float, controller: str,
+                  mixer: str = "x") -> dict[str, tuple[float, float]]:
+    """The rotor thrusts M^-1 U (mrise_fmu.actuation) that the commands of an ideal-actuation
+    run of the letter's case would need: (min, max) over the first 2 s and after t_on."""
+    import numpy as np
+
+    from mrise_fmu.actuation import RotorActuation
+    from mrise_fmu.simulate import Scenario as CoreScenario
+    from mrise_fmu.simulate import simulate
+
+    result = simulate(CoreScenario(controller=controller, trajectory=trajectory,
+                                   magnitude=magnitude, output_every=4))
+    t = result.table
+    rotors = RotorActuation(RotorParams(mixer=mixer), hover_thrust=0.0)
+    thrusts = np.array([rotors.rotor_commands(u) for u in
+                        zip(t["U1"], t["U2_phi"], t["U2_theta"], t["U2_psi"])])
+    windows = {"first 2 s": t["time"] < 2.0, "after t_on": t["time"] >= LETTER.t_on}
+    return {name: (float(thrusts[m].min()), float(thrusts[m].max()))
+            for name, m in windows.items()}
+
+
+def thrust_demand_table() -> str:
+    lines = ["| reference | i | controller | rotor thrust, first 2 s [N] | after t_on [N] |",
+             "|---|---|---|---|---|"]
+    for trajectory, magnitude, controller in DEMAND_CASES:
+        d = thrust_demand(trajectory, magnitude, controller)
+        cells = [f"{lo:.3g} .. {hi:.3g}" for lo, hi in d.values()]
+        lines.append(f"| {trajectory} | {magnitude:g} | {CONTROLLERS[controller].label} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def tables(dirs: Mapping[str, Path], demand: bool = True) -> str:
+    """The study's Markdown tables; `demand` adds the rotor thrusts table (six runs)."""
     rows = {name: read_runs(d) for name, d in dirs.items() if (d / "runs.csv").exists()}
-    return "\n\n".join([
+    parts = [
         "Letter's case (unc 0.2, i = 10), RMS after t_on = 25 s:", letter_table(rows),
         "The same with i = 1 (unc 0.2):", letter_table(rows, magnitude=1.0),
         "Failures on the grid unc 0, 0.1, 0.2, 0.3 x i 1, 5, 10:", failure_table(rows),
         "Mean RMS after t_on over the grid cells where all three finished:",
-        grid_table(rows, "X1"), grid_table(rows, "X4")])
+        grid_table(rows, "X1"), grid_table(rows, "X4")]
+    if demand:
+        parts += ["Rotor thrusts (X mixer) the ideal-actuation commands need, unc 0.2 "
+                  f"(limits of (c): 0 .. {RotorParams().T_max:g} N):", thrust_demand_table()]
+    return "\n\n".join(parts)
 
 
 def verify(setting: Setting, dirs: Mapping[str, Path]) -> list[tuple[str, str, float, float]]:

@@ -39,9 +39,16 @@ def test_tables_show_the_letters_case_and_the_failures(tmp_path):
         spec = beyond.spec(next(s for s in beyond.SETTINGS if s.name == setting))
         dirs[setting] = tmp_path / setting
         run_sweep(spec, dirs[setting], SerialExecutor(factory), progress=False)
-    text = beyond.tables(dirs)
+    text = beyond.tables(dirs, demand=False)
     assert "| ideal | SE(3) | ok |" in text
     assert "| rotors | MRISE | diverged at 16.7 s | - |" in text
     assert "| rotors | RISE | 3 / 12 | (0.2, 1), (0.2, 5), (0.2, 10) |" in text
     assert "| ideal | MRISE | 0 / 12 | none |" in text
     assert "| rotors | 9 / 12 |" in text  # the grid means use the cells all finished
+
+
+def test_the_hover_reference_at_i_1_fits_the_rotors_and_the_helix_needs_negative_thrust():
+    hover = beyond.thrust_demand("hover", 1.0, "mrise")
+    assert all(0.0 < lo < hi < RotorParams().T_max for lo, hi in hover.values())
+    helix = beyond.thrust_demand("helix", 10.0, "mrise")
+    assert helix["first 2 s"][0] < 0.0 and helix["after t_on"][0] < 0.0
