@@ -10,6 +10,7 @@ import argparse
 from collections.abc import Callable
 
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.params import require_nonnegative
 from mrise_fmu.scenario import check_magnitude, check_positive, check_t_on, check_unc
 
 
@@ -27,6 +28,7 @@ def rule(check: Callable[[str], float], name: str) -> Callable[[str], float]:
 
 
 positive_float = rule(lambda text: check_positive(text, "value"), "positive_float")
+nonnegative_float = rule(lambda text: require_nonnegative("value", text), "nonnegative_float")
 unc = rule(check_unc, "unc")
 magnitude = rule(check_magnitude, "magnitude")
 t_on = rule(check_t_on, "t_on")
@@ -46,12 +48,20 @@ def controllers(text: str) -> tuple[str, ...]:
     return names
 
 
-def positive_int(text: str) -> int:
-    """A whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+def whole_number(minimum: int) -> Callable[[str], int]:
+    """An argparse type: a whole number >= `minimum`."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+positive_int = whole_number(1)
+nonnegative_int = whole_number(0)

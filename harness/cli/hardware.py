@@ -13,12 +13,11 @@ from __future__ import annotations
 import argparse
 from dataclasses import fields, replace
 
-from harness.cli.args import rule
+from harness.cli.args import nonnegative_float, nonnegative_int
 from harness.cosim import hardware
 from harness.cosim.system import System, SystemDescriptionError
 from mrise_fmu.actuation import MIXERS, RotorParams
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.params import require_nonnegative
 from mrise_fmu.sensors import ImuParams
 
 SENSORS = ("ideal", "imu")
@@ -28,18 +27,6 @@ IMU_OPTIONS = {"accel_noise": "accel_noise", "gyro_noise": "gyro_noise",
                "accel_filter": "accel_tau", "ang_accel_filter": "ang_accel_tau",
                "ang_accel": "ang_accel", "imu_rate": "sample_rate", "imu_seed": "seed"}
 ROTOR_OPTIONS = {"T_max": "T_max", "tau_motor": "tau_motor"}
-
-nonnegative_float = rule(lambda text: require_nonnegative("value", text), "nonnegative_float")
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
@@ -63,7 +50,7 @@ def add_options(p: argparse.ArgumentParser) -> None:
                    help="time constant of the gyro difference's filter [s] (0: none)")
     g.add_argument("--imu-rate", dest="imu_rate", type=nonnegative_float,
                    help="IMU sample rate [Hz] (0: every communication step)")
-    g.add_argument("--imu-seed", dest="imu_seed", type=_seed, help="noise seed (0)")
+    g.add_argument("--imu-seed", dest="imu_seed", type=nonnegative_int, help="noise seed (0)")
     g.add_argument("--mixer", choices=MIXER_CHOICES,
                    help="rotor model: none (ideal actuation), x or + (four rotors)")
     g.add_argument("--T-max", dest="T_max", type=nonnegative_float,
