@@ -247,8 +247,8 @@ def make_cases(spec: SweepSpec) -> list[Case]:
                 plant = () if draw is None else draw_plant(spec.seed, draw, unc)
                 for controller in spec.controllers:
                     cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
-                                      spec.step, spec.scenario, draw, plant, spec.sensor,
-                                      spec.rotors))
+                                      spec.step, spec.scenario, draw, plant,
+                                      sensor=spec.sensor, rotors=spec.rotors))
     return cases
 
 
