@@ -28,7 +28,7 @@ def rule(check: Callable[[str], float], name: str) -> Callable[[str], float]:
 
 
 positive_float = rule(lambda text: check_positive(text, "value"), "positive_float")
-nonnegative_float = rule(lambda text: require_nonnegative("value", text), "nonnegative_float")
+non_negative_float = rule(lambda text: require_nonnegative("value", text), "non_negative_float")
 unc = rule(check_unc, "unc")
 magnitude = rule(check_magnitude, "magnitude")
 t_on = rule(check_t_on, "t_on")
@@ -64,4 +64,4 @@ def whole_number(minimum: int) -> Callable[[str], int]:
 
 
 positive_int = whole_number(1)
-nonnegative_int = whole_number(0)
+non_negative_int = whole_number(0)

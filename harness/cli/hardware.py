@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import fields, replace
 
-from harness.cli.args import nonnegative_float, nonnegative_int
+from harness.cli.args import non_negative_float, non_negative_int
 from harness.cosim import hardware
 from harness.cosim.system import System, SystemDescriptionError
 from mrise_fmu.actuation import MIXERS, RotorParams
@@ -37,25 +37,25 @@ def add_options(p: argparse.ArgumentParser) -> None:
         "always those of the plant's true states.")
     g.add_argument("--sensor", choices=SENSORS,
                    help="ideal: plant -> controller; imu: plant -> ImuSensor -> controller")
-    g.add_argument("--accel-noise", dest="accel_noise", type=nonnegative_float,
+    g.add_argument("--accel-noise", dest="accel_noise", type=non_negative_float,
                    help="accelerometer white noise, std per sample [m/s2] (0)")
-    g.add_argument("--gyro-noise", dest="gyro_noise", type=nonnegative_float,
+    g.add_argument("--gyro-noise", dest="gyro_noise", type=non_negative_float,
                    help="gyro white noise, std per sample [rad/s] (0)")
-    g.add_argument("--accel-filter", dest="accel_filter", type=nonnegative_float,
+    g.add_argument("--accel-filter", dest="accel_filter", type=non_negative_float,
                    help="time constant of the accelerometer's first-order filter [s] (0: none)")
     g.add_argument("--ang-accel", dest="ang_accel", choices=("difference", "true"),
                    help="angular acceleration: filtered gyro difference or the plant's "
                         "(difference)")
-    g.add_argument("--ang-accel-filter", dest="ang_accel_filter", type=nonnegative_float,
+    g.add_argument("--ang-accel-filter", dest="ang_accel_filter", type=non_negative_float,
                    help="time constant of the gyro difference's filter [s] (0: none)")
-    g.add_argument("--imu-rate", dest="imu_rate", type=nonnegative_float,
+    g.add_argument("--imu-rate", dest="imu_rate", type=non_negative_float,
                    help="IMU sample rate [Hz] (0: every communication step)")
-    g.add_argument("--imu-seed", dest="imu_seed", type=nonnegative_int, help="noise seed (0)")
+    g.add_argument("--imu-seed", dest="imu_seed", type=non_negative_int, help="noise seed (0)")
     g.add_argument("--mixer", choices=MIXER_CHOICES,
                    help="rotor model: none (ideal actuation), x or + (four rotors)")
-    g.add_argument("--T-max", dest="T_max", type=nonnegative_float,
+    g.add_argument("--T-max", dest="T_max", type=non_negative_float,
                    help=f"largest thrust per rotor [N] ({RotorParams.T_max:g}, 2x hover)")
-    g.add_argument("--tau-motor", dest="tau_motor", type=nonnegative_float,
+    g.add_argument("--tau-motor", dest="tau_motor", type=non_negative_float,
                    help=f"rotor thrust lag [s] ({RotorParams.tau_motor:g})")
 
 
