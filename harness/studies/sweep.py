@@ -34,6 +34,7 @@ from harness.studies.runs_table import (
     check_or_write_manifest,
     exclusive,
 )
+from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.controllers import controller as registered
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
@@ -49,6 +50,7 @@ from mrise_fmu.scenario import (
     check_t_on,
     check_unc,
 )
+from mrise_fmu.sensors import ImuParams
 from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 from mrise_fmu.uncertainty import independent_factors
 
@@ -97,6 +99,11 @@ class SweepSpec:
     ``letter``, nominal*(1 + unc) for every parameter together; ``independent``, one draw
     per cell (draw 0 of ``seed``, the same normalised draw at every level). A Monte Carlo
     study always draws independently.
+
+    ``sensor`` puts an IMU between plant and controller and ``rotors`` gives the plant its
+    rotor model (``mrise sweep --sensor imu``, ``--mixer``); None is the letter's ideal
+    sensing and actuation, and leaves the manifest and the case ids as they were before
+    these options existed.
     """
 
     controllers: tuple[str, ...] = LETTER.compared
@@ -111,6 +118,8 @@ class SweepSpec:
     engine: str = "fmu"
     uncertainty: str = "letter"
     output_interval: float | None = None  # None: the letter's (both engines)
+    sensor: ImuParams | None = None
+    rotors: RotorParams | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controllers", tuple(self.controllers))
@@ -141,6 +150,10 @@ class SweepSpec:
         if self.seed < 0:
             raise SpecError(f"seed: must be a whole number >= 0, got {self.seed}")
         self._check_output_interval()
+        for name, kind in (("sensor", ImuParams), ("rotors", RotorParams)):
+            if not isinstance(getattr(self, name), (kind, type(None))):
+                raise SpecError(f"{name}: must be a {kind.__name__} or None, "
+                                f"got {getattr(self, name)!r}")
         for name, value, allowed in (("engine", self.engine, ENGINES),
                                      ("uncertainty", self.uncertainty, UNCERTAINTY_MODELS),
                                      ("trajectory", sc.trajectory, TRAJECTORIES),
@@ -173,6 +186,9 @@ class SweepSpec:
             del d["uncertainty"]  # sweeps written before the option resume unchanged
         if self.output_interval is None:
             del d["output_interval"]  # as before the option existed: old sweeps resume
+        for name in ("sensor", "rotors"):
+            if d[name] is None:
+                del d[name]  # the letter's ideal hardware: the manifest of older sweeps
         return d
 
 
@@ -214,6 +230,8 @@ class Case:
     # Gains that differ from the preset (the comparison studies scale k_s, for example).
     gains: tuple[tuple[str, float], ...] = ()
     output_interval: float | None = None  # None: the runner's default
+    sensor: ImuParams | None = None  # None: the plant's outputs feed the controller
+    rotors: RotorParams | None = None  # None: the letter's ideal actuation
 
     @property
     def plant_unc(self) -> float:
@@ -242,6 +260,11 @@ class Case:
         row.update({f"gain_{k}": v for k, v in self.gains})
         if self.output_interval is not None:  # absent otherwise: ids of older sweeps hold
             row["output_interval"] = self.output_interval
+        # Only when set, so the letter's ideal hardware keeps the ids of older sweeps.
+        if self.sensor is not None:
+            row.update({f"imu_{k}": v for k, v in self.sensor.to_mapping().items()})
+        if self.rotors is not None:
+            row.update({f"rotor_{k}": v for k, v in asdict(self.rotors).items()})
         return row
 
     @property
@@ -281,7 +304,8 @@ def make_cases(spec: SweepSpec) -> list[Case]:
                 for controller in spec.controllers:
                     cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
                                       spec.step, spec.scenario, draw, plant,
-                                      output_interval=spec.output_interval))
+                                      output_interval=spec.output_interval,
+                                      sensor=spec.sensor, rotors=spec.rotors))
     return cases
 
 
