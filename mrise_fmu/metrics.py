@@ -84,7 +84,9 @@ def compute_metrics(table: np.ndarray, t_on: float | None = None,
         metrics[_EFFORT[key]] = _effort(table[mask], hover_thrust)
     position_error = np.sqrt(errors["e_x"] ** 2 + errors["e_y"] ** 2 + errors["e_z"] ** 2)
     metrics["max_position_error"] = float(position_error.max()) if time.size else None
-    if "saturated" in table.dtype.names:
+    # Only with a rotor model (its thrusts are reported; zeros mean the ideal actuation).
+    if "saturated" in table.dtype.names and any(np.any(table[f"T{k}"]) for k in range(1, 5)
+                                                  if f"T{k}" in table.dtype.names):
         metrics["saturation"] = saturation_time(table, t_on)
     return metrics
 
