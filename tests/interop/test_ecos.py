@@ -55,7 +55,8 @@ def test_ecos_runs_the_closed_loop_ssp_like_our_jacobi_master(letter_ssp, tmp_pa
     np.testing.assert_allclose(theirs.table["time"], ours.table["time"], rtol=0, atol=1e-12)
     compared = [n for n in theirs.table.dtype.names if n != "time"]
     # Every Real output of plant, controller, reference and disturbance.
-    assert len(compared) == 18 + 11 + 12 + 6 and set(compared) <= set(ours.table.dtype.names)
+    # (the plant: its 18 states and 5 rotor outputs)
+    assert len(compared) == 18 + 5 + 11 + 12 + 6 and set(compared) <= set(ours.table.dtype.names)
     for name in compared:
         a, b = ours.table[name], theirs.table[name]
         scale = max(1.0, float(np.abs(a).max()))

@@ -1,0 +1,84 @@
+"""Figures of the convergence and comparison studies, drawn from their JSON (never from FMUs)."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; never a display
+import matplotlib.pyplot as plt  # noqa: E402
+
+from mrise_fmu.controllers import CONTROLLERS  # noqa: E402
+
+GROUPS = ("X1", "X2", "X3", "X4")
+UNITS = {"X1": "m", "X2": "m/s", "X3": "rad", "X4": "rad/s"}
+WINDOWS = {"rms": ("whole run", "-"), "rms_after_disturbance": ("after the onset", "--")}
+
+
+def _style(controller: str, i: int) -> tuple[str, str]:
+    entry = CONTROLLERS.get(controller)
+    return (entry.colour, entry.label) if entry else (f"C{i}", controller)
+
+
+def figure_convergence(study: dict, tolerance: float = 0.01) -> plt.Figure:
+    """Each RMS figure's distance from its h -> 0 limit, |X(h) - X0| / X0, against the step,
+    log-log, per controller and window: the slope is the observed order, and the dotted
+    line the tolerance below which a figure counts as converged."""
+    steps_ms = [h * 1e3 for h in study["steps"]]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    for ax, group in zip(axes.flat, GROUPS):
+        for i, (controller, windows) in enumerate(study["controllers"].items()):
+            colour, label = _style(controller, i)
+            for window, values in windows.items():
+                title, line = WINDOWS[window]
+                limit = study["limit"][controller][window][group]
+                points = [(h, abs(v - limit) / abs(limit))
+                          for h, v in zip(steps_ms, values[group]) if v != limit and limit]
+                if points:
+                    ax.loglog(*zip(*points), line, marker="o", color=colour,
+                              label=f"{label}, {title}")
+        ax.axhline(tolerance, color="0.4", linestyle=":", linewidth=0.9)
+        ax.set_xticks(steps_ms, [f"{h:g}" for h in steps_ms])
+        ax.minorticks_off()
+        ax.set_xlabel("communication step h [ms]")
+        ax.set_ylabel(f"|RMS {group} - limit| / limit")
+        ax.set_title(f"{group} [{UNITS[group]}]")
+        ax.grid(True, which="major", linewidth=0.3)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"Step convergence of the RMS figures (dotted: {100 * tolerance:g} %)")
+    return fig
+
+
+def figure_tradeoff(result: dict) -> plt.Figure:
+    """Position RMS after the onset against the control effort there and against the gain
+    scale s, one curve per law; the equal-linearised-gain RISE as a marker."""
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
+    efforts = (("U1_hover_dev_rms", "RMS of U1 - m g [N]"), ("U2_rms", "RMS of |U2| [N m]"))
+    by_law: dict[str, list[dict]] = {}
+    for point in result["tradeoff"]:
+        if point["status"] == "ok":
+            by_law.setdefault(point["law"], []).append(point)
+    for i, (law, points) in enumerate(by_law.items()):
+        colour, label = _style(law, i)
+        x1 = [p["rms_after_disturbance"]["X1"] for p in points]
+        for ax, (key, xlabel) in zip(axes, efforts):
+            ax.plot([p["control_effort_after_disturbance"][key] for p in points], x1, "-o",
+                    color=colour, label=label)
+            ax.set_xlabel(xlabel)
+        axes[2].semilogx([p["scale"] for p in points], x1, "-o", color=colour, label=label)
+    loop_gain = result["equal_loop_gain"]["rise"]
+    if loop_gain["status"] == "ok":
+        x1 = loop_gain["rms_after_disturbance"]["X1"]
+        effort = loop_gain["control_effort_after_disturbance"]
+        for ax, (key, _) in zip(axes, efforts):
+            ax.plot(effort[key], x1, "s", color=_style("rise", 1)[0], fillstyle="none",
+                    label="RISE, k_s + beta/eps")
+    scales = sorted({p["scale"] for p in result["tradeoff"]})
+    axes[2].set_xticks(scales, [f"{v:g}" for v in scales])
+    axes[2].minorticks_off()
+    axes[2].set_xlabel("gain scale s (k_s1, k_s2 times s)")
+    for ax in axes:
+        ax.set_ylabel("RMS X1 after the onset [m]")
+        ax.grid(True, linewidth=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("MRISE against RISE: position error against control effort and gain")
+    return fig
