@@ -32,6 +32,26 @@ ERROR_GROUPS: dict[str, tuple[tuple[str, str, str], ...]] = {
            ("e_psi_dot", "psi_dot", "psid_dot")),
 }
 ERROR_COLUMNS = tuple(name for group in ERROR_GROUPS.values() for name, _, _ in group)
+CONTROL_COLUMNS = ("U1", "U2_phi", "U2_theta", "U2_psi")
+# What the letter's measures (and figures) read: the states, their references, the commands.
+QUADROTOR_COLUMNS = frozenset({n for group in ERROR_GROUPS.values() for _, a, d in group
+                               for n in (a, d)} | set(CONTROL_COLUMNS))
+
+
+def is_quadrotor_table(table: np.ndarray) -> bool:
+    """The table has every signal of the letter's measures (QUADROTOR_COLUMNS)."""
+    return set(table.dtype.names or ()) >= QUADROTOR_COLUMNS
+
+
+def signal_metrics(table: np.ndarray) -> dict:
+    """For a table of any system: RMS, min, max and final value of each recorded signal,
+    ``{"signals": {name: {...}}}`` (None for a table without rows)."""
+    if not len(table):
+        return {"signals": None}
+    return {"signals": {name: {"rms": _rms(table[name] ** 2), "min": float(table[name].min()),
+                               "max": float(table[name].max()),
+                               "final": float(table[name][-1])}
+                        for name in table.dtype.names if name != "time"}}
 
 
 def tracking_errors(table: np.ndarray) -> dict[str, np.ndarray]:

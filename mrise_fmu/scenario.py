@@ -23,6 +23,8 @@ from .errors import ParameterError
 # Relative tolerance of "a whole number of steps": 50 / 0.001 is 49999.99999999999 in binary
 # floating point, and a grid that is off by less than this is the intended one.
 GRID_RTOL = 1e-9
+# The largest step count of a run: a counter of communication steps is a 64-bit integer.
+MAX_STEPS = 2**63 - 1
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,10 @@ def check_grid(horizon: float, step: float, output_interval: float | None = None
     `output_interval` (if given) must be a whole multiple of `step`."""
     horizon = check_positive(horizon, "horizon")
     step = check_positive(step, "step")
+    if horizon / step > MAX_STEPS:
+        raise ParameterError("horizon", f"{horizon!r} s at step {step!r} s is "
+                             f"{horizon / step:.3g} steps, more than a 64-bit count "
+                             f"({MAX_STEPS:.3g})")
     n = whole_steps(horizon, step)
     if n is None:
         raise ParameterError("step", f"{step!r} s does not divide the horizon {horizon!r} s "

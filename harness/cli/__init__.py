@@ -40,6 +40,24 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except _user_errors() as exc:
+        # A command that lets a refused input through still answers in one line, exit 2.
+        text = exc.one_line() if hasattr(exc, "one_line") else str(exc).replace("\n", "; ")
+        print(f"mrise {args.command}: error: {text}", file=sys.stderr)
+        return 2
+
+
+def _user_errors() -> tuple[type[Exception], ...]:
+    """The exceptions that mean "this input is refused" (never a bug of ours)."""
+    from harness.cli.paths import OutputPathError
+    from harness.cosim.signal_csv import SignalFileError
+    from harness.cosim.system import SystemDescriptionError
+    from harness.studies.runs_table import SweepDirError
+    from harness.studies.sweep import SpecError
+    from mrise_fmu.errors import ParameterError
+
+    return (OutputPathError, SystemDescriptionError, SpecError, SweepDirError, ParameterError,
+            SignalFileError)
 
 
 if __name__ == "__main__":

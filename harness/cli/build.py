@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from harness.cli.paths import check_out_dir
 from harness.fmus import DEFAULT_DIR
 from harness.fmus.build import fmu_names, host_environment
 from harness.fmus.cache import build_current
 
 
 def cmd_build(args: argparse.Namespace) -> int:
+    check_out_dir(Path(args.out))  # refused in one line by the mrise command
     for name, path in build_current(Path(args.out), args.only or None).items():
         print(f"{name}: {path}")
     return 0

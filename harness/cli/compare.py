@@ -17,6 +17,7 @@ import sys
 
 from harness.cli import study_args
 from harness.cli.args import positive_float
+from harness.cli.paths import check_out_dir
 from harness.cli.sweep import parse_floats
 from harness.studies.compare import DEFAULT_SCALES, LAWS, check_scales, format_report, run_compare
 from harness.studies.executors import ExecutorError
@@ -45,7 +46,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             check_grid(args.stop_time, args.step, LETTER.output_interval)
         except ParameterError as exc:
             raise ValueError(f"--step: {exc.reason}") from None
-        study_args.check_out(args.out)
+        check_out_dir(args.out)
         base = study_args.base_case(args, step=args.step)
         executor = study_args.executor_of(args)
     except (ValueError, SpecError, ExecutorError) as exc:

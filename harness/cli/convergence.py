@@ -16,6 +16,7 @@ import argparse
 import sys
 
 from harness.cli import study_args
+from harness.cli.paths import check_out_dir
 from harness.cli.sweep import parse_floats, parse_names
 from harness.studies.convergence import DEFAULT_STEPS, check_steps, format_report, run_study
 from harness.studies.executors import ExecutorError
@@ -42,7 +43,7 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     try:
         steps = check_steps(args.steps, args.stop_time, LETTER.output_interval)
         study_args.check_controllers(args.controllers)
-        study_args.check_out(args.out)
+        check_out_dir(args.out)
         base = study_args.base_case(args)
         executor = study_args.executor_of(args)
     except (ValueError, SpecError, ExecutorError) as exc:

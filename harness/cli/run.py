@@ -21,6 +21,7 @@ import numpy as np
 
 from harness.cli import args as argtypes
 from harness.cli import hardware
+from harness.cli.paths import check_out_dir, check_out_file
 from harness.cosim.experiment import (
     LETTER_SYSTEM,
     ExperimentRunner,
@@ -29,6 +30,7 @@ from harness.cosim.experiment import (
     adjust_system,
 )
 from harness.cosim.system import SystemDescriptionError, load_system
+from harness.cosim.values import check_values
 from harness.results.plots import write_figures
 from mrise_fmu.controllers import CONTROLLERS, PRESETS
 from mrise_fmu.references import TRAJECTORIES
@@ -107,12 +109,19 @@ def _system(args: argparse.Namespace, controller: str | None = None):
     if args.system is None:
         letter = LetterCase()
         given = {k: (v if v is not None else getattr(letter, k)) for k, v in given.items()}
+    where = str(args.system or LETTER_SYSTEM)
     base = load_system(args.system or LETTER_SYSTEM)
-    return hardware.apply(adjust_system(base, **given), args), given
+    system = hardware.apply(adjust_system(base, **given), args)
+    problems = system.problems()
+    if problems:
+        prefix = f"{args.system}: " if args.system is not None else ""
+        raise SystemDescriptionError([prefix + p for p in problems])
+    check_values(system, where)  # the core's rules, before any FMU is built or loaded
+    return system, given
 
 
 def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
-             progress: bool) -> RunResult:
+             progress: bool) -> tuple[RunResult, list[Path]]:
     system, given = _system(args, controller)
     t_on = given.get("t_on") if given.get("disturbance_csv") else None
     with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
@@ -120,8 +129,8 @@ def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
     write_result(result, out)
     entry = CONTROLLERS.get(controller or given.get("controller") or "")
     label = "run" if entry is None else entry.label
-    write_figures({label: result.table}, out, _t_on(system, given))
-    return result
+    figures = write_figures({label: result.table}, out, _t_on(system, given))
+    return result, figures
 
 
 def _t_on(system, given: dict[str, Any]) -> float | None:
@@ -132,27 +141,38 @@ def _t_on(system, given: dict[str, Any]) -> float | None:
         if "disturbance" in names else None
 
 
+def check_run(args: argparse.Namespace) -> None:
+    """Every value and output path of the run(s), before anything runs or is written."""
+    check_out_dir(args.out)
+    for controller in args.compare or (None,):
+        if controller is not None:
+            check_out_dir(args.out / controller, f"--out (for --compare {controller})")
+        _system(args, controller)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     progress = not args.no_progress
     try:
+        check_run(args)
         if not args.compare:
-            result = _run_one(args, None, args.out, progress)
+            result, figures = _run_one(args, None, args.out, progress)
             _print_summary(args.controller or ("mrise" if args.system is None else "run"),
-                           result, args.out)
+                           result, args.out, figures)
             return 1 if result.status == "error" else 0
         results = {}
         for controller in args.compare:
             out = args.out / controller
-            results[controller] = _run_one(args, controller, out, progress)
-            _print_summary(controller, results[controller], out)
+            results[controller], figures = _run_one(args, controller, out, progress)
+            _print_summary(controller, results[controller], out, figures)
         system, given = _system(args, "mrise")
         paths = write_figures({CONTROLLERS[c].label: r.table for c, r in results.items()},
                               args.out,
                               _t_on(system, given))
-        print("comparison figures:", *map(str, paths), sep="\n  ")
+        if paths:
+            print("comparison figures:", *map(str, paths), sep="\n  ")
         return 1 if any(r.status == "error" for r in results.values()) else 0
     except SystemDescriptionError as exc:
-        print(f"mrise run: {exc}", file=sys.stderr)
+        print(f"mrise run: error: {exc.one_line()}", file=sys.stderr)
         return 2
 
 
@@ -162,11 +182,12 @@ def cmd_ssp(args: argparse.Namespace) -> int:
     from harness.interop.ssp import write_ssp
 
     try:
+        check_out_file(args.out)
         system, _ = _system(args)
         ensure_fmus()
         path = write_ssp(resolve(system), args.out)
     except SystemDescriptionError as exc:
-        print(f"mrise ssp: {exc}", file=sys.stderr)
+        print(f"mrise ssp: error: {exc.one_line()}", file=sys.stderr)
         return 2
     print(f"wrote {path} (run it with libcosimpy: CosimExecution.from_ssp_file, or with "
           f"ecos: ecos simulate --path {path} --parameterSet initial --stepSize H "
@@ -206,7 +227,7 @@ def _finite(value: Any) -> Any:
     return value
 
 
-def _print_summary(name: str, result: RunResult, out: Path) -> None:
+def _print_summary(name: str, result: RunResult, out: Path, figures: list[Path]) -> None:
     rms = result.metrics.get("rms") or {}
     after = result.metrics.get("rms_after_disturbance") or {}
     line = f"{name}: {result.status}"
@@ -226,4 +247,5 @@ def _print_summary(name: str, result: RunResult, out: Path) -> None:
         if "saturated_after_disturbance_s" in saturation:
             line += f" ({saturation['saturated_after_disturbance_s']:.3g} s after onset)"
         print(line)
-    print(f"  results in {out}/ (result.csv, metrics.json, figures)")
+    written = ["result.csv", "metrics.json"] + (["figures"] if figures else [])
+    print(f"  results in {out}/ ({', '.join(written)})")

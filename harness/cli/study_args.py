@@ -76,21 +76,6 @@ def check_controllers(names: tuple[str, ...]) -> None:
                              f"{', '.join(CONTROLLERS)})")
 
 
-def check_out(out: Path | None) -> None:
-    """--out must be a folder that can be created and written, checked before any run."""
-    if out is None:
-        return
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {out} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".mrise-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise ValueError(f"--out: {out} cannot be written ({exc.strerror})") from None
-
-
 def executor_of(args: argparse.Namespace) -> Any:
     spec = SweepSpec(engine=args.engine)  # the runner factory reads the engine only
     return make_executor(ExecutorSettings(args.workers, args.scheduler), runner_factory(spec))

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from harness.cli import hardware
 from harness.cli.args import positive_int
+from harness.cli.paths import OutputPathError, check_out_dir, check_out_file
 from harness.cosim.system import SystemDescriptionError
 from harness.studies.executors import ExecutorError, ExecutorSettings, make_executor
 from harness.studies.runs_table import SweepDirError
@@ -156,7 +157,8 @@ def _sigterm_as_interrupt(signum: int, frame: object) -> None:
 def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         spec = spec_from_args(args)
-    except SpecError as exc:
+        check_out_dir(args.out)
+    except (SpecError, OutputPathError) as exc:
         print(f"mrise sweep: error: {exc}", file=sys.stderr)
         return 2
     settings = ExecutorSettings(args.workers, args.scheduler)
@@ -188,8 +190,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     from harness.results.report import write_report
 
     try:
+        check_out_file(args.out)
         path = write_report(args.dir, args.out)
-    except (SweepDirError, FileNotFoundError) as exc:
+    except (SweepDirError, FileNotFoundError, OutputPathError) as exc:
         print(f"mrise report: error: {exc}", file=sys.stderr)
         return 2
     print(f"report: {path}")

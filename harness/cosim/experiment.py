@@ -30,7 +30,9 @@ Python API
     per output interval, up to the last valid communication point;
     ``metrics``: ``mrise_fmu.metrics.compute_metrics(table, t_on)`` (``rms``
     and ``rms_after_disturbance`` with keys X1..X4, per-axis RMS, maximum
-    position error, control effort); ``wall_time_s``.
+    position error, control effort) when the table has the quadrotor's signals,
+    else ``mrise_fmu.metrics.signal_metrics(table)`` (per signal RMS, min, max,
+    final); ``wall_time_s``.
 
 Divergence is reported, never returned as NaN: the plant FMU refuses a step
 whose state leaves the model's domain (|phi| or |theta| at pi/2, non-finite),
@@ -53,7 +55,13 @@ from harness.cosim.system import InputSpec, Scalar, System, SystemDescriptionErr
 from harness.cosim.wiring import DEFAULT_FMU_DIR, default_locator, resolve, value_problems
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS, Gains
-from mrise_fmu.metrics import ERROR_GROUPS, compute_metrics, with_errors
+from mrise_fmu.metrics import (
+    ERROR_GROUPS,
+    compute_metrics,
+    is_quadrotor_table,
+    signal_metrics,
+    with_errors,
+)
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.scenario import LETTER
 from mrise_fmu.uncertainty import true_plant
@@ -205,7 +213,12 @@ class ExperimentRunner:
         self._check_overrides(overrides)
         raw = self.master.run(overrides, experiment, self._position_check())
         table = result_table(raw.table)
-        metrics = compute_metrics(table, self._t_on(system)) if len(table) else {}
+        # The letter's measures where the system has the quadrotor's signals; any other
+        # system (a test system, a new plant) gets per-signal figures of what it records.
+        if not is_quadrotor_table(table):
+            metrics = signal_metrics(table)
+        else:
+            metrics = compute_metrics(table, self._t_on(system)) if len(table) else {}
         return RunResult(raw.status, raw.diverged_at, raw.message, table, metrics,
                          raw.wall_time_s)
 

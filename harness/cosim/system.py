@@ -51,6 +51,9 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 Algorithm = Literal["gauss-seidel", "jacobi"]
+# The recorder holds every recorded row in memory (8 bytes per column: about 0.4 KB a row
+# in the letter's system, so 2 GB at this bound); a longer recording is refused up front.
+MAX_RECORDED_ROWS = 5_000_000
 Scalar = float | int | str | bool
 
 ALGORITHMS: tuple[str, ...] = ("gauss-seidel", "jacobi")
@@ -62,6 +65,10 @@ class SystemDescriptionError(ValueError):
     def __init__(self, problems: list[str]):
         self.problems = list(problems)
         super().__init__("invalid system description:\n  - " + "\n  - ".join(self.problems))
+
+    def one_line(self) -> str:
+        """Every problem on one line (what the command line prints)."""
+        return "; ".join(self.problems)
 
 
 @dataclass(frozen=True)
@@ -105,6 +112,14 @@ class Experiment:
             check_grid(self.stop - self.start, self.step, self.output_interval)
         except ParameterError as exc:
             out.append(f"experiment.{exc.name}: {exc.reason}")
+            return out
+        rows = self.n_steps // self.steps_per_output + 1
+        if rows > MAX_RECORDED_ROWS:
+            out.append(f"experiment records {rows:.4g} rows ({self.stop - self.start:g} s every "
+                       f"{self.step * self.steps_per_output:g} s), about "
+                       f"{rows * 400 / 1e9:.3g} GB held in memory; at most "
+                       f"{MAX_RECORDED_ROWS:.0e} rows: raise output_interval or shorten the "
+                       "horizon")
         if self.algorithm not in ALGORITHMS:
             out.append(f"experiment.algorithm = {self.algorithm!r} is not one of {ALGORITHMS}")
         return out

@@ -21,6 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mrise_fmu.controllers import CONTROLLERS  # noqa: E402
+from mrise_fmu.metrics import is_quadrotor_table  # noqa: E402
 
 DESIRED = "black"
 FIGURES = ("fig1_positions.png", "fig2_attitudes.png", "fig3_controls.png", "path3d.png")
@@ -119,7 +120,8 @@ def write_figures(results: dict[str, np.ndarray], out_dir: Path, t_on: float | N
     """Write the four figures as PNG into `out_dir`; returns their paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    results = {k: v for k, v in results.items() if len(v)}
+    # Figures of the letter's signals only: a run without rows or another system has none.
+    results = {k: v for k, v in results.items() if len(v) and is_quadrotor_table(v)}
     if not results:
         return []
     figures = (figure_positions(results, t_on), figure_attitudes(results, t_on),

@@ -123,6 +123,5 @@ def test_mrise_run_reports_a_bad_csv_in_one_line_and_writes_nothing(tmp_path, ca
     code, out, err = run(tmp_path, content, capsys)
     assert code == 2
     assert fragment in err
-    problems = [line for line in err.splitlines() if line.strip().startswith("- ")]
-    assert len(problems) == 1, err  # no "has no source" line per d_* input
+    assert len(err.strip().splitlines()) == 1, err  # no "has no source" line per d_* input
     assert "Traceback" not in err and not (tmp_path / "o").exists()
