@@ -33,6 +33,7 @@ from harness.cosim.system import SystemDescriptionError, load_system
 from harness.cosim.values import check_values
 from harness.results.plots import write_figures
 from mrise_fmu.controllers import CONTROLLERS, PRESETS
+from mrise_fmu.errors import ParameterError
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import LETTER
 from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
@@ -111,7 +112,10 @@ def _system(args: argparse.Namespace, controller: str | None = None):
         given = {k: (v if v is not None else getattr(letter, k)) for k, v in given.items()}
     where = str(args.system or LETTER_SYSTEM)
     base = load_system(args.system or LETTER_SYSTEM)
-    system = hardware.apply(adjust_system(base, **given), args)
+    try:
+        system = hardware.apply(adjust_system(base, **given), args)
+    except ParameterError as exc:  # the file's sensor or rotor values
+        raise SystemDescriptionError([f"{where}: {exc.name}: {exc.reason}"]) from None
     problems = system.problems()
     if problems:
         prefix = f"{args.system}: " if args.system is not None else ""

@@ -81,7 +81,9 @@ def with_rotors(system: System, rotors: RotorParams | None) -> System:
 
 
 def rotors_of(system: System) -> RotorParams | None:
-    """The rotor model of `system`'s plant (None: ideal actuation)."""
+    """The rotor model of `system`'s plant (None: ideal actuation, or no plant at all)."""
+    if "plant" not in {f.name for f in system.fmus}:
+        return None
     given = {k: v for k, v in system.fmu("plant").parameters.items() if k in ROTOR_PARAMETERS}
     if given.get("mixer", IDEAL_ACTUATION) == IDEAL_ACTUATION:
         return None

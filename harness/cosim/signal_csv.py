@@ -43,6 +43,9 @@ def read_signal_csv(path: Path | str) -> np.ndarray:
     if data.shape[0] == 0:
         raise SignalFileError(f"{path}:1: no data rows after the header (one row is the "
                               "least: a constant input)")
+    if data.shape[1] != len(names):  # every row equally short or long: loadtxt accepts it
+        raise SignalFileError(_diagnose(path, names) or f"{path}:2: {data.shape[1]} values, "
+                              f"the header names {len(names)} columns")
     t = data[:, names.index("time")]
     if not np.isfinite(data).all() or np.any(np.diff(t) < 0):
         raise SignalFileError(_diagnose(path, names) or f"{path}: non-finite values")

@@ -251,8 +251,10 @@ def load_system(path: str | Path) -> System:
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
+    except UnicodeDecodeError as exc:
+        raise SystemDescriptionError([f"{path}: not UTF-8 text (byte {exc.start})"]) from None
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise SystemDescriptionError([f"{path}: {exc}"]) from exc
+        raise SystemDescriptionError([f"{path}: {exc}"]) from None
     return system_from_mapping(data, base_dir=path.parent.resolve(), where=str(path))
 
 

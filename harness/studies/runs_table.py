@@ -178,6 +178,20 @@ def _normalise(obj: Any) -> Any:
     return json.loads(json.dumps(obj))
 
 
+def stored_manifest(out_dir: Path) -> dict[str, Any] | None:
+    """The folder's ``sweep.json`` (None for a new sweep), read without writing anything, so
+    a damaged folder is refused before the sweep takes its lock or writes a byte.
+
+    Raises :class:`SweepDirError` for a damaged manifest or results without one."""
+    manifest_path = out_dir / MANIFEST_FILE
+    if manifest_path.exists():
+        return read_manifest_file(manifest_path)
+    if (out_dir / RUNS_FILE).exists():
+        raise SweepDirError(f"{out_dir / RUNS_FILE} exists but {MANIFEST_FILE} does not: "
+                            "not a directory written by `mrise sweep`; choose another --out.")
+    return None
+
+
 def check_or_write_manifest(out_dir: Path, spec: Mapping[str, Any], n_cases: int) -> bool:
     """Record the sweep's arguments in ``sweep.json``, or check that they match it.
 
@@ -187,8 +201,9 @@ def check_or_write_manifest(out_dir: Path, spec: Mapping[str, Any], n_cases: int
     out_dir.mkdir(parents=True, exist_ok=True)
     manifest_path = out_dir / MANIFEST_FILE
     spec = _normalise(dict(spec))
-    if manifest_path.exists():
-        old = read_manifest_file(manifest_path)["spec"]
+    stored = stored_manifest(out_dir)
+    if stored is not None:
+        old = stored["spec"]
         if old != spec:
             diffs = [f"{k}: {old.get(k)!r} in {MANIFEST_FILE}, {spec.get(k)!r} now"
                      for k in sorted(set(old) | set(spec)) if old.get(k) != spec.get(k)]
@@ -197,9 +212,6 @@ def check_or_write_manifest(out_dir: Path, spec: Mapping[str, Any], n_cases: int
                 + "; ".join(diffs)
                 + "). Resume it with its original arguments or choose another --out.")
         return True
-    if (out_dir / RUNS_FILE).exists():
-        raise SweepDirError(f"{out_dir / RUNS_FILE} exists but {MANIFEST_FILE} does not: "
-                            "not a directory written by `mrise sweep`; choose another --out.")
     manifest = {"format": MANIFEST_FORMAT, "spec": spec, "cases": n_cases}
     _atomic_write(manifest_path, json.dumps(manifest, indent=2) + "\n")
     return False

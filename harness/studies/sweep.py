@@ -33,6 +33,7 @@ from harness.studies.runs_table import (
     RunsTable,
     check_or_write_manifest,
     exclusive,
+    stored_manifest,
 )
 from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
@@ -417,6 +418,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, executor: Executor,
     out_dir = Path(out_dir)
     cases = make_cases(spec)
     t0 = time.perf_counter()
+    stored_manifest(out_dir)  # a damaged folder is refused before the lock file is made
     with exclusive(out_dir):
         check_or_write_manifest(out_dir, spec.to_dict(), len(cases))
         table = RunsTable(out_dir / RUNS_FILE)

@@ -1,0 +1,344 @@
+"""Bad inputs of every command, table-driven: each exits 2 with one line naming the culprit,
+no traceback, and nothing written (issue 11, item 1).
+
+Nothing here simulates: the entry points that would build FMUs, start workers or run a
+case are replaced by ones that fail the test, so an input that slips past the checks
+shows up as a failure, not as a slow run.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from harness.cli import main
+from harness.cosim.experiment import LETTER_SYSTEM
+
+LETTER_TOML = LETTER_SYSTEM.read_text()
+D = "time,d_x,d_y,d_z,d_phi,d_theta,d_psi"
+FILE = "a-file"  # a plain file in tmp, where a folder is needed
+MANIFEST = '{"format": 1, "spec": {}, "cases": 1}\n'
+RUNS_HEADER = "case_id,controller,status\n"
+
+
+def system(old: str, new: str) -> str:
+    """The letter's system file with one text replaced (the replacement must happen)."""
+    assert old in LETTER_TOML, old
+    return LETTER_TOML.replace(old, new, 1)
+
+
+def sweep_dir(runs: str | bytes | None = None, manifest: str | bytes | None = MANIFEST
+              ) -> dict[str, str | bytes | None]:
+    files: dict[str, str | bytes | None] = {}
+    if manifest is not None:
+        files["sw/sweep.json"] = manifest
+    if runs is not None:
+        files["sw/runs.csv"] = runs
+    return files
+
+
+# (id, argv ({tmp} is the test's folder), fragments the one line must hold, files to make:
+#  path -> text, bytes, or None for a folder)
+CASES: list[tuple[str, list[str], tuple[str, ...], dict]] = []
+
+
+def case(id_: str, argv: str, *fragments: str, files: dict | None = None) -> None:
+    CASES.append((id_, argv.split(), fragments, files or {}))
+
+
+# --- mrise run: options -----------------------------------------------------------------
+RUN = "run --out {tmp}/o --no-progress"
+for value, rule in [("nan", "finite"), ("inf", "finite"), ("-0.1", "[0, 1)"), ("1.5", "[0, 1)"),
+                    ("1", "[0, 1)"), ("abc", "number")]:
+    case(f"run-unc-{value}", f"{RUN} --unc {value}", "--unc", rule)
+for value, rule in [("-1", ">= 0"), ("nan", "finite"), ("inf", "finite"), ("x", "number")]:
+    case(f"run-magnitude-{value}", f"{RUN} --magnitude {value}", "--magnitude", rule)
+for value, rule in [("-5", ">= 0"), ("nan", "finite")]:
+    case(f"run-t-on-{value}", f"{RUN} --t-on {value}", "--t-on", rule)
+for option in ("--speed", "--stop-time", "--step", "--output-interval"):
+    for value, rule in [("0", "> 0"), ("-1", "> 0"), ("nan", "finite")]:
+        case(f"run{option}-{value}", f"{RUN} {option} {value}", option, rule)
+for option, value in [("--controller", "lqr"), ("--preset", "fast"), ("--trajectory", "loop"),
+                      ("--algorithm", "newton"), ("--uncertainty", "gaussian"),
+                      ("--sensor", "gps"), ("--mixer", "h"), ("--ang-accel", "none")]:
+    case(f"run{option}-{value}", f"{RUN} {option} {value}", option, "invalid choice")
+for option, value, rule in [("--seed", "-1", ">= 0"), ("--seed", "1.5", "whole number"),
+                            ("--imu-seed", "-2", ">= 0"), ("--accel-noise", "-1", ">= 0"),
+                            ("--gyro-noise", "nan", "finite"), ("--imu-rate", "-10", ">= 0"),
+                            ("--T-max", "-1", ">= 0"), ("--tau-motor", "inf", "finite"),
+                            ("--accel-filter", "-0.1", ">= 0")]:
+    case(f"run{option}-{value}", f"{RUN} {option} {value}", option, rule)
+case("run-compare-unknown", f"{RUN} --compare mrise,lqr", "--compare", "lqr")
+case("run-compare-twice", f"{RUN} --compare mrise,mrise", "--compare", "twice")
+# --- mrise run: values only the combination or the run can refuse -------------------------
+case("run-step-not-dividing", f"{RUN} --step 0.0003 --stop-time 1", "step", "whole steps")
+case("run-interval-not-multiple", f"{RUN} --output-interval 0.0003", "output_interval",
+     "multiple")
+case("run-horizon-1e9", f"{RUN} --stop-time 1e9", "rows", "GB", "output_interval")
+case("run-horizon-1e300", f"{RUN} --stop-time 1e300", "horizon", "64-bit")
+case("run-ideal-with-imu-setting", f"{RUN} --sensor ideal --accel-noise 0.1", "--sensor ideal",
+     "accel_noise")
+case("run-rotor-setting-without-mixer", f"{RUN} --T-max 5", "--T-max", "--mixer")
+case("run-imu-rate-and-ideal", f"{RUN} --sensor ideal --imu-rate 100", "--sensor ideal")
+# --- mrise run: output paths ---------------------------------------------------------------
+case("run-out-is-a-file", f"run --out {{tmp}}/{FILE}", "--out", "not a folder",
+     files={FILE: "x"})
+case("run-out-under-a-file", f"run --out {{tmp}}/{FILE}/sub", "--out", "is a file",
+     files={FILE: "x"})
+case("run-out-in-proc", "run --out /proc/mrise-x/y", "--out", "not writable")
+case("run-out-in-sys", "run --out /sys/mrise-x", "--out", "not writable")
+case("run-compare-out-is-a-file", "run --compare --out {tmp}/o", "--compare mrise",
+     "not a folder", files={"o/mrise": "x"})
+case("run-compare-out-under-a-file", f"run --compare --out {{tmp}}/{FILE}/o", "--out",
+     "is a file", files={FILE: "x"})
+# --- mrise run --system: system files ------------------------------------------------------
+SYS = "run --out {tmp}/o --system {tmp}/s.toml"
+for id_, old, new, fragments in [
+    ("unc-5", "unc = 0.2", "unc = 5.0", ("plant.unc", "[0, 1)")),
+    ("unc-negative", "unc = 0.2", "unc = -1.0", ("plant.unc", "[0, 1)")),
+    ("unc-nan", "unc = 0.2", "unc = nan", ("plant.unc", "finite")),
+    ("unc-text", "unc = 0.2", 'unc = "a lot"', ("plant.unc", "number")),
+    ("m-negative", "unc = 0.2", "unc = 0.2, m = -1.0", ("plant.m", "> 0")),
+    ("m-zero", "unc = 0.2", "unc = 0.2, m = 0.0", ("plant.m", "> 0")),
+    ("g-inf", "unc = 0.2", "unc = 0.2, g = inf", ("plant.g", "> 0")),
+    ("l-negative", "unc = 0.2", "unc = 0.2, l = -0.4", ("plant.l", "> 0")),
+    ("J1-zero", "unc = 0.2", "unc = 0.2, J1 = 0.0", ("plant.J1", "> 0")),
+    ("k_x-negative", "unc = 0.2", "unc = 0.2, k_x = -0.1", ("plant.k_x", ">= 0")),
+    ("substeps-zero", "unc = 0.2", "unc = 0.2, substeps = 0", ("plant.substeps", ">= 1")),
+    ("substeps-half", "unc = 0.2", "unc = 0.2, substeps = 1.5", ("plant.substeps", "integer")),
+    ("mixer-unknown", "unc = 0.2", 'unc = 0.2, mixer = "h"', ("s.toml", "mixer")),
+    ("T_max-negative", "unc = 0.2", 'unc = 0.2, mixer = "x", T_max = -1.0', ("s.toml", "T_max")),
+    ("speed-zero", "speed = 1.0", "speed = 0.0", ("reference.speed", "> 0")),
+    ("speed-negative", "speed = 1.0", "speed = -2.0", ("reference.speed", "> 0")),
+    ("radius-zero", 'trajectory = "helix",', 'trajectory = "helix", radius = 0.0,',
+     ("reference.radius", "> 0")),
+    ("trajectory-unknown", 'trajectory = "helix"', 'trajectory = "loop"',
+     ("reference", "loop")),
+    ("magnitude-negative", "magnitude = 10.0", "magnitude = -3.0",
+     ("disturbance.magnitude", ">= 0")),
+    ("magnitude-nan", "magnitude = 10.0", "magnitude = nan", ("disturbance.magnitude", "finite")),
+    ("t_on-text", "t_on = 25.0", 't_on = "soon"', ("disturbance.t_on", "number")),
+    ("t_on-negative", "t_on = 25.0", "t_on = -1.0", ("disturbance.t_on", ">= 0")),
+    ("kind-unknown", 'kind = "sinusoid"', 'kind = "gust"', ("disturbance.kind", "gust")),
+    ("step-zero", "step = 0.00025", "step = 0.0", ("s.toml", "experiment.step")),
+    ("step-text", "step = 0.00025", 'step = "fine"', ("s.toml", "experiment.step")),
+    ("stop-before-start", "stop = 50.0", "stop = -1.0", ("s.toml", "experiment.stop")),
+    ("interval-not-multiple", "output_interval = 0.01", "output_interval = 0.0003",
+     ("s.toml", "output_interval", "multiple")),
+    ("algorithm-unknown", 'algorithm = "gauss-seidel"', 'algorithm = "newton"',
+     ("s.toml", "algorithm")),
+    ("unknown-experiment-key", "start = 0.0", "start = 0.0\nend = 3.0", ("s.toml", "'end'")),
+    ("unknown-fmu-key", 'source = "QuadrotorPlant"', 'source = "QuadrotorPlant"\nsize = 2',
+     ("s.toml", "'size'")),
+    ("fmu-without-source", 'source = "QuadrotorPlant"', "", ("s.toml", "needs 'name'")),
+    ("duplicate-fmu-name", 'name = "reference"', 'name = "plant"', ("'plant'", "more than once")),
+    ("bad-connection", "[[fmu]]\nname = \"plant\"",
+     "[[connection]]\nfrom = \"plant\"\nto = \"controller.x\"\n\n[[fmu]]\nname = \"plant\"",
+     ("s.toml", "[[connection]]", "fmu.variable")),
+    ("connection-unknown-fmu", "[[fmu]]\nname = \"plant\"",
+     "[[connection]]\nfrom = \"wind.x\"\nto = \"controller.x\"\n\n[[fmu]]\nname = \"plant\"",
+     ("unknown FMU 'wind'",)),
+    ("input-file-missing", "[[fmu]]\nname = \"plant\"",
+     "[[input]]\nfmu = \"plant\"\nfile = \"nowhere.csv\"\n\n[[fmu]]\nname = \"plant\"",
+     ("nowhere.csv", "no such file")),
+]:
+    case(f"system-{id_}", SYS, *fragments, files={"s.toml": system(old, new)})
+case("system-not-toml", SYS, "s.toml", files={"s.toml": "[experiment\nstop = 1"})
+case("system-missing", SYS, "s.toml", "No such file")
+case("system-is-a-folder", SYS, "s.toml", files={"s.toml": None})
+case("system-not-utf8", SYS, "s.toml", files={"s.toml": b"[experiment]\nstop = \xff\n"})
+# --- disturbance CSVs ----------------------------------------------------------------------
+CSV = "run --out {tmp}/o --disturbance-csv {tmp}/d.csv"
+for id_, content, fragments in [
+    ("missing", False, ("d.csv", "no such file")),
+    ("folder", None, ("d.csv", "folder")),
+    ("empty", "", ("d.csv", "empty")),
+    ("header-only", f"{D}\n", ("d.csv:1", "no data rows")),
+    ("no-time", "t,d_x,d_y,d_z,d_phi,d_theta,d_psi\n0,0,0,0,0,0,0\n", ("d.csv:1", "'time'")),
+    ("text-cell", f"{D}\n0,1,2,3,4,5,x\n", ("d.csv:2:7", "'x'", "not a number")),
+    ("empty-cell", f"{D}\n0,1,2,3,4,5,\n", ("d.csv:2:7", "empty cell")),
+    ("bom-and-text-cell", f"\ufeff{D}\n0,1,2,3,4,5,x\n", ("d.csv:2:7",)),
+    ("nan-cell", f"{D}\n0,1,2,3,4,5,nan\n", ("d.csv", "d_psi")),
+    ("missing-column", "time,d_x\n0,1\n", ("d.csv", "d_psi")),
+    ("time-decreasing", f"{D}\n1,0,0,0,0,0,0\n0,0,0,0,0,0,0\n",
+     ("d.csv:3:1", "time must not decrease")),
+    ("duplicate-column", f"{D},d_x\n0,0,0,0,0,0,0,0\n", ("d.csv:1", "twice")),
+    ("ragged-row", f"{D}\n0,0,0\n", ("d.csv:2",)),
+    ("not-utf8", f"{D}\n0,0,0,0,0,0,\xff\n".encode("latin-1"), ("d.csv",)),
+]:
+    case(f"csv-{id_}", CSV, *fragments,
+         files={} if content is False else {"d.csv": content})
+# --- mrise ssp and mrise demo --------------------------------------------------------------
+case("ssp-out-is-a-folder", "ssp --out {tmp}/d", "--out", "is a folder", files={"d": None})
+case("ssp-out-under-a-file", f"ssp --out {{tmp}}/{FILE}/x.ssp", "--out", "is a file",
+     files={FILE: "x"})
+case("ssp-unc-nan", "ssp --out {tmp}/x.ssp --unc nan", "--unc", "finite")
+case("ssp-unc-1.5", "ssp --out {tmp}/x.ssp --unc 1.5", "--unc", "[0, 1)")
+case("ssp-system-m-negative", "ssp --out {tmp}/x.ssp --system {tmp}/s.toml", "plant.m",
+     files={"s.toml": system("unc = 0.2", "unc = 0.2, m = -2.0")})
+case("demo-out-is-a-file", f"demo --out {{tmp}}/{FILE}", "--out", "not a folder",
+     files={FILE: "x"})
+case("demo-out-in-proc", "demo --out /proc/mrise-x", "--out", "not writable")
+# --- mrise sweep ---------------------------------------------------------------------------
+SW = "sweep --out {tmp}/sw --no-progress"
+for option, value, fragments in [
+    ("--unc", "0,1.5", ("unc", "[0, 1)")), ("--unc", "-0.1", ("unc", "[0, 1)")),
+    ("--unc", "0,nan", ("unc",)), ("--unc", "a,b", ("--unc", "numbers")),
+    ("--magnitude", "-1", ("magnitude", ">= 0")), ("--magnitude", "1,x", ("--magnitude",)),
+    ("--stop-time", "0", ("stop-time", "> 0")), ("--stop-time", "nan", ("stop-time",)),
+    ("--step", "0", ("step", "> 0")), ("--step", "0.003", ("step", "does not divide")),
+    ("--step", "0.02", ("output-interval",)),
+    ("--output-interval", "0.0003", ("output-interval", "multiple")),
+    ("--seed", "-1", ("seed", ">= 0")), ("--seed", "x", ("--seed",)),
+    ("--speed", "0", ("speed", "> 0")), ("--t-on", "-5", ("t-on", ">= 0")),
+    ("--controllers", "mrise,lqr", ("lqr",)), ("--workers", "0", ("--workers", ">= 1")),
+    ("--monte-carlo", "-1", ("--monte-carlo", ">= 1")), ("--engine", "gpu", ("--engine",)),
+    ("--preset", "fast", ("--preset",)), ("--accel-noise", "-1", ("--accel-noise", ">= 0")),
+]:
+    case(f"sweep{option}-{value}", f"{SW} {option} {value}", *fragments)
+case("sweep-rotor-setting-without-mixer", f"{SW} --T-max 5", "--T-max", "--mixer")
+case("sweep-ideal-with-imu-setting", f"{SW} --sensor ideal --gyro-noise 1", "--sensor ideal")
+case("sweep-out-is-a-file", f"sweep --out {{tmp}}/{FILE}", "--out", "not a folder",
+     files={FILE: "x"})
+case("sweep-out-under-a-file", f"sweep --out {{tmp}}/{FILE}/sw", "--out", "is a file",
+     files={FILE: "x"})
+case("sweep-out-in-sys", "sweep --out /sys/mrise-sw", "--out", "not writable")
+case("sweep-manifest-truncated", SW, "sweep.json", "not valid JSON",
+     files=sweep_dir(manifest='{"format": 1, "spe'))
+case("sweep-manifest-a-folder", SW, "sweep.json", "folder", files={"sw/sweep.json": None})
+case("sweep-manifest-not-utf8", SW, "sweep.json", "UTF-8",
+     files=sweep_dir(manifest=b'{"format": 1, \xff}'))
+case("sweep-runs-without-manifest", SW, "runs.csv", "sweep.json",
+     files=sweep_dir(runs=RUNS_HEADER, manifest=None))
+# --- mrise report --------------------------------------------------------------------------
+REPORT = "report {tmp}/sw"
+case("report-not-a-sweep", REPORT, "sw", "sweep.json", files={"sw": None})
+case("report-missing-dir", REPORT, "sw", "sweep.json")
+case("report-manifest-truncated", REPORT, "sweep.json", "not valid JSON",
+     files=sweep_dir(runs=RUNS_HEADER, manifest='{"format"'))
+case("report-duplicated-row", REPORT, "runs.csv:2", "duplicated",
+     files=sweep_dir(runs=RUNS_HEADER + "a,mrise,ok\na,mrise,ok\n"))
+case("report-undecodable-row", REPORT, "runs.csv:2", "UTF-8",
+     files=sweep_dir(runs=RUNS_HEADER.encode() + b"a,mr\xffise,ok\n"))
+case("report-runs-a-folder", REPORT, "runs.csv", files={**sweep_dir(), "sw/runs.csv": None})
+case("report-out-is-a-folder", REPORT + " --out {tmp}/d", "--out", "is a folder",
+     files={"d": None, **sweep_dir(runs=RUNS_HEADER)})
+case("report-out-under-a-file", REPORT + f" --out {{tmp}}/{FILE}/r.html", "--out", "is a file",
+     files={FILE: "x", **sweep_dir(runs=RUNS_HEADER)})
+# --- mrise gains ---------------------------------------------------------------------------
+for option, value, rule in [("--unc", "nan", "finite"), ("--unc", "-5", "[0, 1)"),
+                            ("--unc", "1", "[0, 1)"), ("--magnitude", "-1", ">= 0"),
+                            ("--magnitude", "inf", "finite"), ("--preset", "fast", "choice")]:
+    case(f"gains{option}-{value}", f"gains {option} {value}", option, rule)
+# --- mrise convergence and mrise compare ---------------------------------------------------
+CONV = "convergence --out {tmp}/c"
+for option, value, fragments in [
+    ("--steps", "abc", ("--steps",)), ("--steps", "0", ("step",)),
+    ("--steps", "0.003", ("0.003",)), ("--controllers", "lqr", ("lqr",)),
+    ("--unc", "nan", ("--unc",)), ("--stop-time", "0", ("--stop-time",)),
+    ("--workers", "0", ("--workers",)), ("--seed", "-1", ("--seed",)),
+    ("--engine", "gpu", ("--engine",)), ("--magnitude", "-2", ("--magnitude",)),
+]:
+    case(f"convergence{option}-{value}", f"{CONV} {option} {value}", *fragments)
+case("convergence-out-is-a-file", f"convergence --out {{tmp}}/{FILE}", "--out",
+     "not a folder", files={FILE: "x"})
+COMP = "compare --out {tmp}/c"
+for option, value, fragments in [
+    ("--scales", "abc", ("--scales",)), ("--scales", "0", ("scale",)),
+    ("--scales", "-1", ("scale",)), ("--step", "0.0003", ("--step", "whole steps")),
+    ("--step", "0", ("--step",)), ("--speed", "0", ("--speed",)),
+    ("--t-on", "-1", ("--t-on",)), ("--uncertainty", "gaussian", ("--uncertainty",)),
+]:
+    case(f"compare{option}-{value}", f"{COMP} {option} {value}", *fragments)
+case("compare-out-under-a-file", f"compare --out {{tmp}}/{FILE}/c", "--out", "is a file",
+     files={FILE: "x"})
+# --- mrise build and mrise bench -----------------------------------------------------------
+case("build-out-is-a-file", f"build --out {{tmp}}/{FILE}", "--out", "not a folder",
+     files={FILE: "x"})
+case("build-only-unknown", "build --out {tmp}/b --only Nothing", "--only", "invalid choice")
+for option, value in [("--stop-time", "0"), ("--step", "-1"), ("--repeats", "0"),
+                      ("--workers", "0"), ("--sweep-runs", "0"), ("--sweep-stop-time", "nan"),
+                      ("--controller", "lqr")]:
+    case(f"bench{option}-{value}", f"bench {option} {value}", option)
+
+
+def _make(tmp: Path, files: dict) -> None:
+    for name, content in files.items():
+        path = tmp / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if content is None:
+            path.mkdir()
+        elif isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content)
+
+
+def _snapshot(tmp: Path) -> dict[str, tuple[int, int] | None]:
+    # Files by size and time; folders by name (a writability probe may touch their times).
+    return {str(p.relative_to(tmp)): None if p.is_dir() else (p.stat().st_size,
+                                                              p.stat().st_mtime_ns)
+            for p in tmp.rglob("*")}
+
+
+def _would_work(*_a, **_k):
+    raise AssertionError("a bad input reached the work (FMUs, workers or a run)")
+
+
+class _NoExecutor:
+    """Stands for the sweep's workers: a damaged folder must be refused before it runs."""
+
+    def run(self, cases):
+        _would_work()
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Every way into real work fails the test."""
+    import harness.cli.bench
+    import harness.cli.build
+    import harness.cli.run
+    import harness.cli.study_args
+    import harness.cli.sweep
+    import harness.fmus.cache
+
+    for module, name in [(harness.cli.run, "ExperimentRunner"),
+                         (harness.fmus.cache, "ensure_fmus"),
+                         (harness.cli.build, "build_current"),
+                         (harness.cli.bench, "run_bench"),
+                         (harness.cli.study_args, "make_executor")]:
+        monkeypatch.setattr(module, name, _would_work)
+    monkeypatch.setattr(harness.cli.sweep, "runner_factory", lambda spec: None)
+    monkeypatch.setattr(harness.cli.sweep, "make_executor", lambda *a, **k: _NoExecutor())
+
+
+def test_the_table_is_large_enough():
+    assert len(CASES) >= 100
+    assert len({c[0] for c in CASES}) == len(CASES)  # ids are unique
+
+
+@pytest.mark.parametrize(("argv", "fragments", "files"), [c[1:] for c in CASES],
+                         ids=[c[0] for c in CASES])
+def test_a_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, no_work, argv,
+                                                           fragments, files):
+    _make(tmp_path, files)
+    before = _snapshot(tmp_path)
+    cwd = os.getcwd()
+    os.chdir(tmp_path)  # a default output folder (out/...) would land here
+    try:
+        try:
+            code = main([a.format(tmp=tmp_path) for a in argv])
+        except SystemExit as exc:  # argparse's refusals
+            code = exc.code
+    finally:
+        os.chdir(cwd)
+    out, err = capsys.readouterr()
+    assert code == 2, (out, err)
+    assert "Traceback" not in err + out
+    last = err.strip().splitlines()[-1]  # argparse prints its usage first, then one line
+    assert last.startswith("mrise"), err
+    for fragment in fragments:
+        assert fragment in last, (fragment, last)
+    assert _snapshot(tmp_path) == before  # nothing written, nothing created
