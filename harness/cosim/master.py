@@ -48,7 +48,7 @@ from fmpy.simulation import Input
 
 from harness.cosim import instances, workdirs
 from harness.cosim.inputs import make_input
-from harness.cosim.recorder import Recorder
+from harness.cosim.recorder import Recorder, Sink
 from harness.cosim.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
 from harness.cosim.wiring import FmuInfo, Wiring
 
@@ -222,24 +222,27 @@ class Master:
 
     def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
             experiment: Experiment | None = None,
-            check: Callable[[np.ndarray], str | None] | None = None) -> MasterResult:
+            check: Callable[[np.ndarray], str | None] | None = None,
+            sink: Sink | None = None) -> MasterResult:
         """Initialise every FMU (after reset() if it ran before) and step to the stop time.
 
         `overrides` ``{fmu: {parameter: value}}`` are set on top of the system's
         parameters; `experiment` replaces the system's time grid for this run;
         `check(signals)` is called after every step with the output vector
         (positions in `self.index`) and returns a message to stop the run as
-        diverged, or None.
+        diverged, or None. With a `sink`, the rows are streamed to it in chunks
+        (harness.cosim.recorder) and the result's table is empty, so a long horizon
+        needs no memory for its rows; the bound on recorded rows then does not apply.
         """
         exp = self.wiring.system.experiment if experiment is None else experiment
-        problems = exp.problems()
+        problems = exp.problems(streamed=sink is not None)
         if problems:
             raise SystemDescriptionError(problems)
         self.log.clear()
         t_wall = wallclock.perf_counter()
         self.signals[:] = 0.0
         self._replace_dead()
-        recorder = Recorder(self.index, self.signals, self.wiring.externals, exp)
+        recorder = Recorder(self.index, self.signals, self.wiring.externals, exp, sink)
         self.steps_done = 0
         try:
             self._initialize(overrides or {}, exp)
@@ -251,6 +254,7 @@ class Master:
             return self._failure(exc, recorder, exp, t_wall)
         for s in self.slaves.values():
             s.call(s.fmu.terminate)
+        recorder.flush()
         return MasterResult("ok", recorder.table(), steps=exp.n_steps, log=list(self.log),
                             wall_time_s=wallclock.perf_counter() - t_wall)
 
@@ -347,6 +351,7 @@ class Master:
                  else f"the step from t = {exp.start + self.steps_done * exp.step:g} s")
         if exc.detected and not initializing:
             where = f"t = {t:g} s"
+        rec.flush()
         return MasterResult("diverged" if diverged else "error", rec.table(),
                             when if diverged else None, f"{exc.fmu} failed in {where}: {text}",
                             exc.fmu, self.steps_done, list(self.log),

@@ -9,12 +9,17 @@ the row convention of `mrise_fmu.simulate`, so tables compare column by column.
 
 Column names are the Real output names, then the externally fed inputs, or
 ``fmu.variable`` where two FMUs use the same name.
+
+Given a ``sink``, the recorder streams: it holds at most ``chunk_rows`` rows and
+hands each full chunk (a structured array) to the sink, so memory does not grow
+with the horizon; ``table()`` is then the rows not yet handed over, and
+``flush()`` hands them over too.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 from fmpy.simulation import Input
@@ -36,15 +41,23 @@ def result_table(names: Sequence[str], rows: Sequence[Sequence[float]]) -> np.nd
     return np.array([tuple(r) for r in rows], dtype=dtype)
 
 
+# Rows a streaming recorder holds between hand-overs (0.4 KB each in the letter's system).
+CHUNK_ROWS = 4096
+
+Sink = Callable[[np.ndarray], None]
+
+
 class Recorder:
     """Samples an output vector and external input signals into preallocated rows.
 
     `index` maps (fmu, output) to its position in `signals`, the vector the
-    master writes the outputs into (read, never written, here).
+    master writes the outputs into (read, never written, here). With a `sink`,
+    full chunks of `chunk_rows` rows go to it (see the module doc).
     """
 
     def __init__(self, index: Mapping[tuple[str, str], int], signals: np.ndarray,
-                 externals: Iterable[ExternalInput], experiment: Experiment):
+                 externals: Iterable[ExternalInput], experiment: Experiment,
+                 sink: Sink | None = None, chunk_rows: int = CHUNK_ROWS):
         self.signals = signals
         entries = list(index)  # (fmu, output) in signal-vector order
         self.n_outputs = len(entries)
@@ -56,11 +69,15 @@ class Recorder:
                                    np.stack([ext.signals[n] for n in names[1:]])))
         self.names = ["time", *column_names(entries)]
         every, n = experiment.steps_per_output, experiment.n_steps
-        self.data = np.empty((n // every + (2 if n % every else 1), len(self.names)))
+        rows = n // every + (2 if n % every else 1)
+        self.sink = sink
+        self.data = np.empty((rows if sink is None else min(rows, chunk_rows), len(self.names)))
         self.row = 0
 
     def sample(self, t: float) -> None:
         """Record the communication point t (call before any FMU steps from t)."""
+        if self.row == len(self.data):  # only when streaming: the buffer is one chunk
+            self.flush()
         row = self.data[self.row]
         row[0] = t
         row[1:self.n_outputs + 1] = self.signals
@@ -73,7 +90,14 @@ class Recorder:
         self.row += 1
 
     def table(self) -> np.ndarray:
-        """The recorded rows as a structured array."""
+        """The recorded rows (streaming: those not yet handed to the sink), structured."""
         rows = np.ascontiguousarray(self.data[:self.row])
         dtype = np.dtype([(n, np.float64) for n in self.names])
         return rows.view(dtype).reshape(-1)
+
+    def flush(self) -> None:
+        """Hand the rows held to the sink and empty the buffer (no sink: nothing to do)."""
+        if self.sink is None or self.row == 0:
+            return
+        self.sink(self.table().copy())
+        self.row = 0

@@ -91,8 +91,9 @@ class Experiment:
         interval = self.step if self.output_interval is None else self.output_interval
         return int(round(interval / self.step))
 
-    def problems(self) -> list[str]:
-        """What is wrong with the time grid (empty if nothing)."""
+    def problems(self, streamed: bool = False) -> list[str]:
+        """What is wrong with the time grid (empty if nothing); `streamed`: the rows go to
+        disk as they are recorded, so their number is not bounded by memory."""
         out: list[str] = []
         values = {"start": self.start, "stop": self.stop, "step": self.step}
         if self.output_interval is not None:
@@ -114,7 +115,7 @@ class Experiment:
             out.append(f"experiment.{exc.name}: {exc.reason}")
             return out
         rows = self.n_steps // self.steps_per_output + 1
-        if rows > MAX_RECORDED_ROWS:
+        if rows > MAX_RECORDED_ROWS and not streamed:
             out.append(f"experiment records {rows:.4g} rows ({self.stop - self.start:g} s every "
                        f"{self.step * self.steps_per_output:g} s), about "
                        f"{rows * 400 / 1e9:.3g} GB held in memory; at most "

@@ -1,0 +1,53 @@
+"""A long horizon streamed to disk: memory bounded whatever the number of rows (issue 11)."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from harness.cosim.master import Master
+from harness.cosim.recorder import CHUNK_ROWS
+from harness.cosim.system import MAX_RECORDED_ROWS, Experiment, FmuSpec, System
+from harness.cosim.wiring import resolve
+
+pytestmark = pytest.mark.slow  # runs the tiny test FMUs
+
+
+def loop(fmus, stop: float, step: float) -> System:
+    return System(fmus=(FmuSpec("integrator", str(fmus["TestIntegrator"]), {"x0": 1.0}),
+                        FmuSpec("gain", str(fmus["TestGain"]), {"k": 2.0})),
+                  experiment=Experiment(0.0, stop, step),
+                  unconnected=("integrator.w",))
+
+
+def test_a_million_steps_streamed_in_bounded_memory(small_fmus, tmp_path):
+    n = 1_000_000
+    path = tmp_path / "rows.bin"
+    chunks = []
+    with Master(resolve(loop(small_fmus, 1.0, 1.0 / n))) as master, open(path, "wb") as fh:
+        def sink(rows: np.ndarray) -> None:
+            chunks.append(len(rows))
+            fh.write(rows.tobytes())
+
+        tracemalloc.start()
+        result = master.run(sink=sink)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+    assert result.status == "ok" and len(result.table) == 0
+    names = result.table.dtype.names
+    rows = np.fromfile(path, dtype=[(name, np.float64) for name in names])
+    assert len(rows) == n + 1 and sum(chunks) == n + 1 and max(chunks) == CHUNK_ROWS
+    assert rows["time"][-1] == pytest.approx(1.0)
+    assert np.all(np.diff(rows["time"]) > 0)
+    # x' = -2 x, explicit Euler: x_N = (1 - 2 h)^N, every row kept in order.
+    assert rows["x"][-1] == pytest.approx((1 - 2.0 / n) ** n, rel=1e-9)
+    held = (n + 1) * len(names) * 8  # what the table would take in memory
+    assert peak < held / 10, (peak, held)  # a chunk (here 0.1 MB) and the loop's overhead
+
+
+def test_streaming_lifts_the_bound_on_recorded_rows():
+    exp = Experiment(0.0, 1.0, 1.0 / (2 * MAX_RECORDED_ROWS))
+    assert any("rows" in p for p in exp.problems())
+    assert exp.problems(streamed=True) == []
