@@ -10,7 +10,7 @@ import typing
 
 import mrise_slave_base as base
 
-from mrise_fmu import disturbances
+from mrise_fmu import components
 
 # Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
 # every fmi2Instantiate and leaks a little for each class it finds in it
@@ -22,7 +22,7 @@ class DisturbanceGenerator(base.CoreSlave):
     component_name = "DisturbanceGenerator"
 
     def build_core(self, p: dict[str, typing.Any]) -> typing.Any:
-        return disturbances.make_disturbance(p["kind"], magnitude=p["magnitude"], t_on=p["t_on"])
+        return components.build_disturbance(p)
 
     def initial_outputs(self) -> tuple[float, ...]:
         return self._core.evaluate(self._start_time)

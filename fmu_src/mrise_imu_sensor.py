@@ -14,7 +14,7 @@ import typing
 
 import mrise_slave_base as base
 
-from mrise_fmu import sensors
+from mrise_fmu import components
 
 # Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
 # every fmi2Instantiate and leaks a little for each class it finds in it
@@ -25,8 +25,8 @@ base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_sl
 class ImuSensor(base.CoreSlave):
     component_name = "ImuSensor"
 
-    def build_core(self, p: dict[str, typing.Any]) -> sensors.ImuSensor:
-        return sensors.ImuSensor(sensors.ImuParams.from_mapping(p))
+    def build_core(self, p: dict[str, typing.Any]) -> typing.Any:
+        return components.build_imu(p)
 
     def initial_outputs(self) -> tuple[float, ...]:
         return self._core.initial_output()

@@ -13,7 +13,7 @@ import typing
 
 import mrise_slave_base as base
 
-from mrise_fmu import actuation, dynamics, params
+from mrise_fmu import components
 
 # Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
 # every fmi2Instantiate and leaks a little for each class it finds in it
@@ -24,15 +24,8 @@ base.pin_module_globals(globals())  # works around pythonfmu 0.7.0, see mrise_sl
 class QuadrotorPlant(base.CoreSlave):
     component_name = "QuadrotorPlant"
 
-    def build_core(self, p: dict[str, typing.Any]) -> dynamics.QuadrotorDynamics:
-        nominal = params.QuadrotorParams.from_mapping(
-            {k: p[k] for k in params.QuadrotorParams.FLAT_NAMES})
-        true = nominal.with_uncertainty(p["unc"])
-        rotors = actuation.make_actuation(p["mixer"], p["T_max"], p["tau_motor"],
-                                          true.m * true.g)
-        plant = dynamics.QuadrotorDynamics(true, substeps=p["substeps"],
-                                           initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]),
-                                           actuation=rotors)
+    def build_core(self, p: dict[str, typing.Any]) -> typing.Any:
+        plant = components.build_plant(p)
         plant.time = self._start_time  # so that a DomainError reports the simulation time
         return plant
 

@@ -10,7 +10,7 @@ import typing
 
 import mrise_slave_base as base
 
-from mrise_fmu import references
+from mrise_fmu import components
 
 # Module imports only, no class names: pythonfmu 0.7.0 re-runs this script at
 # every fmi2Instantiate and leaks a little for each class it finds in it
@@ -22,9 +22,7 @@ class TrajectoryGenerator(base.CoreSlave):
     component_name = "TrajectoryGenerator"
 
     def build_core(self, p: dict[str, typing.Any]) -> typing.Any:
-        return references.make_reference(p["trajectory"], speed=p["speed"], radius=p["radius"],
-                              climb_rate=p["climb_rate"],
-                              target=(p["x_target"], p["y_target"], p["z_target"]))
+        return components.build_reference(p)
 
     def initial_outputs(self) -> tuple[float, ...]:
         return self._core.evaluate(self._start_time)

@@ -1,0 +1,56 @@
+"""The core object of each component FMU, built from its parameter values.
+
+One function per component (``p`` maps every parameter of
+mrise_fmu.interface to its value). The FMUs call them at initialisation
+(fmu_src/*: ``build_core``), and the harness calls them on a system file's values
+before any FMU is loaded, so a value is refused with the same reason in both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from . import actuation, disturbances, dynamics, interface, params, references, sensors
+
+
+def build_plant(p: Mapping[str, Any]) -> dynamics.QuadrotorDynamics:
+    """Eq. (1)-(2) with the true parameters nominal * (1 + unc) (Section V)."""
+    nominal = params.QuadrotorParams.from_mapping(
+        {k: p[k] for k in params.QuadrotorParams.FLAT_NAMES})
+    true = nominal.with_uncertainty(p["unc"])
+    rotors = actuation.make_actuation(p["mixer"], p["T_max"], p["tau_motor"], true.m * true.g)
+    return dynamics.QuadrotorDynamics(true, substeps=p["substeps"],
+                                      initial=(p["x_0"], p["y_0"], p["z_0"], p["psi_0"]),
+                                      actuation=rotors)
+
+
+def build_reference(p: Mapping[str, Any]) -> Any:
+    """The reference trajectory (eq. 46 and the others of mrise_fmu.references)."""
+    return references.make_reference(p["trajectory"], speed=p["speed"], radius=p["radius"],
+                                     climb_rate=p["climb_rate"],
+                                     target=(p["x_target"], p["y_target"], p["z_target"]))
+
+
+def build_disturbance(p: Mapping[str, Any]) -> Any:
+    """The external force and torque of Section V."""
+    return disturbances.make_disturbance(p["kind"], magnitude=p["magnitude"], t_on=p["t_on"])
+
+
+def build_imu(p: Mapping[str, Any]) -> sensors.ImuSensor:
+    return sensors.ImuSensor(sensors.ImuParams.from_mapping(p))
+
+
+BUILDERS: dict[str, Callable[[Mapping[str, Any]], Any]] = {
+    interface.QUADROTOR_PLANT.name: build_plant,
+    interface.TRAJECTORY_GENERATOR.name: build_reference,
+    interface.DISTURBANCE_GENERATOR.name: build_disturbance,
+    interface.IMU_SENSOR.name: build_imu,
+}
+
+
+def parameter_values(component: str, given: Mapping[str, Any]) -> dict[str, Any]:
+    """Every parameter of `component`: its start value, or the one `given`."""
+    values = {port.name: port.start for port in interface.COMPONENTS[component].parameters}
+    values.update(given)
+    return values
