@@ -51,6 +51,9 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 Algorithm = Literal["gauss-seidel", "jacobi"]
+# The recorder holds every recorded row in memory (8 bytes per column: about 0.4 KB a row
+# in the letter's system, so 2 GB at this bound); a longer recording is refused up front.
+MAX_RECORDED_ROWS = 5_000_000
 Scalar = float | int | str | bool
 
 ALGORITHMS: tuple[str, ...] = ("gauss-seidel", "jacobi")
@@ -62,6 +65,10 @@ class SystemDescriptionError(ValueError):
     def __init__(self, problems: list[str]):
         self.problems = list(problems)
         super().__init__("invalid system description:\n  - " + "\n  - ".join(self.problems))
+
+    def one_line(self) -> str:
+        """Every problem on one line (what the command line prints)."""
+        return "; ".join(self.problems)
 
 
 @dataclass(frozen=True)
@@ -84,8 +91,9 @@ class Experiment:
         interval = self.step if self.output_interval is None else self.output_interval
         return int(round(interval / self.step))
 
-    def problems(self) -> list[str]:
-        """What is wrong with the time grid (empty if nothing)."""
+    def problems(self, streamed: bool = False) -> list[str]:
+        """What is wrong with the time grid (empty if nothing); `streamed`: the rows go to
+        disk as they are recorded, so their number is not bounded by memory."""
         out: list[str] = []
         values = {"start": self.start, "stop": self.stop, "step": self.step}
         if self.output_interval is not None:
@@ -105,6 +113,14 @@ class Experiment:
             check_grid(self.stop - self.start, self.step, self.output_interval)
         except ParameterError as exc:
             out.append(f"experiment.{exc.name}: {exc.reason}")
+            return out
+        rows = self.n_steps // self.steps_per_output + 1
+        if rows > MAX_RECORDED_ROWS and not streamed:
+            out.append(f"experiment records {rows:.4g} rows ({self.stop - self.start:g} s every "
+                       f"{self.step * self.steps_per_output:g} s), about "
+                       f"{rows * 400 / 1e9:.3g} GB held in memory; at most "
+                       f"{MAX_RECORDED_ROWS:.0e} rows: raise output_interval or shorten the "
+                       "horizon")
         if self.algorithm not in ALGORITHMS:
             out.append(f"experiment.algorithm = {self.algorithm!r} is not one of {ALGORITHMS}")
         return out
@@ -236,8 +252,10 @@ def load_system(path: str | Path) -> System:
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
+    except UnicodeDecodeError as exc:
+        raise SystemDescriptionError([f"{path}: not UTF-8 text (byte {exc.start})"]) from None
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise SystemDescriptionError([f"{path}: {exc}"]) from exc
+        raise SystemDescriptionError([f"{path}: {exc}"]) from None
     return system_from_mapping(data, base_dir=path.parent.resolve(), where=str(path))
 
 
