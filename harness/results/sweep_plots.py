@@ -13,9 +13,6 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-from mrise_fmu.controllers import CONTROLLERS
-
-from harness.studies.runs_table import Row
 from harness.results.sweep_stats import (
     GROUP_LABELS,
     GROUPS,
@@ -24,6 +21,8 @@ from harness.results.sweep_stats import (
     grid_data,
     label,
 )
+from harness.studies.runs_table import Row
+from mrise_fmu.controllers import CONTROLLERS
 
 
 def colour(controller: str, default: str | None = None) -> str | None:
