@@ -178,7 +178,8 @@ def build_report(out_dir: Path) -> str:
                 if total else "")
              + f"; {wall / 3600:.2f} CPU-hours of simulation ({wall / max(1, len(rows)):.2f} s "
                "per run).</p>",
-             '<p class="note">' + _sensing(manifest) + " RMS values are per state group (units differ), over the "
+             '<p class="note">' + _sensing(manifest)
+             + " RMS values are per state group (units differ), over the "
              "window named with each figure. Means are over the (unc, i, draw) cells where "
              "every controller finished ok.</p>",
              "<h2>Arguments</h2>", _arguments(manifest), "<h2>Runs</h2>", _status(rows)]
