@@ -23,18 +23,27 @@ from .references import make_reference
 from .simulate import COLUMNS, TABLE_DTYPE, Scenario, SimulationResult, bound_message, n_steps
 
 
+def unsupported(controller: str, sensor: object = None,
+                rotors: object = None) -> tuple[str, str] | None:
+    """(name, reason) of what the kernel loop cannot run, or None: it is the letter's loop,
+    a cascade law with ideal actuation and true outputs."""
+    if rotors is not None or sensor is not None:
+        return ("rotors" if rotors is not None else "sensor",
+                "the compiled engine runs the letter's ideal actuation and sensing only; "
+                "use the core or FMU engine")
+    if controller_entry(controller).law is None:
+        return ("controller", f"{controller!r} is not a cascade law; the compiled engine "
+                "runs MRISE, RISE and other cascade laws only; use the core or FMU engine")
+    return None
+
+
 def loop_arguments(sc: Scenario) -> tuple:
     """The arguments of ``kernels.loop.run`` for ``sc`` (all but the sink), validated as
     ``simulate`` validates them."""
     n = n_steps(sc.start_time, sc.stop_time, sc.step)
-    # The compiled loop is the letter's: a cascade law, ideal actuation, true outputs.
-    if sc.rotors is not None or sc.sensor is not None:
-        raise ParameterError("rotors" if sc.rotors is not None else "sensor",
-                             "the compiled engine runs the letter's ideal actuation and "
-                             "sensing only; use the core or FMU engine")
-    if controller_entry(sc.controller).law is None:
-        raise ParameterError("controller", f"{sc.controller!r} is not a cascade law; the "
-                             "compiled engine runs MRISE, RISE and other cascade laws only")
+    problem = unsupported(sc.controller, sc.sensor, sc.rotors)
+    if problem is not None:
+        raise ParameterError(*problem)
     if int(sc.output_every) != sc.output_every or sc.output_every < 1:
         raise ParameterError("output_every", f"must be an integer >= 1, got {sc.output_every!r}")
     bound = float(sc.error_bound)

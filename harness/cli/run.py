@@ -30,6 +30,7 @@ from harness.cosim.experiment import (
 )
 from harness.cosim.system import SystemDescriptionError, load_system
 from harness.results.plots import write_figures
+from harness.studies.sweep import ENGINES
 from mrise_fmu.controllers import CONTROLLERS, PRESETS
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import LETTER
@@ -50,6 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="run several controllers under the same conditions: a comma-separated "
                           f"list of {', '.join(CONTROLLERS)} (default: the letter's "
                           f"{','.join(LETTER.compared)})")
+    run.add_argument("--engine", choices=ENGINES, default="fmu",
+                     help="fmu: the FMU co-simulation; core: the in-process closed loop (no "
+                          "FMI); compiled: that loop compiled with numba (letter's system only)")
     run.add_argument("--out", type=Path, default=Path("out/run"), help="output directory")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
@@ -63,6 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demo.add_argument("--out", type=Path, default=Path("out/letter"), help="output directory")
     # `mrise run --compare` with the letter's case: the same command, preset by the parser.
     demo.set_defaults(func=cmd_demo, compare=LETTER.compared, system=None, no_progress=False,
+                      engine="fmu",
                       **dict.fromkeys(_CASE_OPTIONS))
 
 
@@ -114,9 +119,14 @@ def _system(args: argparse.Namespace, controller: str | None = None):
 def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
              progress: bool) -> RunResult:
     system, given = _system(args, controller)
-    t_on = given.get("t_on") if given.get("disturbance_csv") else None
-    with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
-        result = runner.run()
+    if args.engine != "fmu":
+        from harness.cli.run_engine import run_in_process
+
+        result = run_in_process(args, controller)
+    else:
+        t_on = given.get("t_on") if given.get("disturbance_csv") else None
+        with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
+            result = runner.run()
     write_result(result, out)
     entry = CONTROLLERS.get(controller or given.get("controller") or "")
     label = "run" if entry is None else entry.label

@@ -47,7 +47,8 @@ def add_case_options(p: argparse.ArgumentParser) -> None:
 
 def add_executor_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", choices=ENGINES, default="core",
-                   help="core: the in-process loop (fast); fmu: the FMU co-simulation")
+                   help="core: the in-process loop (fast); compiled: that loop compiled with "
+                        "numba (fastest); fmu: the FMU co-simulation")
     p.add_argument("--workers", type=argtypes.positive_int, default=None, metavar="N",
                    help="worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -92,7 +93,9 @@ def check_out(out: Path | None) -> None:
 
 
 def executor_of(args: argparse.Namespace) -> Any:
-    spec = SweepSpec(engine=args.engine)  # the runner factory reads the engine only
+    # The runner factory reads the engine only; the controllers are checked against it.
+    spec = SweepSpec(engine=args.engine,
+                     controllers=getattr(args, "controllers", None) or LETTER.compared)
     return make_executor(ExecutorSettings(args.workers, args.scheduler), runner_factory(spec))
 
 

@@ -95,7 +95,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(Monte Carlo always draws independently)")
     p.add_argument("--seed", type=int, default=0, help="seed of the independent draws")
     p.add_argument("--engine", choices=ENGINES, default="fmu",
-                   help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI)")
+                   help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI); "
+                   "compiled: that loop compiled with numba (ideal hardware, cascade laws)")
     hardware.add_options(p)
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
@@ -139,6 +140,10 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 
 
 def runner_factory(spec: SweepSpec) -> Callable[[], object]:
+    if spec.engine == "compiled":
+        from harness.studies.compiled_runner import CompiledRunnerFactory
+
+        return CompiledRunnerFactory.prepare()
     if spec.engine == "core":
         from harness.studies.sweep_runners import CoreRunnerFactory
 

@@ -40,6 +40,7 @@ from mrise_fmu.controllers import controller as registered
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
+from mrise_fmu.kernel_loop import unsupported
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import (
@@ -56,8 +57,9 @@ from mrise_fmu.uncertainty import independent_factors
 
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
-# same sampled-data semantics, no FMI (fast, and a cross-check of the FMU path).
-ENGINES = ("fmu", "core")
+# same sampled-data semantics, no FMI (fast, and a cross-check of the FMU path); compiled:
+# that loop compiled with numba (the letter's ideal hardware and cascade laws only).
+ENGINES = ("fmu", "core", "compiled")
 # The letter's Section V grid; rounded so that ids and CSV cells read 0.15, not 0.15000000000000002.
 LETTER_UNC = tuple(round(0.05 * k, 2) for k in range(7))
 LETTER_MAGNITUDES = tuple(float(i) for i in range(1, 11))
@@ -150,6 +152,11 @@ class SweepSpec:
         if self.seed < 0:
             raise SpecError(f"seed: must be a whole number >= 0, got {self.seed}")
         self._check_output_interval()
+        if self.engine == "compiled":
+            for controller in self.controllers:
+                problem = unsupported(controller, self.sensor, self.rotors)
+                if problem is not None:
+                    raise SpecError(f"engine compiled: {problem[0]}: {problem[1]}")
         for name, kind in (("sensor", ImuParams), ("rotors", RotorParams)):
             if not isinstance(getattr(self, name), (kind, type(None))):
                 raise SpecError(f"{name}: must be a {kind.__name__} or None, "

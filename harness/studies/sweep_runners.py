@@ -32,19 +32,24 @@ class CoreRunner:
     """Runs a case with ``mrise_fmu.simulate``; nothing to load, nothing to reset."""
 
     def __call__(self, case: Case) -> Outcome:
-        sc = case.scenario
-        result = simulate(CoreScenario(
-            controller=case.controller, gains=case.controller_gains(), unc=case.unc,
-            plant=case.true_plant(), sensor=case.sensor, rotors=case.rotors,
-            trajectory=sc.trajectory, speed=sc.speed,
-            disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
-            stop_time=case.stop_time, step=case.step,
-            # Both engines compute the metrics from the same samples: the recording
-            # interval (the letter's system's unless the sweep sets one).
-            output_every=max(1, round((case.output_interval or LETTER.output_interval)
-                                      / case.step))))
+        result = simulate(core_scenario(case))
         return Outcome(result.status, result.diverged_at, result.message,
                        case_metrics(case, result.table))
+
+
+def core_scenario(case: Case) -> CoreScenario:
+    """The in-process scenario of ``case`` (what the core and compiled engines run)."""
+    sc = case.scenario
+    return CoreScenario(
+        controller=case.controller, gains=case.controller_gains(), unc=case.unc,
+        plant=case.true_plant(), sensor=case.sensor, rotors=case.rotors,
+        trajectory=sc.trajectory, speed=sc.speed,
+        disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
+        stop_time=case.stop_time, step=case.step,
+        # Every engine computes the metrics from the same samples: the recording
+        # interval (the letter's system's unless the sweep sets one).
+        output_every=max(1, round((case.output_interval or LETTER.output_interval)
+                                  / case.step)))
 
 
 def case_metrics(case: Case, table: Any) -> dict[str, Any]:
@@ -121,10 +126,14 @@ class FmuRunner:
             self._runners[key] = ExperimentRunner(system, fmu_dir)
         return self._runners[key]
 
-    def __call__(self, case: Case) -> Outcome:
-        result = self._runner(case.controller, case.sensor is not None).run(
+    def run_table(self, case: Case) -> Any:
+        """The master's RunResult of ``case`` (its table included)."""
+        return self._runner(case.controller, case.sensor is not None).run(
             overrides=case_overrides(case), stop_time=case.stop_time, step=case.step,
             output_interval=case.output_interval)
+
+    def __call__(self, case: Case) -> Outcome:
+        result = self.run_table(case)
         metrics = dict(result.metrics)
         if len(result.table):
             metrics.update(case_metrics(case, result.table))

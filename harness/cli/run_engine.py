@@ -1,0 +1,69 @@
+"""``mrise run --engine core|compiled``: the letter's case in-process instead of on the FMUs.
+
+The case is the one ``mrise run`` would co-simulate (the options given, the letter's
+otherwise), run by the sweeps' runners (:mod:`harness.studies.sweep_runners`,
+:mod:`harness.studies.compiled_runner`); the result has the FMU run's form (the table with
+the tracking errors, the metrics of ``compute_metrics``), so the files and figures are the
+same. The in-process loops are Gauss-Seidel's schedule and take the disturbance from the
+generator: ``--algorithm jacobi``, ``--disturbance-csv`` and ``--system`` need the FMUs.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import asdict
+
+from harness.cli import hardware
+from harness.cosim.experiment import LetterCase, RunResult
+from harness.cosim.system import SystemDescriptionError
+from harness.studies.sweep import Case, Scenario, draw_plant
+from mrise_fmu.metrics import compute_metrics, with_errors
+from mrise_fmu.scenario import LETTER
+
+
+def letter_case(args: argparse.Namespace, controller: str | None) -> Case:
+    """The sweep case of ``mrise run``'s options (the letter's for those not given)."""
+    engine = args.engine
+    needs_fmus = [flag for flag, given in (
+        ("--system", args.system is not None),
+        ("--algorithm jacobi", args.algorithm == "jacobi"),
+        ("--disturbance-csv", args.disturbance_csv is not None)) if given]
+    if needs_fmus:
+        raise SystemDescriptionError([f"{', '.join(needs_fmus)} needs --engine fmu "
+                                      f"(the {engine} engine runs the letter's system)"])
+    values = {**asdict(LetterCase()), "stop_time": LETTER.horizon, "step": LETTER.step,
+              "output_interval": LETTER.output_interval}
+    values.update({k: v for k, v in vars(args).items() if k in values and v is not None})
+    if controller is not None:
+        values["controller"] = controller
+    plant = (draw_plant(values["seed"], 0, values["unc"])
+             if values["uncertainty"] == "independent" else ())
+    sensor = hardware.sensor_from_args(args, None) or None
+    rotors = hardware.rotors_from_args(args, None) or None
+    return Case(values["controller"], values["unc"], values["magnitude"], values["preset"],
+                values["stop_time"], values["step"],
+                Scenario(trajectory=values["trajectory"], speed=values["speed"],
+                         t_on=values["t_on"]),
+                None, plant, output_interval=values["output_interval"], sensor=sensor,
+                rotors=rotors)
+
+
+def run_in_process(args: argparse.Namespace, controller: str | None) -> RunResult:
+    """The run of ``mrise run`` on ``args.engine`` (core or compiled)."""
+    case = letter_case(args, controller)
+    if args.engine == "compiled":
+        from harness.studies.compiled_runner import CompiledRunner
+
+        try:
+            result = CompiledRunner().run_table(case)
+        except ValueError as exc:
+            raise SystemDescriptionError([str(exc)]) from None
+    else:
+        from harness.studies.sweep_runners import core_scenario
+        from mrise_fmu.simulate import simulate
+
+        result = simulate(core_scenario(case))
+    table = with_errors(result.table)
+    metrics = compute_metrics(table, case.scenario.t_on) if len(table) else {}
+    return RunResult(result.status, result.diverged_at, result.message, table, metrics,
+                     result.wall_time_s)

@@ -1,0 +1,56 @@
+"""The ``compiled`` engine of the sweeps: a case's closed loop in numba-compiled code.
+
+The run is ``mrise_fmu.compiled.simulate_compiled`` on the case's in-process scenario (the
+core engine's, :func:`~.sweep_runners.core_scenario`); its table, recorded at the output
+interval, gives the metrics through :func:`~.sweep_runners.case_metrics`, so every figure of
+a row (the effort relative to the true plant's hover thrust included) is computed as the
+core and FMU engines compute it. A sweep runs its cases in worker processes, one compiled
+loop each (the executors of :mod:`harness.studies.executors`, Dask included).
+
+The compiled loop is the letter's: a cascade law (MRISE, RISE and the other registered
+cascades), ideal actuation, true outputs (``mrise_fmu.kernel_loop.unsupported``; a sweep's
+spec refuses the rest before anything runs, a case that slips through is an error row).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from harness.studies.sweep import Case, Outcome
+from harness.studies.sweep_runners import case_metrics, core_scenario
+
+
+@dataclass(frozen=True)
+class CompiledRunnerFactory:
+    """Builds a :class:`CompiledRunner` (picklable and hashable, as the executors need)."""
+
+    @classmethod
+    def prepare(cls) -> CompiledRunnerFactory:
+        """Compile (or load from the disk cache) here, once, before any worker starts: N
+        workers must not each compile the loop into the same cache."""
+        CompiledRunner().run_table(Case("mrise", 0.0, 0.0, "tuned", 0.01, 1e-3,
+                                        output_interval=1e-3))
+        return cls()
+
+    def __call__(self) -> CompiledRunner:
+        return CompiledRunner()
+
+
+class CompiledRunner:
+    """Runs a case in compiled code; nothing to load (the cache is on disk), nothing to reset."""
+
+    def __init__(self) -> None:
+        from mrise_fmu.compiled import simulate_compiled  # imports numba: only here
+
+        self._simulate = simulate_compiled
+
+    def run_table(self, case: Case) -> Any:
+        """The ``SimulationResult`` of ``case`` (its table included); a ParameterError for
+        what the compiled loop cannot run."""
+        return self._simulate(core_scenario(case))
+
+    def __call__(self, case: Case) -> Outcome:
+        result = self.run_table(case)
+        return Outcome(result.status, result.diverged_at, result.message,
+                       case_metrics(case, result.table))

@@ -1,0 +1,109 @@
+"""The compiled engine of sweeps, studies and ``mrise run``: the core engine's rows, faster."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import pytest
+
+from harness.cli import main
+from harness.studies.compare import run_compare
+from harness.studies.executors import ExecutorSettings, make_executor
+from harness.studies.sweep import Case, Scenario, SpecError, SweepSpec, make_cases, run_case
+from harness.studies.sweep_runners import CoreRunnerFactory
+from mrise_fmu.actuation import RotorParams
+from mrise_fmu.sensors import ImuParams
+
+pytest.importorskip("numba")
+from harness.studies.compiled_runner import CompiledRunnerFactory  # noqa: E402
+
+
+def assert_rows_equal(ours: dict, theirs: dict, rel: float = 1e-12) -> None:
+    """Same columns, same text, numbers to ``rel`` (the wall time aside)."""
+    assert ours.keys() == theirs.keys()
+    for key, value in theirs.items():
+        if key == "wall_time_s":
+            continue
+        if isinstance(value, float) and math.isfinite(value):
+            assert ours[key] == pytest.approx(value, rel=rel, abs=0.0), key
+        else:
+            assert ours[key] == value, key
+
+
+def test_compiled_rows_equal_the_core_rows_hover_effort_included():
+    spec = SweepSpec(unc=(0.0, 0.3), magnitudes=(10.0,), stop_time=2.0, monte_carlo=2,
+                     seed=5, scenario=Scenario(t_on=1.0), output_interval=0.005)
+    cases = make_cases(spec)
+    # A gains override (the comparison studies'), the paper's preset (diverges) and a run
+    # shorter than t_on (an empty window).
+    cases += [replace(cases[0], gains=(("k_s1", 3.0),)), replace(cases[1], preset="paper"),
+              replace(cases[0], stop_time=0.5)]
+    compiled, core = CompiledRunnerFactory.prepare()(), CoreRunnerFactory()()
+    rows = [(run_case(compiled, c), run_case(core, c)) for c in cases]
+    for ours, theirs in rows:
+        assert_rows_equal(ours, theirs)
+        if ours["status"] == "ok":
+            assert ours["control_effort.U1_hover_dev_rms"] > 0
+    assert [r["status"] for r, _ in rows].count("diverged") == 1
+
+
+@pytest.mark.parametrize("changes, culprit", [
+    ({"controllers": ("mrise", "se3")}, "'se3' is not a cascade law"),
+    ({"sensor": ImuParams()}, "sensor"),
+    ({"rotors": RotorParams()}, "rotors"),
+])
+def test_a_spec_the_compiled_loop_cannot_run_is_refused(changes, culprit):
+    with pytest.raises(SpecError, match="engine compiled") as info:
+        SweepSpec(engine="compiled", **changes)
+    assert culprit in str(info.value)
+    SweepSpec(engine="core", **changes)  # the core engine runs it
+
+
+def test_sweep_cli_refuses_before_writing(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--engine", "compiled", "--controllers", "se3", "--out",
+                 str(out)]) == 2
+    assert "se3" in capsys.readouterr().err and not out.exists()
+
+
+def _run_metrics(tmp_path, engine: str, *extra: str) -> dict:
+    out = tmp_path / engine
+    assert main(["run", "--engine", engine, "--stop-time", "1", "--t-on", "0.5",
+                 "--no-progress", "--out", str(out), *extra]) == 0
+    return json.loads((out / "metrics.json").read_text())
+
+
+def test_run_on_the_compiled_engine_equals_the_core_engine(tmp_path):
+    extra = ("--controller", "rise", "--uncertainty", "independent", "--seed", "2")
+    ours, theirs = _run_metrics(tmp_path, "compiled", *extra), _run_metrics(tmp_path, "core",
+                                                                            *extra)
+    assert ours["status"] == theirs["status"] == "ok"
+    for window in ("rms", "rms_after_disturbance"):
+        assert ours[window] == pytest.approx(theirs[window], rel=1e-12, abs=0.0)
+    compiled_csv = (tmp_path / "compiled" / "result.csv").read_text().splitlines()
+    assert compiled_csv[0] == (tmp_path / "core" / "result.csv").read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize("argv, culprit", [
+    (["--mixer", "x"], "rotors"),
+    (["--algorithm", "jacobi"], "--algorithm jacobi needs --engine fmu"),
+    (["--controller", "se3"], "not a cascade law"),
+])
+def test_run_refuses_what_the_compiled_engine_cannot_run(argv, culprit, tmp_path, capsys):
+    assert main(["run", "--engine", "compiled", "--stop-time", "0.1", "--out",
+                 str(tmp_path), *argv]) == 2
+    assert culprit in capsys.readouterr().err
+
+
+@pytest.mark.slow  # worker processes
+def test_compare_study_on_the_compiled_engine_equals_the_core_engine():
+    base = Case("mrise", 0.2, 10.0, "tuned", 0.5, 1e-3, Scenario(t_on=0.25))
+
+    def study(factory) -> dict:
+        executor = make_executor(ExecutorSettings(workers=1), factory)
+        return run_compare(executor, base, (0.5, 2.0)).to_json()
+
+    ours, theirs = study(CompiledRunnerFactory.prepare()), study(CoreRunnerFactory())
+    assert json.dumps(ours, sort_keys=True) == json.dumps(theirs, sort_keys=True)
