@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from harness.cli import hardware
-from harness.cli.args import positive_int
+from harness.cli.args import non_negative_int, positive_int
 from harness.cosim.system import SystemDescriptionError
 from harness.studies.executors import ExecutorError, ExecutorSettings, make_executor
 from harness.studies.runs_table import SweepDirError
@@ -108,6 +108,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "workers out of memory: resume with fewer --workers; a lost Dask "
                    "cluster: resume with another --scheduler or none); other rows are kept")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--verify", type=non_negative_int, default=0, metavar="N",
+                   help="with --engine compiled: after the sweep, re-run N random cases "
+                   "(seeded by --seed) on the FMUs and print the largest relative difference "
+                   "of final state and metrics; exit 1 when above 1e-9")
     p.set_defaults(func=cmd_sweep)
 
     r = subparsers.add_parser(
@@ -164,6 +168,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except SpecError as exc:
         print(f"mrise sweep: error: {exc}", file=sys.stderr)
         return 2
+    if args.verify and spec.engine != "compiled":
+        print(f"mrise sweep: error: --verify checks the compiled engine against the FMUs; "
+              f"give --engine compiled (not {spec.engine})", file=sys.stderr)
+        return 2
     settings = ExecutorSettings(args.workers, args.scheduler)
     warning = settings.oversubscription()
     if warning:
@@ -186,6 +194,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"done); {c.get('ok', 0)} ok, {c.get('diverged', 0)} diverged, "
           f"{c.get('error', 0)} errors; table: {args.out / 'runs.csv'}")
     print(f"report: mrise report {args.out}")
+    if args.verify:
+        from harness.studies import verify
+
+        checks = verify.verify(spec, args.verify, lambda c: print(verify.format_check(c)))
+        print(verify.format_summary(checks))
+        return 0 if verify.passed(checks) else 1
     return 0
 
 
