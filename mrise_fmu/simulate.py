@@ -135,7 +135,8 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
         except DomainError as exc:
             status, diverged_at, message = "diverged", t, str(exc)
             break
-        y, ref, d = plant.outputs(), reference.evaluate(t), disturbance.evaluate(t)
+        # At tk + h, not t, as the generator FMUs (a step from tk by h; see kernels.loop).
+        y, ref, d = plant.outputs(), reference.evaluate(tk + h), disturbance.evaluate(tk + h)
         ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
         if ex * ex + ey * ey + ez * ez > bound2:
             status, diverged_at, message = "diverged", t, bound_message(t, sc.error_bound)

@@ -58,8 +58,10 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
             return n_rows, status, t, s_next
         s = s_next
         y = plant.outputs(s, a)
-        ref = references.evaluate(ref_code, t, ref_p)
-        d = disturbances.evaluate(dist_code, t, magnitude, t_on)
+        # At t_k + h, not t: the generator FMUs step from t_k by h and evaluate there,
+        # and the two differ in the last bit now and then.
+        ref = references.evaluate(ref_code, t_k + h, ref_p)
+        d = disturbances.evaluate(dist_code, t_k + h, magnitude, t_on)
         ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
         if ex * ex + ey * ey + ez * ez > bound2:
             return n_rows, POSITION_BOUND, t, s

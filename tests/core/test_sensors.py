@@ -16,21 +16,22 @@ IDEAL = ImuParams(ang_accel="true")
 
 # The letter's case (MRISE, tuned gains, 50 s at 1 ms) as computed before the IMU and
 # the rotor model existed, with the issue-9 sampled-data law and the true accelerations
-# at t0 (issue 12): final x .. psi_dot, U1, hex.
+# at t0 (issue 12) and the generators evaluated at t_n + h, as their FMUs (issue 13):
+# final x .. psi_dot, U1, hex.
 LETTER_FINAL = {
-    "x": "-0x1.ee9c332f01bccp-1",
-    "y": "0x1.f85530247beedp+1",
-    "z": "0x1.90055eb5c0ef2p+5",
-    "vx": "0x1.f8fda7125ac4cp+1",
-    "vy": "0x1.eb9b0aec26c51p-1",
-    "vz": "0x1.18724575d7792p+0",
-    "phi": "0x1.1b38676353503p-1",
-    "theta": "0x1.6ceadeda7cb80p-2",
-    "psi": "-0x1.0a0dcd7728e59p-2",
-    "phi_dot": "0x1.a790a6d38436dp-1",
-    "theta_dot": "-0x1.05f63e8fbcf0ap+0",
-    "psi_dot": "0x1.eebde30e18f60p-1",
-    "U1": "0x1.05b185a5b12dcp+5",
+    "x": "-0x1.ee9c332f01c0ap-1",
+    "y": "0x1.f85530247bee1p+1",
+    "z": "0x1.90055eb5c0eefp+5",
+    "vx": "0x1.f8fda7125ac12p+1",
+    "vy": "0x1.eb9b0aec26c74p-1",
+    "vz": "0x1.18724575d776ap+0",
+    "phi": "0x1.1b386763533d3p-1",
+    "theta": "0x1.6ceadeda7c9d7p-2",
+    "psi": "-0x1.0a0dcd7728e82p-2",
+    "phi_dot": "0x1.a790a6d383928p-1",
+    "theta_dot": "-0x1.05f63e8fbd070p+0",
+    "psi_dot": "0x1.eebde30e18f53p-1",
+    "U1": "0x1.05b185a5b1351p+5",
 }
 
 

@@ -128,8 +128,8 @@ def test_fmu_cosimulation_equals_compiled_bit_for_bit_on_a_binary_step(controlle
 
 
 def test_fmu_cosimulation_equals_compiled_at_1ms():
-    # At 1 ms the FMUs see t_n + h, the loop t0 + (n+1) h: they differ in the last bit
-    # now and then, the only difference, and it stays at round-off.
+    # At 1 ms (not exact in binary) the loop evaluates the generators at t_n + h, as the
+    # FMUs do, not at t0 + (n+1) h: the two agree to round-off (in fact bit for bit).
     fmu = run_experiment(LetterCase(controller="rise", unc=0.1, stop_time=2.0, step=1e-3,
                                     output_interval=1e-3, t_on=1.0, algorithm="gauss-seidel"))
     ours = compiled.simulate_compiled(Scenario(controller="rise", unc=0.1, stop_time=2.0,
@@ -141,13 +141,44 @@ def test_fmu_cosimulation_equals_compiled_at_1ms():
                  rms_figures(compute_metrics(ours.table, 1.0)), 1e-12)
 
 
-def test_fmu_cosimulation_and_compiled_diverge_at_the_same_time():
-    fmu = run_experiment(LetterCase(preset="paper", stop_time=2.0, step=1e-3,
-                                    output_interval=1e-3, algorithm="gauss-seidel"))
-    ours = compiled.simulate_compiled(Scenario(gains=Gains.preset("paper"), stop_time=2.0,
+# Both laws, with and without uncertainty (the letter's and an independent draw) and
+# disturbance, at the letter's step (0.25 ms, not exact in binary).
+FMU_CASES = {
+    "nominal-quiet": dict(unc=0.0, magnitude=0.0),
+    "letter-unc-disturbed": dict(unc=0.3, magnitude=10.0),
+    "independent-disturbed": dict(unc=0.3, uncertainty="independent", seed=7, magnitude=4.0),
+}
+
+
+@pytest.mark.parametrize("controller", ["mrise", "rise"])
+@pytest.mark.parametrize("name", FMU_CASES)
+def test_fmu_cosimulation_equals_compiled_at_the_letters_step(controller, name):
+    case = LetterCase(controller=controller, stop_time=2.0, step=2.5e-4, output_interval=1e-3,
+                      t_on=1.0, algorithm="gauss-seidel", **FMU_CASES[name])
+    fmu = run_experiment(case)
+    ours = compiled.simulate_compiled(Scenario(controller=controller, stop_time=2.0,
+                                               step=2.5e-4, output_every=4, t_on=1.0,
+                                               **FMU_CASES[name]))
+    assert fmu.status == ours.status == "ok"
+    assert len(fmu.table) == len(ours.table)
+    for n in STATE:
+        assert fmu.table[n][-1] == pytest.approx(ours.table[n][-1], rel=1e-12, abs=1e-15), n
+    assert_close(rms_figures(compute_metrics(fmu.table, 1.0)),
+                 rms_figures(compute_metrics(ours.table, 1.0)), 1e-12)
+
+
+@pytest.mark.parametrize("controller", ["mrise", "rise"])
+def test_fmu_cosimulation_and_compiled_diverge_at_the_same_time(controller):
+    fmu = run_experiment(LetterCase(controller=controller, preset="paper", stop_time=5.0,
+                                    step=1e-3, output_interval=1e-3, algorithm="gauss-seidel"))
+    ours = compiled.simulate_compiled(Scenario(controller=controller,
+                                               gains=Gains.preset("paper"), stop_time=5.0,
                                                step=1e-3))
     assert fmu.status == ours.status == "diverged"
     assert fmu.diverged_at == pytest.approx(ours.diverged_at, rel=1e-12)
+    assert len(fmu.table) == len(ours.table)
+    for n in STATE:  # the last recorded state before the divergence
+        assert fmu.table[n][-1] == pytest.approx(ours.table[n][-1], rel=1e-12, abs=1e-15), n
 
 
 # The modules an FMU bundles (mrise_fmu without compiled.py) and the slave scripts.

@@ -27,9 +27,8 @@ def core(**scenario) -> object:
 
 
 def test_cosimulation_is_the_core_loop_bit_for_bit_on_a_binary_step():
-    # With h = 2^-10 every t_n + h is exact in binary, so the FMUs (which see
-    # currentCommunicationPoint + stepSize) and the core (t0 + (n+1) h) evaluate
-    # the reference and the disturbance at the very same times.
+    # With h = 2^-10 every time is exact in binary: the whole table is equal, the
+    # time column (t0 + n h on both) included.
     h = 2.0 ** -10
     ours = cosim(stop_time=1.0, step=h, t_on=0.5)
     theirs = core(stop_time=1.0, step=h, t_on=0.5)
@@ -39,16 +38,14 @@ def test_cosimulation_is_the_core_loop_bit_for_bit_on_a_binary_step():
 
 
 @pytest.mark.parametrize("step", [0.002, 0.001, 0.0005, 0.00025])
-def test_cosimulation_matches_the_core_to_round_off_at_every_step(step):
-    # Off binary steps, t_n + h and t0 + (n+1) h differ in the last bit now and
-    # then; that is the only difference, and it stays at round-off.
+def test_cosimulation_is_the_core_loop_bit_for_bit_at_every_step(step):
+    # Off binary steps t_n + h and t0 + (n+1) h differ in the last bit now and then; the
+    # core evaluates the generators at t_n + h, as their FMUs do, so nothing differs.
     stop = 1000 * step
     ours = cosim(stop_time=stop, step=step, t_on=stop / 2)
     theirs = core(stop_time=stop, step=step, t_on=stop / 2)
     for name in COMPARED:
-        scale = max(1.0, float(np.max(np.abs(theirs.table[name]))))
-        np.testing.assert_allclose(ours.table[name], theirs.table[name], rtol=0,
-                                   atol=1e-11 * scale, err_msg=name)
+        np.testing.assert_array_equal(ours.table[name], theirs.table[name], err_msg=name)
 
 
 def test_paper_preset_is_reported_as_diverged_with_its_time():
