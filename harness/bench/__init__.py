@@ -7,9 +7,10 @@ harness.cli.bench.
 
 from __future__ import annotations
 
+from harness.bench.compiled import estimate_engines
 from harness.bench.report import format_report, make_report
 from harness.bench.settings import VARIANTS, BenchSettings, Timing
-from harness.bench.variants import estimate_sweep, run_bench
+from harness.bench.variants import run_bench
 
-__all__ = ["VARIANTS", "BenchSettings", "Timing", "estimate_sweep", "format_report",
+__all__ = ["VARIANTS", "BenchSettings", "Timing", "estimate_engines", "format_report",
            "make_report", "run_bench"]

@@ -15,11 +15,17 @@ LABELS = {
     "gauss_seidel": "(b) our master, Gauss-Seidel",
     "jacobi": "(b) our master, Jacobi",
     "libcosim": "(c) libcosim, Jacobi",
+    "compiled": "(d) compiled (single run)",
 }
+SWEEP_LABEL = "(e) compiled (sweep, per run)"
 # Issue 6's targets for this machine.
 TARGET_REALTIME = 25.0  # our master (Gauss-Seidel) at least 25x real time at 1 ms
 TARGET_FMI_OVERHEAD = 1.5  # (b) / (a) at most
-TARGET_SWEEP_S = 600.0  # the default sweep grid in under 10 minutes
+TARGET_SWEEP_S = 600.0  # the default sweep grid in under 10 minutes (FMU engine)
+# Issue 13's, on 2 cores with a warm cache.
+TARGET_COMPILED_REALTIME = 1000.0  # compiled single run at 1 ms
+TARGET_COMPILED_SWEEP_S = 10.0  # the default grid (140 x 50 s)
+TARGET_COMPILED_MC_S = 180.0  # a Monte Carlo of 10,000 draws x 50 s
 
 
 
@@ -29,8 +35,7 @@ def make_report(s: BenchSettings, timings: dict[str, Timing], n_steps: int,
     runs = {v: timings[v].summary(s.stop_time, n_steps) for v in VARIANTS}
 
     def ratio(num: str, den: str) -> float | None:
-        a, b = runs[num]["wall_s"], runs[den]["wall_s"]
-        return a / b if a is not None and b else None
+        return _ratio(runs, num, den)
 
     def distance(a: str, b: str) -> float | None:
         pa, pb = timings[a].final_position, timings[b].final_position
@@ -39,12 +44,20 @@ def make_report(s: BenchSettings, timings: dict[str, Timing], n_steps: int,
     rtf = {v: runs[v]["realtime_factor"] for v in VARIANTS}
     fmi_overhead = ratio("gauss_seidel", "in_process")
     libcosim_over_ours = ratio("libcosim", "gauss_seidel")
-    estimate = sweep["estimate_s"] if sweep else None
+    engines = ("fmu", "core", "compiled")
+    estimate = {e: sweep[e]["estimate_s"] if sweep else None for e in engines}
+    monte_carlo = {e: sweep[e]["monte_carlo_10k_estimate_s"] if sweep else None
+                   for e in engines}
     targets = {
         "gauss_seidel_realtime_factor": _target(rtf["gauss_seidel"], ">=", TARGET_REALTIME),
         "fmi_overhead": _target(fmi_overhead, "<=", TARGET_FMI_OVERHEAD),
         "libcosim_over_ours": _target(libcosim_over_ours, ">", 1.0),
-        "sweep_estimate_s": _target(estimate, "<", TARGET_SWEEP_S),
+        "sweep_estimate_s": _target(estimate["fmu"], "<", TARGET_SWEEP_S),
+        "compiled_realtime_factor": _target(rtf["compiled"], ">=", TARGET_COMPILED_REALTIME),
+        "compiled_sweep_estimate_s": _target(estimate["compiled"], "<=",
+                                             TARGET_COMPILED_SWEEP_S),
+        "compiled_monte_carlo_10k_estimate_s": _target(monte_carlo["compiled"], "<=",
+                                                       TARGET_COMPILED_MC_S),
     }
     return {
         "scenario": {"controller": s.controller, "trajectory": "helix", "unc": 0.2,
@@ -61,9 +74,11 @@ def make_report(s: BenchSettings, timings: dict[str, Timing], n_steps: int,
         "final_position_distance_m": {
             "gauss_seidel_vs_in_process": distance("gauss_seidel", "in_process"),
             "libcosim_vs_jacobi": distance("libcosim", "jacobi"),
+            "compiled_vs_in_process": distance("compiled", "in_process"),
         },
-        "sweep": sweep,
+        "sweep": sweep,  # per engine
         "sweep_estimate_s": estimate,
+        "monte_carlo_10k_estimate_s": monte_carlo,
         "targets": targets,
         "settings": asdict(s),
     }
@@ -95,6 +110,12 @@ def format_report(r: dict[str, Any]) -> str:
             continue
         lines.append(f"| {LABELS[v]:<30} | {run['wall_s']:.3f} | {run['cpu_s']:.3f} | "
                      f"{run['steps_per_s']:,.0f} | {run['realtime_factor']:.1f} |")
+    sw = r["sweep"]
+    if sw:
+        c = sw["compiled"]
+        run_s, steps = c["per_run_s"], c["grid_stop_time_s"] / c["step_s"]
+        lines.append(f"| {SWEEP_LABEL:<30} | {run_s:.4f} | - | {steps / run_s:,.0f} | "
+                     f"{c['grid_stop_time_s'] / run_s:.1f} |")
     lines.append("")
     notes = [f"{LABELS[v]}: {r['runs'][v]['status']}, {r['runs'][v]['note']}"
              for v in VARIANTS if r["runs"][v]["note"] or r["runs"][v]["status"] != "ok"]
@@ -106,19 +127,39 @@ def format_report(r: dict[str, Any]) -> str:
     lines.append(f"FMI overhead (b Gauss-Seidel / a): {_x(r['fmi_overhead'])}")
     lines.append(f"libcosim / our master (c / b Gauss-Seidel): {_x(r['libcosim_over_ours'])}; "
                  f"c / b Jacobi: {_x(r['libcosim_over_jacobi'])}")
-    sw = r["sweep"]
+    lines.append("final position, compiled vs in-process: "
+                 f"{_num(d['compiled_vs_in_process'])} m; in-process / compiled: "
+                 f"{_x(_ratio(r['runs'], 'in_process', 'compiled'))}")
     if sw:
-        lines.append(f"default sweep ({sw['grid_runs']} runs x {sw['grid_stop_time_s']:g} s, "
-                     f"{sw['workers']} workers): {sw['estimate_s']:.0f} s estimated from "
-                     f"{sw['sample_runs']} runs of {sw['sample_stop_time_s']:g} s "
-                     f"({sw['mean_run_s']:.2f} s per 50 s run, pool start-up "
-                     f"{sw['startup_s']:.1f} s; {sw['sample_statuses']})")
+        lines += _estimates(sw)
     lines.append("")
     lines.append("targets:")
     for name, t in r["targets"].items():
         met = {True: "met", False: "NOT met", None: "not measured"}[t["met"]]
         lines.append(f"  {name} {t['target']}: {_num(t['value'])} -> {met}")
     return "\n".join(lines)
+
+
+def _ratio(runs: dict[str, Any], num: str, den: str) -> float | None:
+    a, b = runs[num]["wall_s"], runs[den]["wall_s"]
+    return a / b if a is not None and b else None
+
+
+def _estimates(sweep: dict[str, dict[str, Any]]) -> list[str]:
+    """The estimated wall times per engine, and how each was measured."""
+    any_engine = next(iter(sweep.values()))
+    lines = ["", f"estimated wall time on {any_engine['workers']} workers, "
+             f"{any_engine['grid_stop_time_s']:g} s runs at "
+             f"{any_engine['step_s'] * 1e3:g} ms:", "",
+             f"| engine   | default grid ({any_engine['grid_runs']} runs) [s] | "
+             "Monte Carlo 10,000 draws [s] | from |", "| --- | ---: | ---: | --- |"]
+    for engine, e in sweep.items():
+        lines.append(f"| {engine:<8} | {e['estimate_s']:.1f} | "
+                     f"{e['monte_carlo_10k_estimate_s']:.0f} | {e['sample_runs']} runs of "
+                     f"{e['sample_stop_time_s']:g} s, {e['mean_run_s']:.3g} s per "
+                     f"{e['grid_stop_time_s']:g} s run, pool start-up {e['startup_s']:.1f} s; "
+                     f"{e['sample_statuses']} |")
+    return lines
 
 
 def _num(value: float | None) -> str:

@@ -10,7 +10,8 @@ tuned gains, 1 ms, recorded every 10 ms) side by side with
 - (c) ``libcosim``: libcosim (libcosimpy) over the same FMUs, from the SSP
   export (``harness.interop.ssp``), so the system is wired in one place;
   libcosim's fixed-step algorithm is Jacobi. It steps
-  the whole horizon in one call with a last-value observer, its fastest way.
+  the whole horizon in one call with a last-value observer, its fastest way;
+- (d) ``compiled``: the core's loop compiled with numba (``harness.bench.compiled``).
 
 Each variant is set up once (FMUs instantiated, outside the timing) and then
 run ``repeats`` times; the repeats are interleaved and their order rotates, so
@@ -18,10 +19,10 @@ that noise from other processes hits every variant alike, and medians are
 reported. Wall and CPU time are both measured: on a shared machine the CPU
 time says how much of the wall time was ours.
 
-The sweep estimate runs a sample of the default ``mrise sweep`` grid (2
-controllers x 7 uncertainties x 10 magnitudes, 50 s each) on the process
-pool with all cores, and extrapolates: pool start-up + grid runs x mean run
-time / workers.
+The sweep estimates (``harness.bench.compiled``) run a sample of the default
+``mrise sweep`` grid (2 controllers x 7 uncertainties x 10 magnitudes, 50 s each)
+on the process pool with all cores, per engine, and extrapolate: pool start-up +
+grid runs x mean run time / workers (and the same for 10,000 Monte Carlo draws).
 
 Ratios: ``fmi_overhead`` = wall (b, Gauss-Seidel) / wall (a);
 ``libcosim_over_ours`` = wall (c) / wall (b, Gauss-Seidel) (> 1: ours is
@@ -30,14 +31,13 @@ faster); ``libcosim_over_jacobi`` compares the same algorithm.
 
 from __future__ import annotations
 
-import statistics
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from harness.bench.compiled import compiled_variant, estimate_engines
 from harness.bench.report import make_report
 from harness.bench.settings import VARIANTS, BenchSettings, Timing
 
@@ -143,6 +143,10 @@ def run_bench(settings: BenchSettings | None = None,
         try:
             log("setting up the FMUs ...")
             runs["in_process"] = _in_process(s, every)
+            try:
+                runs["compiled"] = compiled_variant(s, every)
+            except ImportError as exc:  # numba absent: reported, the rest still runs
+                timings["compiled"].note = f"not run: {exc}"
             runner = ExperimentRunner(system)
             closers.append(runner.close)
             runs["gauss_seidel"] = _master(runner, s, "gauss-seidel")
@@ -167,39 +171,8 @@ def run_bench(settings: BenchSettings | None = None,
         finally:
             for close in reversed(closers):
                 close()
-        sweep = estimate_sweep(s, log) if s.sweep else None
+        sweep = estimate_engines(s, log) if s.sweep else None
     return make_report(s, timings, n_steps, sweep)
-
-
-def estimate_sweep(s: BenchSettings, log: Callable[[str], None] = lambda _: None
-                   ) -> dict[str, Any]:
-    """Time a sample of the default sweep grid on the process pool; extrapolate to the grid."""
-    from harness.studies.executors import ExecutorSettings, default_workers, make_executor
-    from harness.studies.sweep import SweepSpec, make_cases
-    from harness.studies.sweep_runners import FmuRunnerFactory
-
-    spec = SweepSpec()  # what `mrise sweep --out DIR` runs
-    cases = make_cases(spec)
-    workers = s.workers or default_workers()
-    n = s.sweep_runs or 2 * workers
-    stride = max(1, len(cases) // n)  # spread over the grid: both controllers, all levels
-    sample = [replace(c, stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
-    log(f"sweep sample: {len(sample)} runs of {s.sweep_stop_time:g} s on {workers} workers ...")
-    executor = make_executor(ExecutorSettings(workers), FmuRunnerFactory.prepare())
-    t0 = time.perf_counter()
-    rows = list(executor.run(sample))
-    wall = time.perf_counter() - t0
-    run_walls = [float(r["wall_time_s"]) for r in rows]
-    mean_run = statistics.fmean(run_walls) * spec.stop_time / s.sweep_stop_time
-    busy = min(workers, len(sample))
-    # What the pool spent besides running cases (spawning, imports, FMU loading).
-    startup = max(0.0, wall - sum(run_walls) / busy)
-    estimate = startup + len(cases) * mean_run / workers
-    statuses = {st: sum(r["status"] == st for r in rows) for st in {r["status"] for r in rows}}
-    return {"grid_runs": len(cases), "grid_stop_time_s": spec.stop_time, "workers": workers,
-            "sample_runs": len(sample), "sample_stop_time_s": s.sweep_stop_time,
-            "sample_wall_s": wall, "sample_statuses": statuses, "startup_s": startup,
-            "mean_run_s": mean_run, "estimate_s": estimate}
 
 
 # CLI --------------------------------------------------------------------------------

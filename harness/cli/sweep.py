@@ -12,6 +12,7 @@ from pathlib import Path
 from harness.cli import hardware
 from harness.cli.args import non_negative_int, positive_int
 from harness.cosim.system import SystemDescriptionError
+from harness.studies import engines
 from harness.studies.executors import ExecutorError, ExecutorSettings, make_executor
 from harness.studies.runs_table import SweepDirError
 from harness.studies.sweep import (
@@ -144,17 +145,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 
 
 def runner_factory(spec: SweepSpec) -> Callable[[], object]:
-    if spec.engine == "compiled":
-        from harness.studies.compiled_runner import CompiledRunnerFactory
-
-        return CompiledRunnerFactory.prepare()
-    if spec.engine == "core":
-        from harness.studies.sweep_runners import CoreRunnerFactory
-
-        return CoreRunnerFactory()
-    from harness.studies.sweep_runners import FmuRunnerFactory
-
-    return FmuRunnerFactory.prepare()
+    return engines.runner_factory(spec.engine)
 
 
 def _sigterm_as_interrupt(signum: int, frame: object) -> None:

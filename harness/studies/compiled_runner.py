@@ -29,8 +29,7 @@ class CompiledRunnerFactory:
     def prepare(cls) -> CompiledRunnerFactory:
         """Compile (or load from the disk cache) here, once, before any worker starts: N
         workers must not each compile the loop into the same cache."""
-        CompiledRunner().run_table(Case("mrise", 0.0, 0.0, "tuned", 0.01, 1e-3,
-                                        output_interval=1e-3))
+        CompiledRunner()
         return cls()
 
     def __call__(self) -> CompiledRunner:
@@ -44,6 +43,8 @@ class CompiledRunner:
         from mrise_fmu.compiled import simulate_compiled  # imports numba: only here
 
         self._simulate = simulate_compiled
+        # Load (or compile) the loop now: a worker's first case must not pay for it.
+        self.run_table(Case("mrise", 0.0, 0.0, "tuned", 0.01, 1e-3, output_interval=1e-3))
 
     def run_table(self, case: Case) -> Any:
         """The ``SimulationResult`` of ``case`` (its table included); a ParameterError for

@@ -45,34 +45,63 @@ def test_variants_simulate_the_same_system(report):
     d = report["final_position_distance_m"]
     assert d["gauss_seidel_vs_in_process"] < 1e-9
     assert d["libcosim_vs_jacobi"] < 1e-9
+    assert d["compiled_vs_in_process"] == 0.0  # the same loop, compiled
 
 
-def test_sweep_estimate_covers_the_default_grid(report):
-    sweep = report["sweep"]
+ENGINES = ("fmu", "core", "compiled")
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_sweep_estimate_covers_the_default_grid_per_engine(report, engine):
+    sweep = report["sweep"][engine]
+    assert sweep["engine"] == engine
     assert sweep["grid_runs"] == 2 * 7 * 10 and sweep["grid_stop_time_s"] == 50.0
     assert sweep["sample_runs"] == 1 and sweep["sample_statuses"] == {"ok": 1}
-    assert _positive(report["sweep_estimate_s"]) and report["sweep_estimate_s"] == (
-        sweep["estimate_s"])
-    assert set(report["targets"]) == {"gauss_seidel_realtime_factor", "fmi_overhead",
-                                      "libcosim_over_ours", "sweep_estimate_s"}
+    assert _positive(report["sweep_estimate_s"][engine]) and report["sweep_estimate_s"][
+        engine] == sweep["estimate_s"]
+    # 10,000 draws cost what 10,000 grid runs cost: the same start-up, more runs.
+    mc = report["monte_carlo_10k_estimate_s"][engine]
+    assert mc == pytest.approx(sweep["startup_s"] + 10_000 * sweep["mean_run_s"]
+                               / sweep["workers"])
+    assert mc > report["sweep_estimate_s"][engine]
+
+
+def test_targets_cover_both_issues(report):
+    assert set(report["targets"]) == {
+        "gauss_seidel_realtime_factor", "fmi_overhead", "libcosim_over_ours",
+        "sweep_estimate_s", "compiled_realtime_factor", "compiled_sweep_estimate_s",
+        "compiled_monte_carlo_10k_estimate_s"}
     assert all(isinstance(t["met"], bool) for t in report["targets"].values())
+    assert report["targets"]["sweep_estimate_s"]["value"] == report["sweep_estimate_s"]["fmu"]
+    assert report["targets"]["compiled_realtime_factor"]["value"] == (
+        report["realtime_factor"]["compiled"])
 
 
 def test_table_has_a_row_per_variant_and_the_targets(report):
     text = format_report(report)
     rows = [line for line in text.splitlines() if line.startswith("| (")]
-    assert len(rows) == len(VARIANTS)
+    assert len(rows) == len(VARIANTS) + 1  # and the compiled sweep's per-run row
     assert all(len(row.split("|")) == 7 for row in rows)  # variant + 4 numbers
-    assert "FMI overhead" in text and "default sweep (140 runs x 50 s" in text
-    assert text.count(" -> ") == 4
+    assert any("compiled (single run)" in row for row in rows)
+    assert any("compiled (sweep, per run)" in row for row in rows)
+    assert "FMI overhead" in text and "default grid (140 runs)" in text
+    estimates = [line for line in text.splitlines()
+                 if line.startswith(("| fmu ", "| core ", "| compiled "))]
+    assert len(estimates) == 3
+    assert text.count(" -> ") == 7
 
 
 def test_cli_json_is_one_object_with_the_required_keys(capsys):
     assert main(["bench", "--json", "--no-sweep", *TINY]) == 0
     out = json.loads(capsys.readouterr().out)  # the whole stdout is one JSON document
-    assert set(out["realtime_factor"]) == {"in_process", "gauss_seidel", "jacobi", "libcosim"}
-    assert {"fmi_overhead", "libcosim_over_ours", "sweep_estimate_s"} <= set(out)
-    assert out["sweep_estimate_s"] is None and out["targets"]["sweep_estimate_s"]["met"] is None
+    assert set(out["realtime_factor"]) == {"in_process", "gauss_seidel", "jacobi", "libcosim",
+                                           "compiled"}
+    assert _positive(out["realtime_factor"]["compiled"])
+    assert {"fmi_overhead", "libcosim_over_ours", "sweep_estimate_s",
+            "monte_carlo_10k_estimate_s"} <= set(out)
+    assert out["sweep_estimate_s"] == {"fmu": None, "core": None, "compiled": None}
+    assert out["monte_carlo_10k_estimate_s"]["compiled"] is None
+    assert out["targets"]["sweep_estimate_s"]["met"] is None
 
 
 def test_cli_table_without_libcosim_says_so(capsys):

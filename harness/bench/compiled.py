@@ -1,0 +1,86 @@
+"""The benchmark's compiled engine and the study estimates per engine.
+
+- ``compiled`` (single run): ``mrise_fmu.compiled.simulate_compiled`` on the benchmark's
+  scenario, timed beside the other variants (its first call, outside the timing, loads or
+  compiles the loop).
+- Per engine (``fmu``, ``core``, ``compiled``), a sample of the default ``mrise sweep`` grid
+  (2 controllers x 7 uncertainties x 10 magnitudes, 50 s at the letter's step) runs on the
+  process pool with all cores, through the executors and runners the sweeps use. The grid's
+  wall time is estimated as pool start-up + grid runs x mean run time / workers, and a
+  Monte Carlo of 10,000 draws x 50 s as start-up + 10,000 x mean run time / workers (a
+  draw costs what a grid run costs: only the plant's parameters differ). The compiled
+  engine's sample is the whole grid, so its grid figure is a measurement.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from typing import Any
+
+from harness.bench.settings import BenchSettings
+
+ENGINES = ("fmu", "core", "compiled")
+MONTE_CARLO_DRAWS = 10_000
+
+Outcome = tuple[str, tuple[float, float, float] | None]
+
+
+def compiled_variant(s: BenchSettings, every: int) -> Callable[[], Outcome]:
+    """The benchmark's scenario on the compiled loop, loaded (or compiled) before timing."""
+    from mrise_fmu.compiled import simulate_compiled
+    from mrise_fmu.simulate import Scenario
+
+    scenario = Scenario(controller=s.controller, stop_time=s.stop_time, step=s.step,
+                        output_every=every)
+    simulate_compiled(replace(scenario, stop_time=min(s.stop_time, 100 * s.step)))
+
+    def run() -> Outcome:
+        r = simulate_compiled(scenario)
+        last = r.table[-1]
+        return r.status, (float(last["x"]), float(last["y"]), float(last["z"]))
+
+    return run
+
+
+def estimate_engine(s: BenchSettings, engine: str,
+                    log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
+    """Time a sample of the default sweep grid on ``engine``; extrapolate to the grid and
+    to a 10,000-draw Monte Carlo."""
+    from harness.studies.engines import runner_factory
+    from harness.studies.executors import ExecutorSettings, default_workers, make_executor
+    from harness.studies.sweep import SweepSpec, make_cases
+
+    spec = SweepSpec()  # what `mrise sweep --out DIR` runs
+    cases = make_cases(spec)
+    workers = s.workers or default_workers()
+    n = s.sweep_runs or (len(cases) if engine == "compiled" else 2 * workers)
+    stride = max(1, len(cases) // n)  # spread over the grid: both controllers, all levels
+    sample = [replace(c, stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
+    log(f"sweep sample ({engine}): {len(sample)} runs of {s.sweep_stop_time:g} s on "
+        f"{workers} workers ...")
+    executor = make_executor(ExecutorSettings(workers), runner_factory(engine))
+    t0 = time.perf_counter()
+    rows = list(executor.run(sample))
+    wall = time.perf_counter() - t0
+    run_walls = [float(r["wall_time_s"]) for r in rows]
+    mean_run = statistics.fmean(run_walls) * spec.stop_time / s.sweep_stop_time
+    busy = min(workers, len(sample))
+    # What the pool spent besides running cases (spawning, imports, loading FMUs or code).
+    startup = max(0.0, wall - sum(run_walls) / busy)
+    statuses = {st: sum(r["status"] == st for r in rows) for st in {r["status"] for r in rows}}
+    return {"engine": engine, "grid_runs": len(cases), "grid_stop_time_s": spec.stop_time,
+            "step_s": spec.step, "workers": workers, "sample_runs": len(sample),
+            "sample_stop_time_s": s.sweep_stop_time, "sample_wall_s": wall,
+            "sample_statuses": statuses, "startup_s": startup, "mean_run_s": mean_run,
+            "per_run_s": mean_run / workers,
+            "estimate_s": startup + len(cases) * mean_run / workers,
+            "monte_carlo_10k_estimate_s": startup + MONTE_CARLO_DRAWS * mean_run / workers}
+
+
+def estimate_engines(s: BenchSettings, log: Callable[[str], None] = lambda _: None
+                     ) -> dict[str, dict[str, Any]]:
+    """:func:`estimate_engine` for every engine, one after the other (each has every core)."""
+    return {engine: estimate_engine(s, engine, log) for engine in ENGINES}
