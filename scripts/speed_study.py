@@ -32,6 +32,13 @@ def grid_tables(rows: list) -> list[str]:
         lines.append(f"| {s['controller']} | {s['runs']} | {s['failures']} | "
                      f"{s['first_failure'] or '-'} | {s['worst_cell'] or '-'} | "
                      f"{_num(s['max_rms_x1'])} |")
+    lines += ["", "| MRISE / RISE, after t_on | cells | median | range | MRISE lower in |",
+              "| --- | ---: | ---: | --- | ---: |"]
+    for group in ("X1", "X2", "X3", "X4"):
+        t = speed_study.paired(rows, f"rms_after_disturbance.{group}")
+        if t:
+            lines.append(f"| {group} | {t['cells']} | {t['median']:.3f} | {t['min']:.3f}.."
+                         f"{t['max']:.3f} | {t['lower']}/{t['cells']} |")
     return lines
 
 

@@ -116,3 +116,19 @@ def grid_summary(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "max_rms_x1": None if worst is None else _value(worst,
                                                             "rms_after_disturbance.X1")})
     return out
+
+
+def paired(rows: Sequence[dict[str, Any]], key: str, num: str = "mrise",
+           den: str = "rise") -> dict[str, Any] | None:
+    """The ratio ``num``/``den`` of ``key`` over the cells both finished: median, range,
+    and in how many cells ``num`` is the lower."""
+    by_cell: dict[tuple[float, float], dict[str, float]] = {}
+    for r in rows:
+        if not _failed(r):
+            cell = (float(r["unc"]), float(r["magnitude"]))
+            by_cell.setdefault(cell, {})[r["controller"]] = _value(r, key)
+    ratios = sorted(v[num] / v[den] for v in by_cell.values() if num in v and den in v)
+    if not ratios:
+        return None
+    return {"key": key, "cells": len(ratios), "median": ratios[len(ratios) // 2],
+            "min": ratios[0], "max": ratios[-1], "lower": sum(x < 1 for x in ratios)}

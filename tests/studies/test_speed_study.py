@@ -51,3 +51,13 @@ def test_failure_table_and_worst_draws():
     assert (t["runs"], t["failures"], t["rate"], t["max_rms_x1"]) == (4, 2, 0.5, 0.5)
     worst = speed_study.worst_draws(rows, count=3)
     assert [r["draw"] for r in worst] == [3, 1, 2]  # earliest divergence first
+
+
+def test_paired_ratio_over_the_cells_both_finished():
+    rows = [{"controller": c, "unc": 0.1, "magnitude": i, "status": s,
+             "rms_after_disturbance.X1": x}
+            for c, i, s, x in [("mrise", 1.0, "ok", 1.0), ("rise", 1.0, "ok", 2.0),
+                               ("mrise", 2.0, "ok", 3.0), ("rise", 2.0, "ok", 2.0),
+                               ("mrise", 3.0, "diverged", None), ("rise", 3.0, "ok", 1.0)]]
+    t = speed_study.paired(rows, "rms_after_disturbance.X1")
+    assert (t["cells"], t["min"], t["max"], t["lower"]) == (2, 0.5, 1.5, 1)
