@@ -10,9 +10,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from harness.cli import hardware
-from harness.cli.args import positive_int
+from harness.cli.args import non_negative_int, positive_int
 from harness.cli.paths import OutputPathError, check_out_dir, check_out_file
 from harness.cosim.system import SystemDescriptionError
+from harness.studies import engines
 from harness.studies.executors import ExecutorError, ExecutorSettings, make_executor
 from harness.studies.runs_table import SweepDirError
 from harness.studies.sweep import (
@@ -96,7 +97,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(Monte Carlo always draws independently)")
     p.add_argument("--seed", type=int, default=0, help="seed of the independent draws")
     p.add_argument("--engine", choices=ENGINES, default="fmu",
-                   help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI)")
+                   help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI); "
+                   "compiled: that loop compiled with numba (ideal hardware, cascade laws)")
     hardware.add_options(p)
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
@@ -108,6 +110,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "workers out of memory: resume with fewer --workers; a lost Dask "
                    "cluster: resume with another --scheduler or none); other rows are kept")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--verify", type=non_negative_int, default=0, metavar="N",
+                   help="with --engine compiled: after the sweep, re-run N random cases "
+                   "(seeded by --seed) on the FMUs and print the largest relative difference "
+                   "of final state and metrics; exit 1 when above 1e-9")
     p.set_defaults(func=cmd_sweep)
 
     r = subparsers.add_parser(
@@ -140,13 +146,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 
 
 def runner_factory(spec: SweepSpec) -> Callable[[], object]:
-    if spec.engine == "core":
-        from harness.studies.sweep_runners import CoreRunnerFactory
-
-        return CoreRunnerFactory()
-    from harness.studies.sweep_runners import FmuRunnerFactory
-
-    return FmuRunnerFactory.prepare()
+    return engines.runner_factory(spec.engine)
 
 
 def _sigterm_as_interrupt(signum: int, frame: object) -> None:
@@ -160,6 +160,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         check_out_dir(args.out)
     except (SpecError, OutputPathError) as exc:
         print(f"mrise sweep: error: {exc}", file=sys.stderr)
+        return 2
+    if args.verify and spec.engine != "compiled":
+        print(f"mrise sweep: error: --verify checks the compiled engine against the FMUs; "
+              f"give --engine compiled (not {spec.engine})", file=sys.stderr)
         return 2
     settings = ExecutorSettings(args.workers, args.scheduler)
     warning = settings.oversubscription()
@@ -183,6 +187,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"done); {c.get('ok', 0)} ok, {c.get('diverged', 0)} diverged, "
           f"{c.get('error', 0)} errors; table: {args.out / 'runs.csv'}")
     print(f"report: mrise report {args.out}")
+    if args.verify:
+        from harness.studies import verify
+
+        checks = verify.verify(spec, args.verify, lambda c: print(verify.format_check(c)))
+        print(verify.format_summary(checks))
+        return 0 if verify.passed(checks) else 1
     return 0
 
 

@@ -17,8 +17,8 @@ pytestmark = pytest.mark.slow  # builds or runs FMUs
 
 # Every step recorded, so each of ecos's rows has its counterpart; the
 # disturbance switched on inside the horizon so that its parameters matter.
-CASE = LetterCase(stop_time=0.5, output_interval=0.001, algorithm="jacobi", t_on=0.2)
 STEP = 0.001
+CASE = LetterCase(stop_time=0.5, step=STEP, output_interval=STEP, algorithm="jacobi", t_on=0.2)
 # ecos's CSV prints reals with printf "%f" (six decimals): half its last digit,
 # plus room for our own round-off on values up to ~1e2.
 PRINTED = 5e-7
