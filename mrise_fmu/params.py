@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from .errors import ParameterError
 from .scenario import check_unc
@@ -25,6 +25,14 @@ def require_nonnegative(name: str, value: float) -> float:
     if not math.isfinite(value) or value < 0.0:
         raise ParameterError(name, f"must be a finite number >= 0, got {value!r}")
     return value
+
+
+def check_gain_fields(gains: object, may_be_zero: tuple[str, ...]) -> None:
+    """Validate every field of a frozen gains dataclass in place: those in ``may_be_zero``
+    must be finite and >= 0 (zero switches a term off), the others finite and > 0."""
+    for f in fields(gains):  # type: ignore[arg-type]
+        check = require_nonnegative if f.name in may_be_zero else require_positive
+        object.__setattr__(gains, f.name, check(f.name, getattr(gains, f.name)))
 
 
 @dataclass(frozen=True)

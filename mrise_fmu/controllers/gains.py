@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 
 from ..errors import ParameterError
-from ..params import require_nonnegative, require_positive
+from ..params import check_gain_fields
 
 
 @dataclass(frozen=True)
@@ -39,9 +39,7 @@ class Gains:
     _MAY_BE_ZERO = ("k_u1", "beta1", "k_u2", "beta2")
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            check = require_nonnegative if f.name in self._MAY_BE_ZERO else require_positive
-            object.__setattr__(self, f.name, check(f.name, getattr(self, f.name)))
+        check_gain_fields(self, self._MAY_BE_ZERO)
 
     @classmethod
     def preset(cls, name: str) -> Gains:

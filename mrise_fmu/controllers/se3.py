@@ -56,11 +56,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..params import QuadrotorParams, require_nonnegative, require_positive
+from ..params import QuadrotorParams, check_gain_fields
 from .attitude import desired_attitude
 from .cascade import MIN_LIFT_FRACTION
 from .command_filter import CommandFilter
@@ -84,9 +84,7 @@ class SE3Gains:
     _MAY_BE_ZERO = ("k_I_pos", "k_I_R")
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            check = require_nonnegative if f.name in self._MAY_BE_ZERO else require_positive
-            object.__setattr__(self, f.name, check(f.name, getattr(self, f.name)))
+        check_gain_fields(self, self._MAY_BE_ZERO)
 
     @classmethod
     def from_cascade(cls, cascade: Gains) -> SE3Gains:
