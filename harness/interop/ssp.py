@@ -29,6 +29,19 @@ fmu-manipulation-toolbox's container apply none and run each FMU from its
 start values. fmpy.ssp cannot set a String at all, so String parameters
 (the trajectory's shape, the disturbance's kind) are only baked into the copy.
 
+The components are listed in our master's Gauss-Seidel order
+(``Wiring.order``: controller, plant, reference, disturbance in the letter's
+system). SSP gives the order no meaning, but fmu-manipulation-toolbox's
+container uses it twice: it initialises the components once, in the
+topological order of the connections, cutting a loop before its first
+component in the document, and in its sequential mode it steps them in
+document order. With the controller first, the controller-plant loop is cut
+where no start output depends on an input (the controller's), so every input
+gets its producer's start value as in our master (with the plant first, its
+start accelerations would be those of zero commands, which the controller's
+first sample reads), and the sequential mode is our Gauss-Seidel master.
+libcosim, ecos and fmpy.ssp do not depend on the order.
+
 External input files are not part of SSP 1.0's system structure; a system
 with external inputs is refused (run it with `mrise run` instead).
 """
@@ -40,7 +53,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from harness.cosim.system import Scalar, SystemDescriptionError
-from harness.cosim.wiring import Wiring, unit_of
+from harness.cosim.wiring import FmuInfo, Wiring, unit_of
 from harness.interop.fmu_copy import format_value, with_start_values
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -58,6 +71,11 @@ _SSV_TYPE = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String
 
 def _q(ns: str, tag: str) -> str:
     return f"{{{ns}}}{tag}"
+
+
+def _in_stepping_order(wiring: Wiring) -> list[FmuInfo]:
+    """The components in our master's Gauss-Seidel order (see the module docstring)."""
+    return [wiring.fmu(name) for name in wiring.order]
 
 
 def _values(wiring: Wiring, fmu: str) -> dict[str, Scalar]:
@@ -82,7 +100,7 @@ def system_structure(wiring: Wiring, name: str = "mrise") -> ET.ElementTree:
     for c in wiring.connections:
         used[c.src_fmu].add(c.src_var)
         used[c.dst_fmu].add(c.dst_var)
-    for info in wiring.fmus:
+    for info in _in_stepping_order(wiring):
         comp = ET.SubElement(elements, _q(SSD, "Component"), name=info.name,
                              type="application/x-fmu-sharedlibrary",
                              source=f"resources/{info.name}.fmu")
