@@ -29,7 +29,12 @@ from harness.cosim.experiment import (
     RunResult,
     adjust_system,
 )
-from harness.cosim.system import SystemDescriptionError, load_system
+from harness.cosim.system import (
+    ALGORITHMS,
+    CONNECTIONS_START,
+    SystemDescriptionError,
+    load_system,
+)
 from harness.cosim.values import check_values
 from harness.results.plots import write_figures
 from harness.studies.sweep import ENGINES
@@ -41,7 +46,7 @@ from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
 _CASE_OPTIONS = ("controller", "preset", "unc", "uncertainty", "seed", "magnitude", "t_on",
                  "speed", "trajectory", "stop_time", "step", "output_interval", "algorithm",
-                 "disturbance_csv")
+                 "connections_start", "disturbance_csv")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -100,7 +105,11 @@ def _case_options(p: argparse.ArgumentParser) -> None:
                    help=f"communication step [s] ({L.step:g})")
     p.add_argument("--output-interval", dest="output_interval", type=argtypes.positive_float,
                    help=f"recording interval [s] ({L.output_interval:g})")
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="(gauss-seidel)")
+    p.add_argument("--algorithm", choices=ALGORITHMS, help="(gauss-seidel)")
+    p.add_argument("--connections-start", dest="connections_start", choices=CONNECTIONS_START,
+                   help="what the connections carry at t0: start-outputs (default) the "
+                        "producers' start outputs; zero: 0 in initialisation and the first "
+                        "step, as fmpy.ssp's master")
     p.add_argument("--disturbance-csv", dest="disturbance_csv", type=Path,
                    help="feed the plant's d_* inputs from this CSV (a time column and "
                         "d_x d_y d_z d_phi d_theta d_psi) "

@@ -5,7 +5,8 @@ otherwise), run by the sweeps' runners (:mod:`harness.studies.sweep_runners`,
 :mod:`harness.studies.compiled_runner`); the result has the FMU run's form (the table with
 the tracking errors, the metrics of ``compute_metrics``), so the files and figures are the
 same. The in-process loops are Gauss-Seidel's schedule and take the disturbance from the
-generator: ``--algorithm jacobi``, ``--disturbance-csv`` and ``--system`` need the FMUs.
+generator: ``--algorithm jacobi``, ``--connections-start zero``, ``--disturbance-csv`` and
+``--system`` need the FMUs.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ def letter_case(args: argparse.Namespace, controller: str | None) -> Case:
     needs_fmus = [flag for flag, given in (
         ("--system", args.system is not None),
         ("--algorithm jacobi", args.algorithm == "jacobi"),
+        ("--connections-start zero", args.connections_start == "zero"),
         ("--disturbance-csv", args.disturbance_csv is not None)) if given]
     if needs_fmus:
         raise SystemDescriptionError([f"{', '.join(needs_fmus)} needs --engine fmu "

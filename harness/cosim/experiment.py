@@ -16,9 +16,9 @@ Python API
                                     stop_time=50.0, step=0.001)
 
     ``run(overrides=None, stop_time=None, step=None, output_interval=None,
-    algorithm=None) -> RunResult``: ``overrides`` is ``{fmu_name: {parameter:
-    value}}`` with the system's instance names (``plant``, ``controller``,
-    ``reference``, ``disturbance`` in the letter's system); the other
+    algorithm=None, connections_start=None) -> RunResult``: ``overrides`` is
+    ``{fmu_name: {parameter: value}}`` with the system's instance names (``plant``,
+    ``controller``, ``reference``, ``disturbance`` in the letter's system); the other
     arguments replace the system's experiment for this run. Bad overrides or
     time grids raise SystemDescriptionError before anything runs.
 
@@ -93,6 +93,7 @@ class LetterCase:
     step: float | None = None
     output_interval: float | None = None
     algorithm: str | None = None
+    connections_start: str | None = None  # "start-outputs" | "zero" (system.Experiment)
     disturbance_csv: Path | None = None  # feed d_* from a file instead of the FMU
 
 
@@ -139,7 +140,8 @@ def adjust_system(system: System, **changes: Any) -> System:
     system = system.with_parameters(overrides)
     return system.with_experiment(stop=given.get("stop_time"), step=given.get("step"),
                                   output_interval=given.get("output_interval"),
-                                  algorithm=given.get("algorithm"))
+                                  algorithm=given.get("algorithm"),
+                                  connections_start=given.get("connections_start"))
 
 
 def _drawn_plant(system: System, given: dict[str, Any]) -> dict[str, Scalar]:
@@ -204,12 +206,14 @@ class ExperimentRunner:
 
     def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
             stop_time: float | None = None, step: float | None = None,
-            output_interval: float | None = None, algorithm: str | None = None) -> RunResult:
+            output_interval: float | None = None, algorithm: str | None = None,
+            connections_start: str | None = None) -> RunResult:
         overrides = overrides or {}
         system = self.system.with_parameters(overrides)  # validates the FMU names
         experiment = system.with_experiment(stop=stop_time, step=step,
                                             output_interval=output_interval,
-                                            algorithm=algorithm).experiment
+                                            algorithm=algorithm,
+                                            connections_start=connections_start).experiment
         self._check_overrides(overrides)
         raw = self.master.run(overrides, experiment, self._position_check())
         table = result_table(raw.table)

@@ -14,6 +14,13 @@ The stepping loop (`Master._loop`) is the whole algorithm. At t_n = t0 + n*h
 - Jacobi: every FMU reads the outputs at t_n, then all step (a one-step delay
   on every coupling, including controller -> plant).
 
+Initialisation gives every connected input its producer's start output, and
+the first step reads the outputs after initialisation. With
+``experiment.connections_start = "zero"`` (harness.cosim.system.Experiment)
+every connection carries 0 instead, in initialisation and in the first step
+(fmpy.ssp's master); the t0 row still records the outputs after
+initialisation.
+
 Speed: value references are resolved and ctypes buffers allocated once; all
 outputs live in one float64 vector that each FMU's fmi2GetReal writes into
 directly, and each FMU's inputs are gathered from it with one `ndarray.take`.
@@ -275,14 +282,18 @@ class Master:
         for name in self.wiring.order:
             self.slaves[name].attach_external(next(
                 (e.signals for e in self.wiring.externals if e.fmu == name), None))
-        # The FMUs compute their outputs in initialisation mode from what is set.
-        # No start output depends on an input through another FMU's input (see
-        # harness.model_description.initial_dependencies), so a second pass in
-        # the stepping order gives every input its producer's start value.
-        for _ in range(2):
-            for name in self.wiring.order:
+        if exp.connections_start == "zero":
+            for name in self.wiring.order:  # the signal vector is all zeros here
                 self.slaves[name].set_inputs(exp.start)
-                self.slaves[name].get_outputs(exp.start)
+        else:
+            # The FMUs compute their outputs in initialisation mode from what is set.
+            # No start output depends on an input through another FMU's input (see
+            # harness.fmus.model_description.initial_dependencies), so a second pass in
+            # the stepping order gives every input its producer's start value.
+            for _ in range(2):
+                for name in self.wiring.order:
+                    self.slaves[name].set_inputs(exp.start)
+                    self.slaves[name].get_outputs(exp.start)
         for s in self.slaves.values():
             s.call(s.fmu.exitInitializationMode)
         for s in self.slaves.values():
@@ -296,6 +307,7 @@ class Master:
         t0, h, n_steps, every = exp.start, exp.step, exp.n_steps, exp.steps_per_output
         ordered = [self.slaves[n] for n in self.wiring.order]
         jacobi = exp.algorithm == "jacobi"
+        zero_start = exp.connections_start == "zero"
         signals, isfinite, total = self.signals, math.isfinite, np.add.reduce
         bar = _progress(n_steps) if self.progress else None
         try:
@@ -303,6 +315,8 @@ class Master:
                 t = t0 + n * h
                 if n % every == 0:
                     rec.sample(t)
+                if zero_start and n == 0:  # t0 recorded; the connections start at 0
+                    signals[:] = 0.0
                 if jacobi:  # everyone reads the outputs at t_n, then everyone steps
                     for s in ordered:
                         s.set_inputs(t)

@@ -8,6 +8,7 @@ A system is plain data (frozen dataclasses) loaded from a TOML file::
     step = 0.001           # s, the fixed communication step
     output_interval = 0.01 # s, a multiple of step
     algorithm = "gauss-seidel"   # or "jacobi"
+    connections_start = "start-outputs"  # or "zero" (what the connections hold at t0)
     # order = ["controller", "plant", ...]  # optional explicit Gauss-Seidel order
 
     [[fmu]]
@@ -57,6 +58,9 @@ MAX_RECORDED_ROWS = 5_000_000
 Scalar = float | int | str | bool
 
 ALGORITHMS: tuple[str, ...] = ("gauss-seidel", "jacobi")
+ConnectionsStart = Literal["start-outputs", "zero"]
+# What every connection holds before its producer's first step (Experiment.connections_start).
+CONNECTIONS_START: tuple[str, ...] = ("start-outputs", "zero")
 
 
 class SystemDescriptionError(ValueError):
@@ -73,7 +77,19 @@ class SystemDescriptionError(ValueError):
 
 @dataclass(frozen=True)
 class Experiment:
-    """The time grid t_n = start + n*step, n = 0..N, recorded every output_interval."""
+    """The time grid t_n = start + n*step, n = 0..N, recorded every output_interval.
+
+    ``connections_start``: what every connection carries before its producer has
+    stepped. ``"start-outputs"`` (default): in initialisation every connected
+    input gets its producer's start output (propagated until consistent, see
+    harness.cosim.master) and the first step reads the outputs after
+    initialisation, as FMI 2.0's initialisation intends (libcosim and ecos do the
+    same). ``"zero"``: nothing is propagated; every connected input is 0 in
+    initialisation and in the first step, and an FMU's outputs replace their
+    zeros once it has stepped (with Jacobi, from the second step on; with
+    Gauss-Seidel, for the FMUs after it in the first step). That is the
+    initialisation of fmpy.ssp's master (docs/HOSTS.md).
+    """
 
     start: float = 0.0
     stop: float = 1.0
@@ -81,6 +97,7 @@ class Experiment:
     output_interval: float | None = None  # None: every step
     algorithm: Algorithm = "gauss-seidel"
     order: tuple[str, ...] | None = None  # explicit Gauss-Seidel order
+    connections_start: ConnectionsStart = "start-outputs"
 
     @property
     def n_steps(self) -> int:
@@ -123,6 +140,9 @@ class Experiment:
                        "horizon")
         if self.algorithm not in ALGORITHMS:
             out.append(f"experiment.algorithm = {self.algorithm!r} is not one of {ALGORITHMS}")
+        if self.connections_start not in CONNECTIONS_START:
+            out.append(f"experiment.connections_start = {self.connections_start!r} is not one "
+                       f"of {CONNECTIONS_START}")
         return out
 
 
@@ -260,7 +280,8 @@ def load_system(path: str | Path) -> System:
 
 
 _TOP_KEYS = {"experiment", "fmu", "connection", "input", "unconnected"}
-_EXPERIMENT_KEYS = {"start", "stop", "step", "output_interval", "algorithm", "order"}
+_EXPERIMENT_KEYS = {"start", "stop", "step", "output_interval", "algorithm", "order",
+                    "connections_start"}
 _FMU_KEYS = {"name", "source", "parameters", "start", "unconnected"}
 _CONNECTION_KEYS = {"from", "to"}
 _INPUT_KEYS = {"fmu", "file", "columns"}

@@ -61,7 +61,8 @@ for option in ("--speed", "--stop-time", "--step", "--output-interval"):
     for value, rule in [("0", "> 0"), ("-1", "> 0"), ("nan", "finite")]:
         case(f"run{option}-{value}", f"{RUN} {option} {value}", option, rule)
 for option, value in [("--controller", "lqr"), ("--preset", "fast"), ("--trajectory", "loop"),
-                      ("--algorithm", "newton"), ("--uncertainty", "gaussian"),
+                      ("--algorithm", "newton"), ("--connections-start", "half"),
+                      ("--uncertainty", "gaussian"),
                       ("--sensor", "gps"), ("--mixer", "h"), ("--ang-accel", "none")]:
     case(f"run{option}-{value}", f"{RUN} {option} {value}", option, "invalid choice")
 for option, value, rule in [("--seed", "-1", ">= 0"), ("--seed", "1.5", "whole number"),
@@ -129,6 +130,8 @@ for id_, old, new, fragments in [
      ("s.toml", "output_interval", "multiple")),
     ("algorithm-unknown", 'algorithm = "gauss-seidel"', 'algorithm = "newton"',
      ("s.toml", "algorithm")),
+    ("connections-start-unknown", 'algorithm = "gauss-seidel"',
+     'algorithm = "gauss-seidel"\nconnections_start = "half"', ("s.toml", "connections_start")),
     ("unknown-experiment-key", "start = 0.0", "start = 0.0\nend = 3.0", ("s.toml", "'end'")),
     ("unknown-fmu-key", 'source = "QuadrotorPlant"', 'source = "QuadrotorPlant"\nsize = 2',
      ("s.toml", "'size'")),

@@ -55,6 +55,26 @@ def test_jacobi_delays_every_coupling_by_one_step(small_fmus):
     np.testing.assert_allclose(res.table["x"], x, rtol=1e-13)
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_zero_started_connections_carry_0_until_their_producer_steps(small_fmus, algorithm):
+    k, h, x0 = 2.0, 0.01, 1.0
+    system = loop_system(small_fmus, algorithm=algorithm, k=k, step=h, x0=x0)
+    res = run(system.with_experiment(connections_start="zero"))
+    # The gain steps first in either schedule: its first step reads x = 0, not x0.
+    x, u_out = [x0], 0.0
+    for n in range(100):
+        x_read = 0.0 if n == 0 else x[-1]
+        if algorithm == "jacobi":
+            u_in, u_out = u_out, -k * x_read
+        else:  # the integrator reads the gain's fresh output
+            u_in = u_out = -k * x_read
+        x.append(x[-1] + h * u_in)
+    np.testing.assert_allclose(res.table["x"], x, rtol=1e-13)
+    assert res.table["x"][0] == x0  # the t0 row: the outputs after initialisation
+    # The default start (the gain's first step reads x0) is another loop.
+    assert np.abs(run(system).table["x"] - x).max() > 1e-3
+
+
 def test_time_grid_does_not_drift_and_output_interval(small_fmus):
     system = loop_system(small_fmus, stop=10.0, step=0.001, output_interval=0.1)
     system = system.with_experiment(start=0.3, stop=10.3)

@@ -89,6 +89,7 @@ def test_run_on_the_compiled_engine_equals_the_core_engine(tmp_path):
 @pytest.mark.parametrize("argv, culprit", [
     (["--mixer", "x"], "rotors"),
     (["--algorithm", "jacobi"], "--algorithm jacobi needs --engine fmu"),
+    (["--connections-start", "zero"], "--connections-start zero needs --engine fmu"),
     (["--controller", "se3"], "not a cascade law"),
 ])
 def test_run_refuses_what_the_compiled_engine_cannot_run(argv, culprit, tmp_path, capsys):
