@@ -46,6 +46,19 @@ def test_paper_preset_reports_divergence_not_nan(tmp_path):
     assert np.isfinite(table.view((np.float64, len(table.dtype)))).all()
 
 
+def test_zero_started_connections_flip_the_jacobi_loop(tmp_path):
+    """fmpy.ssp's start (tests/interop/test_ssp_importers.py) from the command line."""
+    grid = ["--algorithm", "jacobi", "--step", "0.001", "--stop-time", "0.2", "--no-progress"]
+    status = {}
+    for start in ("start-outputs", "zero"):
+        out = tmp_path / start
+        assert main(["run", *grid, "--connections-start", start, "--out", str(out)]) == 0
+        status[start] = json.loads((out / "metrics.json").read_text())
+    assert status["start-outputs"]["status"] == "ok"
+    assert status["zero"]["status"] == "diverged"
+    assert status["zero"]["diverged_at"] == pytest.approx(0.110)  # the step from 0.109 s
+
+
 def test_bad_step_is_an_error_before_the_run(tmp_path, capsys):
     assert main(["run", "--step", "0.0003", "--out", str(tmp_path), *SHORT[:2]]) == 2
     assert "does not divide the horizon" in capsys.readouterr().err
