@@ -12,6 +12,7 @@ process that dies in native code each become an ``error`` row for the case conce
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import multiprocessing
 import os
@@ -170,6 +171,7 @@ class ProcessExecutor:
     """
 
     max_pool_restarts = 20
+    window_per_worker = 4  # cases submitted ahead of each worker
 
     def __init__(self, factory: RunnerFactory, workers: int) -> None:
         self.factory = factory
@@ -199,12 +201,26 @@ class ProcessExecutor:
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(cases)), mp_context=ctx,
                                    initializer=_init_worker,
                                    initargs=(self.factory, str(marks), os.getpid()))
-        futures: dict[Future[Row], Case] = {pool.submit(_pool_task, c): c for c in cases}
+        # A bounded window of submitted cases: `wait` costs O(pending futures) per call, so
+        # submitting a 60,000-run Monte Carlo at once made the parent as busy as a worker.
+        queued = collections.deque(cases)
+        futures: dict[Future[Row], Case] = {}
+
+        def submit(n: int) -> bool:
+            """Submit up to n more cases; False when the pool broke (the case stays queued)."""
+            for _ in range(min(n, len(queued))):
+                try:
+                    futures[pool.submit(_pool_task, queued[0])] = queued[0]
+                except BrokenProcessPool:
+                    return False
+                queued.popleft()
+            return True
+
         broken = False
         try:
-            not_done = set(futures)
-            while not_done:
-                done, not_done = wait(not_done, return_when=FIRST_COMPLETED)
+            broken = not submit(self.window_per_worker * self.workers)
+            while futures and not broken:
+                done, _ = wait(futures, return_when=FIRST_COMPLETED)
                 for fut in done:
                     try:
                         row = fut.result()
@@ -215,7 +231,8 @@ class ProcessExecutor:
                         row = error_row(futures[fut], f"{type(exc).__name__}: {exc}")
                     del futures[fut]
                     yield row
-                if broken:
+                if broken or not submit(len(done)):
+                    broken = True
                     break
         finally:
             _stop(pool, before)
@@ -226,7 +243,7 @@ class ProcessExecutor:
             p.unlink()
         unfinished = [c for c in futures.values() if c.case_id not in crashed_ids]
         crashed = [c for c in futures.values() if c.case_id in crashed_ids]
-        return unfinished, crashed
+        return unfinished + list(queued), crashed
 
 
 def _stop(pool: ProcessPoolExecutor, before: set[multiprocessing.process.BaseProcess]) -> None:

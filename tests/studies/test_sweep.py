@@ -228,6 +228,34 @@ def test_failing_and_crashing_runs_are_recorded_and_the_others_finish(tmp_path):
     assert summary.counts == {"ok": 4, "diverged": 0, "error": 8}
 
 
+def test_the_pool_keeps_a_bounded_window_and_loses_no_queued_case_on_a_crash(
+        tmp_path, monkeypatch):
+    """Cases are submitted a few per worker at a time (a 60,000-run sweep once made the
+    parent as busy as a worker); a crash with cases still queued redoes them all."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    in_flight, most = set(), [0]
+    submit = ProcessPoolExecutor.submit
+
+    def counting_submit(self, fn, *args, **kwargs):
+        fut = submit(self, fn, *args, **kwargs)
+        in_flight.add(fut)
+        fut.add_done_callback(in_flight.discard)
+        most[0] = max(most[0], len(in_flight))
+        return fut
+
+    monkeypatch.setattr(ProcessPoolExecutor, "submit", counting_submit)
+    executor = ProcessExecutor(FakeFactory(crash_magnitude=1.0), 2)
+    executor.window_per_worker = 1
+    summary = run_sweep(SMALL, tmp_path, executor, progress=False)
+    rows = {r["case_id"]: r for r in read_runs(tmp_path)}
+    assert summary.complete and len(rows) == len(make_cases(SMALL)) == 12
+    assert most[0] <= 2
+    for case in make_cases(SMALL):
+        expected = "error" if case.magnitude == 1.0 else "ok"
+        assert rows[case.case_id]["status"] == expected
+
+
 def test_a_runner_that_cannot_be_built_gives_error_rows(tmp_path):
     summary = run_sweep(SMALL, tmp_path, ProcessExecutor(FakeFactory(fail_setup=True), 2),
                         progress=False)
