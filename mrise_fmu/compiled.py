@@ -60,12 +60,18 @@ def cache_dir() -> Path:
 
 CACHE_DIR = cache_dir()
 
+import llvmlite.binding  # noqa: E402
 import numba  # noqa: E402
 from numba.extending import overload, register_jitable  # noqa: E402
 
 # Set in numba's config, before any function is compiled, not in the environment: worker
 # processes must see the user's NUMBA_CACHE_DIR (or none), not ours, to find the same folder.
 numba.config.CACHE_DIR = str(CACHE_DIR)
+# LLVM's default threshold (275) leaves the loop's big callees (cascade.update, rk4_step,
+# the references) as calls that pass ~200 floats through memory every step; inlined they
+# cost ~15 % less per step. An LLVM option is process-wide: it applies to whatever numba
+# compiles after this import (it changes what is inlined, never a result).
+llvmlite.binding.set_option("mrise-fmu", "-inline-threshold=4000")
 
 for _module in KERNEL_MODULES:
     for _fn in list(vars(_module).values()):
