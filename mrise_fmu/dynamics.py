@@ -74,6 +74,7 @@ class QuadrotorDynamics:
         x0, y0, z0, psi0 = self.initial
         self.state: tuple[float, ...] = (x0, y0, z0, 0.0, 0.0, 0.0, 0.0, 0.0, psi0,
                                          0.0, 0.0, 0.0)
+        self._g1 = kernel.attitude_column(0.0, 0.0, psi0)  # of self.state, for rk4_step
         # Zero until the inputs are known: hold() gives the start value.
         self.accel: tuple[float, ...] = (0.0,) * 6
         self.time = 0.0
@@ -86,8 +87,8 @@ class QuadrotorDynamics:
         With rotors, the thrusts they deliver now (their state) act, not the command."""
         if self.actuation is not None:
             commands = self.actuation.mix(self.actuation.thrust)
-        _, _, _, vx, vy, vz, phi, th, psi, p, q, r = self.state
-        self.accel = kernel.accelerations(vx, vy, vz, phi, th, psi, p, q, r,
+        _, _, _, vx, vy, vz, _, _, _, p, q, r = self.state
+        self.accel = kernel.accelerations(vx, vy, vz, p, q, r, self._g1,
                                           input_terms(commands, disturbance, self._gains),
                                           self._damping)
 
@@ -103,12 +104,13 @@ class QuadrotorDynamics:
         """
         if self.actuation is not None:
             commands = self.actuation.apply(h, commands)
-        s, a = rk4_step(self.state, input_terms(commands, disturbance, self._gains),
-                        self._damping, h, self.substeps)
+        s, a, g1 = rk4_step(self.state, self._g1,
+                            input_terms(commands, disturbance, self._gains), self._damping, h,
+                            self.substeps)
         self.time += h
         if domain_status(s) != IN_DOMAIN:
             self.check_domain(s)
-        self.state, self.accel = s, a  # the outputs at t + h
+        self.state, self.accel, self._g1 = s, a, g1  # the outputs at t + h
 
     def check_domain(self, s: Sequence[float]) -> None:
         status = kernel.domain_status(s)
@@ -134,5 +136,6 @@ class QuadrotorDynamics:
         if len(values) != n:
             raise ValueError(f"plant state needs {n} values, got {len(values)}")
         self.state, self.accel, self.time = tuple(values[:12]), tuple(values[12:18]), values[18]
+        self._g1 = kernel.attitude_column(*self.state[6:9])
         if self.actuation is not None:
             self.actuation.set_state(values[19:])

@@ -67,14 +67,16 @@ def _state(y):  # plant state from its outputs
 
 @numba.njit
 def bench_rk4(rows, Y, REF, CMD, damping, gains, h):
-    acc = 0.0
+    acc, g1 = 0.0, (0.0, 0.0, 1.0)
     for _ in range(PASSES):
         for i in range(rows.shape[0]):
             r = rows[i]
             y = _tup18(r, Y)
             U = (r[CMD[0]], r[CMD[1]], r[CMD[2]], r[CMD[3]])
             d = (r[-6], r[-5], r[-4], r[-3], r[-2], r[-1])
-            s, a = plant.rk4_step(_state(y), plant.input_terms(U, d, gains), damping, h, 1)
+            # g1 of the previous call's end, as the loop passes it (another state: timing only)
+            s, a, g1 = plant.rk4_step(_state(y), g1, plant.input_terms(U, d, gains), damping,
+                                      h, 1)
             acc += s[0] + a[0]
     return acc
 
@@ -88,7 +90,8 @@ def bench_accel(rows, Y, REF, CMD, damping, gains, h):
             y = _tup18(r, Y)
             U = (r[CMD[0]], r[CMD[1]], r[CMD[2]], r[CMD[3]])
             d = (r[-6], r[-5], r[-4], r[-3], r[-2], r[-1])
-            a = plant.accelerations(y[3], y[4], y[5], y[9], y[10], y[11], y[12], y[13], y[14],
+            a = plant.accelerations(y[3], y[4], y[5], y[12], y[13], y[14],
+                                    plant.attitude_column(y[9], y[10], y[11]),
                                     plant.input_terms(U, d, gains), damping)
             acc += a[0] + a[2]
     return acc
@@ -218,9 +221,9 @@ def kernel_profile(h: float, repeats: int) -> None:
     table = np.zeros((1000, len(COLUMNS)))
     every_rec = round(0.01 / h)
     pieces = [
-        ("plant RK4 step (4 stages + outputs)", 1,
+        ("plant RK4 step (4 stages, G1 carried over)", 1,
          lambda: bench_rk4(rows, Y, REF, CMD, damping, gains, h)),
-        ("  one evaluation of eq. (1)-(2)", 5,
+        ("  one evaluation of eq. (1)-(2) with its G1", 4,
          lambda: bench_accel(rows, Y, REF, CMD, damping, gains, h)),
         ("cascade update (both laws, eq. 19-21, filters)", 1,
          lambda: bench_cascade(rows, Y, REF, k_outer, k_inner, nominal, omega, h)),

@@ -92,7 +92,7 @@ def workloads(pkg_name: str) -> dict:
 
     def closed_loop(kind):
         def run(n):
-            sim.simulate(sim.Scenario(controller=kind, stop_time=n * 1e-3))
+            sim.simulate(sim.Scenario(controller=kind, stop_time=n * 1e-3, step=1e-3))
         return run
 
     return {"plant step": (plant, 20000), "mrise update": (controller("mrise"), 20000),
@@ -109,11 +109,11 @@ def compiled_per_step(repeats: int) -> float | None:
         return None
     from mrise_fmu.simulate import Scenario
 
-    simulate_compiled(Scenario(stop_time=0.01))  # compile or load the cache
+    simulate_compiled(Scenario(stop_time=0.01, step=1e-3))  # compile or load the cache
     samples = []
     for _ in range(repeats):
         start = time.process_time()
-        simulate_compiled(Scenario(stop_time=50.0))
+        simulate_compiled(Scenario(stop_time=50.0, step=1e-3, output_every=10))
         samples.append((time.process_time() - start) / 50000 * 1e6)
     return min(samples)
 

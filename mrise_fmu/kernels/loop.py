@@ -39,7 +39,8 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
     d = disturbances.evaluate(dist_code, t0, magnitude, t_on)
     command = cascade.initial_output(nominal)
     # The accelerations at t0 for the first held command (QuadrotorDynamics.hold).
-    a = plant.accelerations(s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11],
+    g1 = plant.attitude_column(s[6], s[7], s[8])
+    a = plant.accelerations(s[3], s[4], s[5], s[9], s[10], s[11], g1,
                             plant.input_terms(command, d, gains), damping)
     y = plant.outputs(s, a)
     record(sink, 0, t0, y, ref, command, d)
@@ -51,12 +52,12 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
             omega, decay)
         t_prev = t_k
         t = t0 + (k + 1) * h
-        s_next, a = plant.rk4_step(s, plant.input_terms(command, d, gains), damping, h,
-                                   substeps)
+        s_next, a, g1_next = plant.rk4_step(s, g1, plant.input_terms(command, d, gains),
+                                            damping, h, substeps)
         status = plant.domain_status(s_next)
         if status != OK:
             return n_rows, status, t, s_next
-        s = s_next
+        s, g1 = s_next, g1_next
         y = plant.outputs(s, a)
         # At t_k + h, not t: the generator FMUs step from t_k by h and evaluate there,
         # and the two differ in the last bit now and then.

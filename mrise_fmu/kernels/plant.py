@@ -47,18 +47,25 @@ def input_terms(U, d, gains) -> tuple:
             lJ1 * U[1] + d[3] * iJ1, lJ2 * U[2] + d[4] * iJ2, cJ3 * U[3] + d[5] * iJ3)
 
 
-def accelerations(vx: float, vy: float, vz: float, phi: float, theta: float, psi: float,
-                  p: float, q: float, r: float, inputs, damping) -> tuple:
-    """Linear and angular accelerations of eq. (1)-(2), ``inputs`` from ``input_terms``."""
-    u1, fx, fy, fz, tp, tq, tr = inputs
-    kx, ky, kz, kphi, ktheta, kpsi = damping
+def attitude_column(phi: float, theta: float, psi: float) -> tuple:
+    """G1(Gamma) of eq. (1), the thrust's direction in the inertial frame."""
     cphi, sphi = cos(phi), sin(phi)
     cth, sth = cos(theta), sin(theta)
     cpsi, spsi = cos(psi), sin(psi)
+    return (cpsi * sth * cphi + spsi * sphi, spsi * sth * cphi - cpsi * sphi, cth * cphi)
+
+
+def accelerations(vx: float, vy: float, vz: float, p: float, q: float, r: float, g1,
+                  inputs, damping) -> tuple:
+    """Linear and angular accelerations of eq. (1)-(2); ``g1`` = attitude_column(angles),
+    ``inputs`` from ``input_terms``."""
+    u1, fx, fy, fz, tp, tq, tr = inputs
+    kx, ky, kz, kphi, ktheta, kpsi = damping
+    gx, gy, gz = g1
     return (
-        fx - kx * vx + (cpsi * sth * cphi + spsi * sphi) * u1,
-        fy - ky * vy + (spsi * sth * cphi - cpsi * sphi) * u1,
-        fz - kz * vz + cth * cphi * u1,
+        fx - kx * vx + gx * u1,
+        fy - ky * vy + gy * u1,
+        fz - kz * vz + gz * u1,
         tp - kphi * p,
         tq - ktheta * q,
         tr - kpsi * r,
@@ -67,49 +74,58 @@ def accelerations(vx: float, vy: float, vz: float, phi: float, theta: float, psi
 
 def rhs(s, inputs, damping) -> tuple:
     """d(state)/dt of eq. (1)-(2) for inputs held (``inputs`` from ``input_terms``)."""
-    a = accelerations(s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], inputs, damping)
+    a = accelerations(s[3], s[4], s[5], s[9], s[10], s[11], attitude_column(s[6], s[7], s[8]),
+                      inputs, damping)
     return (s[3], s[4], s[5], a[0], a[1], a[2], s[9], s[10], s[11], a[3], a[4], a[5])
 
 
-def rk4_step(s, inputs, damping, h: float, substeps: int) -> tuple:
-    """Classical RK4 over ``h`` in ``substeps`` sub-steps with the inputs held.
+def rk4_step(s, g1, inputs, damping, h: float, substeps: int) -> tuple:
+    """Classical RK4 over ``h`` in ``substeps`` sub-steps with the inputs held, from the
+    state ``s`` whose attitude_column is ``g1``.
 
-    Returns (state at t + h, accelerations at t + h). Unrolled on scalars: the
-    kinematic half of the state (positions, angles) has the velocities as
-    derivatives, so only the accelerations are evaluated per stage.
+    Returns (state at t + h, accelerations at t + h, attitude_column at t + h). Unrolled on
+    scalars: the kinematic half of the state (positions, angles) has the velocities as
+    derivatives, so only the accelerations are evaluated per stage. The first stage of a
+    step is at the state the previous step ended in, whose G1 that step has computed (for
+    its accelerations at t + h): passed on, its trigonometry is paid once, not twice.
     """
-    acc = accelerations  # a local: CPython looks it up once, not five times
+    acc, col = accelerations, attitude_column  # locals: CPython looks each up once
     hs = h / substeps
     h2, h6 = 0.5 * hs, hs / 6.0
     x, y, z, vx, vy, vz, phi, th, psi, p, q, r = s
     for _ in range(substeps):
-        a1 = acc(vx, vy, vz, phi, th, psi, p, q, r, inputs, damping)
-        vx2, vy2, vz2 = vx + h2 * a1[0], vy + h2 * a1[1], vz + h2 * a1[2]
-        p2, q2, r2 = p + h2 * a1[3], q + h2 * a1[4], r + h2 * a1[5]
-        a2 = acc(vx2, vy2, vz2, phi + h2 * p, th + h2 * q, psi + h2 * r, p2, q2, r2,
-                           inputs, damping)
-        vx3, vy3, vz3 = vx + h2 * a2[0], vy + h2 * a2[1], vz + h2 * a2[2]
-        p3, q3, r3 = p + h2 * a2[3], q + h2 * a2[4], r + h2 * a2[5]
-        a3 = acc(vx3, vy3, vz3, phi + h2 * p2, th + h2 * q2, psi + h2 * r2,
-                           p3, q3, r3, inputs, damping)
-        vx4, vy4, vz4 = vx + hs * a3[0], vy + hs * a3[1], vz + hs * a3[2]
-        p4, q4, r4 = p + hs * a3[3], q + hs * a3[4], r + hs * a3[5]
-        a4 = acc(vx4, vy4, vz4, phi + hs * p3, th + hs * q3, psi + hs * r3,
-                           p4, q4, r4, inputs, damping)
+        # Unpacked once each: CPython indexes a tuple slower than it reads a local.
+        ax1, ay1, az1, ap1, aq1, ar1 = acc(vx, vy, vz, p, q, r, g1, inputs, damping)
+        vx2, vy2, vz2 = vx + h2 * ax1, vy + h2 * ay1, vz + h2 * az1
+        p2, q2, r2 = p + h2 * ap1, q + h2 * aq1, r + h2 * ar1
+        ax2, ay2, az2, ap2, aq2, ar2 = acc(
+            vx2, vy2, vz2, p2, q2, r2, col(phi + h2 * p, th + h2 * q, psi + h2 * r), inputs,
+            damping)
+        vx3, vy3, vz3 = vx + h2 * ax2, vy + h2 * ay2, vz + h2 * az2
+        p3, q3, r3 = p + h2 * ap2, q + h2 * aq2, r + h2 * ar2
+        ax3, ay3, az3, ap3, aq3, ar3 = acc(
+            vx3, vy3, vz3, p3, q3, r3, col(phi + h2 * p2, th + h2 * q2, psi + h2 * r2), inputs,
+            damping)
+        vx4, vy4, vz4 = vx + hs * ax3, vy + hs * ay3, vz + hs * az3
+        p4, q4, r4 = p + hs * ap3, q + hs * aq3, r + hs * ar3
+        ax4, ay4, az4, ap4, aq4, ar4 = acc(
+            vx4, vy4, vz4, p4, q4, r4, col(phi + hs * p3, th + hs * q3, psi + hs * r3), inputs,
+            damping)
         x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
         y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
         z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
         phi += h6 * (p + 2.0 * (p2 + p3) + p4)
         th += h6 * (q + 2.0 * (q2 + q3) + q4)
         psi += h6 * (r + 2.0 * (r2 + r3) + r4)
-        vx += h6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
-        vy += h6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
-        vz += h6 * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2])
-        p += h6 * (a1[3] + 2.0 * (a2[3] + a3[3]) + a4[3])
-        q += h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4])
-        r += h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
+        vx += h6 * (ax1 + 2.0 * (ax2 + ax3) + ax4)
+        vy += h6 * (ay1 + 2.0 * (ay2 + ay3) + ay4)
+        vz += h6 * (az1 + 2.0 * (az2 + az3) + az4)
+        p += h6 * (ap1 + 2.0 * (ap2 + ap3) + ap4)
+        q += h6 * (aq1 + 2.0 * (aq2 + aq3) + aq4)
+        r += h6 * (ar1 + 2.0 * (ar2 + ar3) + ar4)
+        g1 = col(phi, th, psi)
     return ((x, y, z, vx, vy, vz, phi, th, psi, p, q, r),
-            acc(vx, vy, vz, phi, th, psi, p, q, r, inputs, damping))
+            acc(vx, vy, vz, p, q, r, g1, inputs, damping), g1)
 
 
 def domain_status(s) -> int:
