@@ -65,6 +65,7 @@ def _state(y):  # plant state from its outputs
     return (y[0], y[1], y[2], y[3], y[4], y[5], y[9], y[10], y[11], y[12], y[13], y[14])
 
 
+# Each benchmark sums every output: what no output uses, LLVM would not compute.
 @numba.njit
 def bench_rk4(rows, Y, REF, CMD, damping, gains, h):
     acc, g1 = 0.0, (0.0, 0.0, 1.0)
@@ -77,23 +78,7 @@ def bench_rk4(rows, Y, REF, CMD, damping, gains, h):
             # g1 of the previous call's end, as the loop passes it (another state: timing only)
             s, a, g1 = plant.rk4_step(_state(y), g1, plant.input_terms(U, d, gains), damping,
                                       h, 1)
-            acc += s[0] + a[0]
-    return acc
-
-
-@numba.njit
-def bench_accel(rows, Y, REF, CMD, damping, gains, h):
-    acc = 0.0
-    for _ in range(PASSES):
-        for i in range(rows.shape[0]):
-            r = rows[i]
-            y = _tup18(r, Y)
-            U = (r[CMD[0]], r[CMD[1]], r[CMD[2]], r[CMD[3]])
-            d = (r[-6], r[-5], r[-4], r[-3], r[-2], r[-1])
-            a = plant.accelerations(y[3], y[4], y[5], y[12], y[13], y[14],
-                                    plant.attitude_column(y[9], y[10], y[11]),
-                                    plant.input_terms(U, d, gains), damping)
-            acc += a[0] + a[2]
+            acc += sum(s) + sum(a) + sum(g1)
     return acc
 
 
@@ -111,7 +96,7 @@ def bench_cascade(rows, Y, REF, k_outer, k_inner, nominal, omega, h):
                 outer, inner, f_phi, f_theta, t_prev, t, h, _tup18(r, Y), _tup12(r, REF[0]),
                 k_outer, k_inner, nominal, omega, decay)
             t_prev = t
-            acc += out[0]
+            acc += sum(out) + sum(outer) + sum(inner) + sum(f_phi) + sum(f_theta)
     return acc
 
 
@@ -126,7 +111,7 @@ def bench_law(rows, Y, REF, k_outer, h):
             ref = _tup12(r, REF[0])
             e, e_dot, e_ddot = cascade.outer_errors(y, ref)
             s = law.update(s, e, e_dot, e_ddot, h, k_outer)
-            acc += s[0]
+            acc += sum(s)
     return acc
 
 
@@ -138,7 +123,7 @@ def bench_attitude(rows, REF, CMD, nominal):
             r = rows[i]
             u = cascade.desired_attitude(r[CMD[8]], r[CMD[9]], r[CMD[10]], r[REF[3]],
                                          nominal[0], nominal[1])
-            acc += u[1] + u[2]
+            acc += sum(u)
     return acc
 
 
@@ -147,7 +132,7 @@ def bench_reference(rows, code, p):
     acc = 0.0
     for _ in range(PASSES):
         for i in range(rows.shape[0]):
-            acc += references.evaluate(code, rows[i, 0], p)[0]
+            acc += sum(references.evaluate(code, rows[i, 0], p))
     return acc
 
 
@@ -156,7 +141,7 @@ def bench_disturbance(rows, code, magnitude, t_on):
     acc = 0.0
     for _ in range(PASSES):
         for i in range(rows.shape[0]):
-            acc += disturbances.evaluate(code, rows[i, 0], magnitude, t_on)[2]
+            acc += sum(disturbances.evaluate(code, rows[i, 0], magnitude, t_on))
     return acc
 
 
@@ -223,8 +208,6 @@ def kernel_profile(h: float, repeats: int) -> None:
     pieces = [
         ("plant RK4 step (4 stages, G1 carried over)", 1,
          lambda: bench_rk4(rows, Y, REF, CMD, damping, gains, h)),
-        ("  one evaluation of eq. (1)-(2) with its G1", 4,
-         lambda: bench_accel(rows, Y, REF, CMD, damping, gains, h)),
         ("cascade update (both laws, eq. 19-21, filters)", 1,
          lambda: bench_cascade(rows, Y, REF, k_outer, k_inner, nominal, omega, h)),
         ("  one law update (16)/(31)", 2, lambda: bench_law(rows, Y, REF, k_outer, h)),

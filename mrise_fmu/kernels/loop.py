@@ -45,6 +45,7 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
     y = plant.outputs(s, a)
     record(sink, 0, t0, y, ref, command, d)
     n_rows, t_prev, t = 1, 0.0, t0
+    to_record = every  # steps to the next row: a countdown, not an integer division per step
     for k in range(n):
         t_k = t0 + k * h
         command, outer, inner, f_phi, f_theta = cascade.update(
@@ -66,7 +67,9 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
         ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
         if ex * ex + ey * ey + ez * ez > bound2:
             return n_rows, POSITION_BOUND, t, s
-        if (k + 1) % every == 0:
+        to_record -= 1
+        if to_record == 0:
             record(sink, n_rows, t, y, ref, command, d)
             n_rows += 1
+            to_record = every
     return n_rows, OK, t, s
