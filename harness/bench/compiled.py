@@ -10,6 +10,8 @@
   Monte Carlo of 10,000 draws x 50 s as start-up + 10,000 x mean run time / workers (a
   draw costs what a grid run costs: only the plant's parameters differ). The compiled
   engine's sample is the whole grid, so its grid figure is a measurement.
+- The compiled engine again at each of ``BenchSettings.compiled_steps`` (single run and grid):
+  the targets were set at 1 ms, the grid runs at the letter's 0.25 ms.
 """
 
 from __future__ import annotations
@@ -28,14 +30,17 @@ MONTE_CARLO_DRAWS = 10_000
 Outcome = tuple[str, tuple[float, float, float] | None]
 
 
-def compiled_variant(s: BenchSettings, every: int) -> Callable[[], Outcome]:
-    """The benchmark's scenario on the compiled loop, loaded (or compiled) before timing."""
+def compiled_variant(s: BenchSettings, interval: float,
+                     step: float | None = None) -> Callable[[], Outcome]:
+    """The benchmark's scenario on the compiled loop at ``step`` (default: the benchmark's),
+    recorded every ``interval`` s, loaded (or compiled) before timing."""
     from mrise_fmu.compiled import simulate_compiled
     from mrise_fmu.simulate import Scenario
 
-    scenario = Scenario(controller=s.controller, stop_time=s.stop_time, step=s.step,
-                        output_every=every)
-    simulate_compiled(replace(scenario, stop_time=min(s.stop_time, 100 * s.step)))
+    h = s.step if step is None else step
+    scenario = Scenario(controller=s.controller, stop_time=s.stop_time, step=h,
+                        output_every=max(1, round(interval / h)) if interval else 1)
+    simulate_compiled(replace(scenario, stop_time=min(s.stop_time, 100 * h)))
 
     def run() -> Outcome:
         r = simulate_compiled(scenario)
@@ -46,21 +51,24 @@ def compiled_variant(s: BenchSettings, every: int) -> Callable[[], Outcome]:
 
 
 def estimate_engine(s: BenchSettings, engine: str,
-                    log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
-    """Time a sample of the default sweep grid on ``engine``; extrapolate to the grid and
-    to a 10,000-draw Monte Carlo."""
+                    log: Callable[[str], None] = lambda _: None,
+                    step: float | None = None) -> dict[str, Any]:
+    """Time a sample of the default sweep grid on ``engine`` (at ``step``, default the
+    grid's); extrapolate to the grid and to a 10,000-draw Monte Carlo."""
     from harness.studies.engines import runner_factory
     from harness.studies.executors import ExecutorSettings, default_workers, make_executor
     from harness.studies.sweep import SweepSpec, make_cases
 
     spec = SweepSpec()  # what `mrise sweep --out DIR` runs
+    if step is not None:
+        spec = replace(spec, step=step)
     cases = make_cases(spec)
     workers = s.workers or default_workers()
     n = s.sweep_runs or (len(cases) if engine == "compiled" else 2 * workers)
     stride = max(1, len(cases) // n)  # spread over the grid: both controllers, all levels
     sample = [replace(c, stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
-    log(f"sweep sample ({engine}): {len(sample)} runs of {s.sweep_stop_time:g} s on "
-        f"{workers} workers ...")
+    log(f"sweep sample ({engine}): {len(sample)} runs of {s.sweep_stop_time:g} s at "
+        f"{spec.step * 1e3:g} ms on {workers} workers ...")
     executor = make_executor(ExecutorSettings(workers), runner_factory(engine))
     t0 = time.perf_counter()
     rows = list(executor.run(sample))
@@ -84,3 +92,12 @@ def estimate_engines(s: BenchSettings, log: Callable[[str], None] = lambda _: No
                      ) -> dict[str, dict[str, Any]]:
     """:func:`estimate_engine` for every engine, one after the other (each has every core)."""
     return {engine: estimate_engine(s, engine, log) for engine in ENGINES}
+
+
+def compiled_by_step(s: BenchSettings, sweep: dict[str, dict[str, Any]],
+                     log: Callable[[str], None] = lambda _: None
+                     ) -> dict[float, dict[str, Any]]:
+    """The compiled engine's grid estimate at each of ``s.compiled_steps`` (the one at the
+    grid's own step is ``sweep["compiled"]``, not measured twice)."""
+    return {h: sweep["compiled"] if h == sweep["compiled"]["step_s"]
+            else estimate_engine(s, "compiled", log, step=h) for h in s.compiled_steps}

@@ -30,8 +30,10 @@ TARGET_COMPILED_MC_S = 180.0  # a Monte Carlo of 10,000 draws x 50 s
 
 
 def make_report(s: BenchSettings, timings: dict[str, Timing], n_steps: int,
-                sweep: dict[str, Any] | None) -> dict[str, Any]:
-    """The JSON report from the measurements."""
+                sweep: dict[str, Any] | None, by_step: dict[float, Timing] | None = None,
+                grids: dict[float, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """The JSON report from the measurements; ``by_step`` and ``grids`` are the compiled
+    engine's single runs and grid estimates at each of ``s.compiled_steps``."""
     runs = {v: timings[v].summary(s.stop_time, n_steps) for v in VARIANTS}
 
     def ratio(num: str, den: str) -> float | None:
@@ -79,9 +81,31 @@ def make_report(s: BenchSettings, timings: dict[str, Timing], n_steps: int,
         "sweep": sweep,  # per engine
         "sweep_estimate_s": estimate,
         "monte_carlo_10k_estimate_s": monte_carlo,
+        "compiled_by_step": _compiled_by_step(s, by_step or {}, grids or {}),
         "targets": targets,
         "settings": asdict(s),
     }
+
+
+def _compiled_by_step(s: BenchSettings, by_step: dict[float, Timing],
+                      grids: dict[float, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per step (keyed "0.001", ...): the compiled single run, its CPU time per step, and
+    the grid and 10,000-draw Monte Carlo estimates with a sweep worker's wall per step."""
+    out = {}
+    for h, timing in by_step.items():
+        steps = round(s.stop_time / h)
+        single = timing.summary(s.stop_time, steps)
+        grid = grids.get(h)
+        out[f"{h:g}"] = {
+            "step_s": h, "single": single, "realtime_factor": single["realtime_factor"],
+            "single_cpu_per_step_us": (None if single["cpu_s"] is None
+                                       else single["cpu_s"] / steps * 1e6),
+            "sweep_wall_per_step_us": (None if grid is None else grid["mean_run_s"]
+                                       / (grid["grid_stop_time_s"] / h) * 1e6),
+            "grid_s": None if grid is None else grid["estimate_s"],
+            "monte_carlo_10k_s": None if grid is None else grid["monte_carlo_10k_estimate_s"],
+            "grid": grid}
+    return out
 
 
 def _target(value: float | None, op: str, bound: float) -> dict[str, Any]:
@@ -132,6 +156,8 @@ def format_report(r: dict[str, Any]) -> str:
                  f"{_x(_ratio(r['runs'], 'in_process', 'compiled'))}")
     if sw:
         lines += _estimates(sw)
+    if r["compiled_by_step"]:
+        lines += _by_step(r["compiled_by_step"])
     lines.append("")
     lines.append("targets:")
     for name, t in r["targets"].items():
@@ -160,6 +186,25 @@ def _estimates(sweep: dict[str, dict[str, Any]]) -> list[str]:
                      f"{e['grid_stop_time_s']:g} s run, pool start-up {e['startup_s']:.1f} s; "
                      f"{e['sample_statuses']} |")
     return lines
+
+
+def _by_step(by_step: dict[str, dict[str, Any]]) -> list[str]:
+    """The compiled engine at each step: single run, grid and Monte Carlo."""
+    lines = ["", "compiled engine per step (single run: the scenario above; grid and Monte "
+             "Carlo: 50 s runs on the sweep's pool):", "",
+             "| step [ms] | single run x real time | us/step (single, cpu) | "
+             "us/step (sweep worker, wall) | default grid [s] | Monte Carlo 10,000 [s] |",
+             "| ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for c in by_step.values():
+        lines.append(f"| {c['step_s'] * 1e3:g} | {_fixed(c['realtime_factor'], 0)} | "
+                     f"{_fixed(c['single_cpu_per_step_us'], 3)} | "
+                     f"{_fixed(c['sweep_wall_per_step_us'], 3)} | {_fixed(c['grid_s'], 1)} | "
+                     f"{_fixed(c['monte_carlo_10k_s'], 0)} |")
+    return lines
+
+
+def _fixed(value: float | None, digits: int) -> str:
+    return "-" if value is None else f"{value:,.{digits}f}"
 
 
 def _num(value: float | None) -> str:

@@ -22,6 +22,9 @@ class BenchSettings:
     workers: int | None = None  # sweep pool size; None: every core
     sweep_runs: int | None = None  # sample size; None: two per worker
     sweep_stop_time: float = 50.0  # horizon of the sample runs (the grid's is 50 s)
+    # The compiled engine's single run, grid and Monte Carlo at each of these steps: the
+    # issue's targets were set at 1 ms, the letter's converged step is 0.25 ms.
+    compiled_steps: tuple[float, ...] = (1e-3, 2.5e-4)
 
 
 @dataclass

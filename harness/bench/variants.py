@@ -24,6 +24,10 @@ The sweep estimates (``harness.bench.compiled``) run a sample of the default
 on the process pool with all cores, per engine, and extrapolate: pool start-up +
 grid runs x mean run time / workers (and the same for 10,000 Monte Carlo draws).
 
+The compiled engine is timed again at each of ``compiled_steps`` (single run interleaved
+with the variants, and the grid), since its targets were set at 1 ms and the grid runs at
+the letter's converged 0.25 ms.
+
 Ratios: ``fmi_overhead`` = wall (b, Gauss-Seidel) / wall (a);
 ``libcosim_over_ours`` = wall (c) / wall (b, Gauss-Seidel) (> 1: ours is
 faster); ``libcosim_over_jacobi`` compares the same algorithm.
@@ -37,7 +41,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from harness.bench.compiled import compiled_variant, estimate_engines
+from harness.bench.compiled import compiled_by_step, compiled_variant, estimate_engines
 from harness.bench.report import make_report
 from harness.bench.settings import VARIANTS, BenchSettings, Timing
 
@@ -137,14 +141,18 @@ def run_bench(settings: BenchSettings | None = None,
     interval = system.experiment.output_interval
     every = max(1, round(interval / s.step)) if interval else 1
     timings = {v: Timing() for v in VARIANTS}
+    # The compiled single run at each of compiled_steps, interleaved with the variants.
+    by_step = {h: Timing() for h in s.compiled_steps}
     runs: dict[str, Callable[[], Outcome]] = {}
+    stepped: dict[float, Callable[[], Outcome]] = {}
     closers: list[Callable[[], Any]] = []
     with tempfile.TemporaryDirectory(prefix="mrise-bench-") as tmp:
         try:
             log("setting up the FMUs ...")
             runs["in_process"] = _in_process(s, every)
             try:
-                runs["compiled"] = compiled_variant(s, every)
+                runs["compiled"] = compiled_variant(s, interval)
+                stepped = {h: compiled_variant(s, interval, h) for h in s.compiled_steps}
             except ImportError as exc:  # numba absent: reported, the rest still runs
                 timings["compiled"].note = f"not run: {exc}"
             runner = ExperimentRunner(system)
@@ -162,17 +170,21 @@ def run_bench(settings: BenchSettings | None = None,
                 timings["libcosim"].note = "not run (--no-libcosim)"
             # Warm-up: first calls pay for imports and caches, not for the loop.
             runner.run(stop_time=min(s.stop_time, 100 * s.step), step=s.step)
-            names = [v for v in VARIANTS if v in runs]
+            for h, run in stepped.items():
+                runs[f"compiled at {h * 1e3:g} ms"] = run
+            timed = {**timings, **{f"compiled at {h * 1e3:g} ms": t for h, t in by_step.items()}}
+            names = [v for v in timed if v in runs]
             for rep in range(s.repeats):
                 order = names[rep % len(names):] + names[:rep % len(names)]
                 log(f"repeat {rep + 1}/{s.repeats}: {', '.join(order)}")
                 for name in order:
-                    _measure(runs[name], timings[name])
+                    _measure(runs[name], timed[name])
         finally:
             for close in reversed(closers):
                 close()
         sweep = estimate_engines(s, log) if s.sweep else None
-    return make_report(s, timings, n_steps, sweep)
+        grids = compiled_by_step(s, sweep, log) if sweep else {}
+    return make_report(s, timings, n_steps, sweep, by_step, grids)
 
 
 # CLI --------------------------------------------------------------------------------

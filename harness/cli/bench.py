@@ -35,6 +35,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="sample size for the sweep estimate (default: 2 per worker)")
     p.add_argument("--sweep-stop-time", type=positive_float, default=d.sweep_stop_time,
                    help="horizon of the sample runs [s]")
+    p.add_argument("--compiled-steps", type=positive_float, nargs="+",
+                   default=list(d.compiled_steps), metavar="STEP",
+                   help="steps [s] at which the compiled engine's single run and grid are "
+                   "timed as well")
     p.add_argument("--no-sweep", action="store_true", help="skip the sweep estimate")
     p.add_argument("--no-libcosim", action="store_true", help="skip libcosim")
     p.add_argument("--json", action="store_true", help="print one JSON object instead")
@@ -48,7 +52,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
                              step=args.step, repeats=args.repeats,
                              libcosim=not args.no_libcosim, sweep=not args.no_sweep,
                              workers=args.workers, sweep_runs=args.sweep_runs,
-                             sweep_stop_time=args.sweep_stop_time)
+                             sweep_stop_time=args.sweep_stop_time,
+                             compiled_steps=tuple(args.compiled_steps))
     try:
         report = run_bench(settings, log=lambda m: print(m, file=sys.stderr, flush=True))
     except SystemDescriptionError as exc:

@@ -66,6 +66,20 @@ def test_sweep_estimate_covers_the_default_grid_per_engine(report, engine):
     assert mc > report["sweep_estimate_s"][engine]
 
 
+def test_compiled_engine_is_timed_at_each_step(report):
+    """Single run and grid at 1 ms (where the targets were set) and at the grid's 0.25 ms,
+    the latter the grid estimate above, not measured twice."""
+    by_step = report["compiled_by_step"]
+    assert set(by_step) == {"0.001", "0.00025"}
+    for c in by_step.values():
+        assert c["single"]["status"] == "ok" and _positive(c["realtime_factor"])
+        assert _positive(c["single_cpu_per_step_us"]) and _positive(c["sweep_wall_per_step_us"])
+        assert c["grid"]["step_s"] == c["step_s"] and c["grid"]["sample_statuses"] == {"ok": 1}
+        assert c["monte_carlo_10k_s"] > c["grid_s"] > 0
+    assert by_step["0.00025"]["grid"] == report["sweep"]["compiled"]
+    assert by_step["0.00025"]["grid_s"] == report["sweep_estimate_s"]["compiled"]
+
+
 def test_targets_cover_both_issues(report):
     assert set(report["targets"]) == {
         "gauss_seidel_realtime_factor", "fmi_overhead", "libcosim_over_ours",
@@ -89,6 +103,7 @@ def test_table_has_a_row_per_variant_and_the_targets(report):
                  if line.startswith(("| fmu ", "| core ", "| compiled "))]
     assert len(estimates) == 3
     assert text.count(" -> ") == 7
+    assert "| 1 | " in text and "| 0.25 | " in text  # the compiled engine per step
 
 
 def test_cli_json_is_one_object_with_the_required_keys(capsys):
