@@ -144,13 +144,14 @@ def fmu_per_step(rev: str, repeats: int) -> tuple[float, float]:
     """Best CPU time per step on the FMUs of ``rev`` and of this tree, one process per
     FMU set and measurement, alternating."""
     from harness.cosim.wiring import DEFAULT_FMU_DIR
-    from harness.fmus import ensure_fmus
+    from harness.fmus.cache import ensure_fmus
 
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "src"
         extract(rev, src, "mrise_fmu", "fmu_src", "harness")
-        subprocess.run([sys.executable, "-m", "harness.build", "build", "--out",
-                        str(src / "fmus")], cwd=src, check=True, stdout=subprocess.DEVNULL)
+        # The base tree's own builder (run from its folder, so its packages are imported).
+        subprocess.run([sys.executable, "-m", "harness.fmus.cache", str(src / "fmus")],
+                       cwd=src, check=True, stdout=subprocess.DEVNULL)
         ensure_fmus(DEFAULT_FMU_DIR)
         samples: list[list[float]] = [[], []]
         for _ in range(repeats):

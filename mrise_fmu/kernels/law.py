@@ -51,18 +51,20 @@ def update(s, e, e_dot, e_ddot, h: float, k) -> tuple:
     rho_n with ||u_(n-1)||; the first sample (started = 0) only records (u = 0), and
     u_z is clamped at z_floor.
     """
-    u0, u1, u2 = s[0], s[1], s[2]
-    rho = robust(e, e_dot, e_ddot, math.sqrt(u0 * u0 + u1 * u1 + u2 * u2), k)
-    if s[12] != 0.0:
+    # Unpacked once: CPython indexes a tuple slower than it reads a local.
+    u0, u1, u2, ep0, ep1, ep2, edp0, edp1, edp2, rhop0, rhop1, rhop2, started = s
+    e0, e1, e2 = e
+    ed0, ed1, ed2 = e_dot
+    rho0, rho1, rho2 = robust(e, e_dot, e_ddot, math.sqrt(u0 * u0 + u1 * u1 + u2 * u2), k)
+    if started != 0.0:
         K, c1, z_floor = k[2], k[5], k[8]
         half_c0h, half_h = 0.5 * k[6] * h, 0.5 * h
-        u0 -= K * ((e_dot[0] - s[6]) + c1 * (e[0] - s[3]) + half_c0h * (e[0] + s[3])) \
-            + half_h * (rho[0] + s[9])
-        u1 -= K * ((e_dot[1] - s[7]) + c1 * (e[1] - s[4]) + half_c0h * (e[1] + s[4])) \
-            + half_h * (rho[1] + s[10])
-        u2 -= K * ((e_dot[2] - s[8]) + c1 * (e[2] - s[5]) + half_c0h * (e[2] + s[5])) \
-            + half_h * (rho[2] + s[11])
+        u0 -= K * ((ed0 - edp0) + c1 * (e0 - ep0) + half_c0h * (e0 + ep0)) \
+            + half_h * (rho0 + rhop0)
+        u1 -= K * ((ed1 - edp1) + c1 * (e1 - ep1) + half_c0h * (e1 + ep1)) \
+            + half_h * (rho1 + rhop1)
+        u2 -= K * ((ed2 - edp2) + c1 * (e2 - ep2) + half_c0h * (e2 + ep2)) \
+            + half_h * (rho2 + rhop2)
         if u2 < z_floor:
             u2 = z_floor
-    return (u0, u1, u2, e[0], e[1], e[2], e_dot[0], e_dot[1], e_dot[2],
-            rho[0], rho[1], rho[2], 1.0)
+    return (u0, u1, u2, e0, e1, e2, ed0, ed1, ed2, rho0, rho1, rho2, 1.0)
