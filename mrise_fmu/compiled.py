@@ -13,11 +13,9 @@ compiles ``kernels.loop.run`` with two sinks for its rows:
   the tables. The sums are compensated (Neumaier), so they agree with numpy's pairwise means
   on the table to a few ulps.
 
-Compilation is cached on disk in a per-user folder, ``$XDG_CACHE_HOME/mrise-fmu/numba``
-(``~/.cache/...``) or under ``$NUMBA_CACHE_DIR`` when that is set, in a subfolder named by
-a hash of the package's sources: numba checks only the compiled function's own file when it
-loads a cache, not the files of the functions it calls nor the constants it froze in. The
-first run on a machine and version prints "compiling ..." on stderr.
+Compilation is cached on disk in a per-user folder (``mrise_fmu.compile_cache``), one per
+version of the package's sources. The first run on a machine and version prints
+"compiling ..." on stderr.
 
 Importing this module imports numba; nothing else in ``mrise_fmu`` does (the FMUs bundle
 the package and must run without numba).
@@ -25,44 +23,24 @@ the package and must run without numba).
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from types import FunctionType
 
+import llvmlite.binding
+import numba
 import numpy as np
+from numba.extending import overload, register_jitable
 
 from . import kernel_loop, metrics, simulate
+from .compile_cache import cache_dir, is_compiled
 from .kernels import cascade, disturbances, law, loop, plant, references
 
 KERNEL_MODULES = (plant, law, cascade, references, disturbances, loop)
-
-
-def cache_dir() -> Path:
-    """Where numba keeps this version's compiled code (see the module docstring)."""
-    digest = hashlib.sha256()
-    package = Path(__file__).resolve().parent
-    for path in sorted(package.rglob("*.py")):  # the kernels and the constants frozen in
-        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
-    user = os.environ.get("NUMBA_CACHE_DIR")
-    if user:
-        base = Path(user) / "mrise-fmu"
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mrise-fmu"
-        base = base / "numba"
-    return base / digest.hexdigest()[:16]
-
-
 CACHE_DIR = cache_dir()
-
-import llvmlite.binding  # noqa: E402
-import numba  # noqa: E402
-from numba.extending import overload, register_jitable  # noqa: E402
 
 # Set in numba's config, before any function is compiled, not in the environment: worker
 # processes must see the user's NUMBA_CACHE_DIR (or none), not ours, to find the same folder.
@@ -218,8 +196,7 @@ def _announce(dispatcher) -> None:
     if _announced or dispatcher.signatures:
         return
     _announced = True
-    name = dispatcher.py_func.__name__
-    if not any(CACHE_DIR.rglob(f"*{name}*.nbi")):
+    if not is_compiled(dispatcher.py_func.__name__, CACHE_DIR):
         print(f"mrise-fmu: compiling the closed loop with numba (once per machine and version; "
               f"cache in {CACHE_DIR}) ...", file=sys.stderr, flush=True)
 

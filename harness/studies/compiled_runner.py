@@ -27,9 +27,16 @@ class CompiledRunnerFactory:
 
     @classmethod
     def prepare(cls) -> CompiledRunnerFactory:
-        """Compile (or load from the disk cache) here, once, before any worker starts: N
-        workers must not each compile the loop into the same cache."""
-        CompiledRunner()
+        """Compile here, once, before any worker starts: N workers must not each compile the
+        loop into the same cache. With this version already compiled on this machine there
+        is nothing to do here (loading the cache would cost this process ~0.5 s that the
+        workers pay again); without numba, the ImportError comes from here."""
+        import importlib.util
+
+        from mrise_fmu.compile_cache import is_compiled
+
+        if importlib.util.find_spec("numba") is None or not is_compiled("_run_table"):
+            CompiledRunner()
         return cls()
 
     def __call__(self) -> CompiledRunner:

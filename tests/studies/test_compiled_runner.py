@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -107,3 +111,21 @@ def test_compare_study_on_the_compiled_engine_equals_the_core_engine():
 
     ours, theirs = study(CompiledRunnerFactory.prepare()), study(CoreRunnerFactory())
     assert json.dumps(ours, sort_keys=True) == json.dumps(theirs, sort_keys=True)
+
+
+@pytest.mark.slow
+def test_prepare_compiles_once_then_leaves_the_cache_to_the_workers(tmp_path):
+    """The sweep's process compiles a version the machine has not compiled yet (its workers
+    must not each compile it); once compiled, it neither imports numba nor loads the loop."""
+    script = ("import sys\n"
+              "from harness.studies.compiled_runner import CompiledRunnerFactory\n"
+              "CompiledRunnerFactory.prepare()\n"
+              "print('mrise_fmu.compiled' in sys.modules, 'numba' in sys.modules)\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    root = Path(__file__).resolve().parents[2]
+    runs = [subprocess.run([sys.executable, "-c", script], cwd=root, env=env,
+                           capture_output=True, text=True) for _ in range(2)]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr + runs[1].stderr
+    assert "compiling" in runs[0].stderr and runs[0].stdout.split() == ["True", "True"]
+    assert "compiling" not in runs[1].stderr and runs[1].stdout.split() == ["False", "False"]
