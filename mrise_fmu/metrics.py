@@ -101,7 +101,9 @@ def compute_metrics(table: np.ndarray, t_on: float | None = None,
                         for group, cols in ERROR_GROUPS.items()}
         metrics[key + "_per_axis"] = {name: _rms(errors[name][mask] ** 2)
                                       for name in ERROR_COLUMNS}
-        metrics[_EFFORT[key]] = _effort(table[mask], hover_thrust)
+        # The four columns only: a masked copy of the whole table costs more than the rest.
+        metrics[_EFFORT[key]] = _effort({n: table[n][mask] for n in CONTROL_COLUMNS},
+                                        hover_thrust)
     position_error = np.sqrt(errors["e_x"] ** 2 + errors["e_y"] ** 2 + errors["e_z"] ** 2)
     metrics["max_position_error"] = float(position_error.max()) if time.size else None
     # Only with a rotor model (its thrusts are reported; zeros mean the ideal actuation).
@@ -114,7 +116,7 @@ def compute_metrics(table: np.ndarray, t_on: float | None = None,
 _EFFORT = {"rms": "control_effort", "rms_after_disturbance": "control_effort_after_disturbance"}
 
 
-def _effort(table: np.ndarray, hover_thrust: float | None) -> dict[str, float]:
+def _effort(table: dict[str, np.ndarray], hover_thrust: float | None) -> dict[str, float]:
     U2 = table["U2_phi"] ** 2 + table["U2_theta"] ** 2 + table["U2_psi"] ** 2
     effort = {"U1_rms": _rms(table["U1"] ** 2), "U2_rms": _rms(U2)}
     if hover_thrust is not None:
