@@ -92,7 +92,7 @@ def workloads(pkg_name: str) -> dict:
 
     def closed_loop(kind):
         def run(n):
-            sim.simulate(sim.Scenario(controller=kind, stop_time=n * 1e-3))
+            sim.simulate(sim.Scenario(controller=kind, stop_time=n * 1e-3, step=1e-3))
         return run
 
     return {"plant step": (plant, 20000), "mrise update": (controller("mrise"), 20000),
@@ -109,11 +109,11 @@ def compiled_per_step(repeats: int) -> float | None:
         return None
     from mrise_fmu.simulate import Scenario
 
-    simulate_compiled(Scenario(stop_time=0.01))  # compile or load the cache
+    simulate_compiled(Scenario(stop_time=0.01, step=1e-3))  # compile or load the cache
     samples = []
     for _ in range(repeats):
         start = time.process_time()
-        simulate_compiled(Scenario(stop_time=50.0))
+        simulate_compiled(Scenario(stop_time=50.0, step=1e-3, output_every=10))
         samples.append((time.process_time() - start) / 50000 * 1e6)
     return min(samples)
 
@@ -144,13 +144,14 @@ def fmu_per_step(rev: str, repeats: int) -> tuple[float, float]:
     """Best CPU time per step on the FMUs of ``rev`` and of this tree, one process per
     FMU set and measurement, alternating."""
     from harness.cosim.wiring import DEFAULT_FMU_DIR
-    from harness.fmus import ensure_fmus
+    from harness.fmus.cache import ensure_fmus
 
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "src"
         extract(rev, src, "mrise_fmu", "fmu_src", "harness")
-        subprocess.run([sys.executable, "-m", "harness.build", "build", "--out",
-                        str(src / "fmus")], cwd=src, check=True, stdout=subprocess.DEVNULL)
+        # The base tree's own builder (run from its folder, so its packages are imported).
+        subprocess.run([sys.executable, "-m", "harness.fmus.cache", str(src / "fmus")],
+                       cwd=src, check=True, stdout=subprocess.DEVNULL)
         ensure_fmus(DEFAULT_FMU_DIR)
         samples: list[list[float]] = [[], []]
         for _ in range(repeats):
