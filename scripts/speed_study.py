@@ -2,11 +2,14 @@
 
     .venv/bin/python scripts/speed_study.py --out out/speed [--part grid|mc|both]
         [--draws 10000] [--workers N] [--verify K]
+    .venv/bin/python scripts/speed_study.py --out out/speed --part flips [--draws 10000]
 
 Runs (or resumes) the fine grid into OUT/grid/ and the Monte Carlo into OUT/mc/ on the
 compiled engine (each an ordinary sweep: `mrise report OUT/grid` reads it), prints the
 Markdown tables and writes them to OUT/tables.md; --verify K re-runs K random cases of each
-on the FMUs (as `mrise sweep --verify`).
+on the FMUs (as `mrise sweep --verify`). --part flips runs the Monte Carlo's plants over
+their first second at each step of speed_study.FLIP_STEPS into OUT/flips/<step>/ and prints
+how the failures depend on the step.
 """
 
 from __future__ import annotations
@@ -50,6 +53,12 @@ def mc_tables(rows: list) -> list[str]:
         lines.append(f"| {t['controller']} | {t['unc']:g} | {t['runs']} | {t['failures']} | "
                      f"{t['rate']:.4%} | [{t['wilson_low']:.4%}, {t['wilson_high']:.4%}] | "
                      f"{_num(t['median_rms_x1'])} | {_num(t['max_rms_x1'])} |")
+    lines += ["", "Paired over the draws (both laws fly the same plants):", "",
+              "| +/- unc | pairs | both fail | MRISE only | RISE only | McNemar p |",
+              "| ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for t in speed_study.paired_failures(rows):
+        lines.append(f"| {t['unc']:g} | {t['pairs']} | {t['both']} | {t['only_mrise']} | "
+                     f"{t['only_rise']} | {t['p_value']:.3g} |")
     lines += ["", "Worst draws (failed first, then the largest RMS X1 after t_on); the "
               "parameters as factors of their nominal values:", "",
               "| law | +/- unc | draw | status | RMS X1 after t_on [m] | "
@@ -64,20 +73,50 @@ def mc_tables(rows: list) -> list[str]:
     return lines
 
 
+def flip_tables(by_step: dict[float, list]) -> list[str]:
+    """Failures per step, and the draws whose outcome differs from the finest step's."""
+    finest = by_step[min(by_step)]
+    lines = ["| step [ms] | law | +/- unc | draws | failures | 95 % Wilson interval | "
+             "outcome differs from the finest step in | MRISE only | RISE only |",
+             "| ---: | --- | ---: | ---: | ---: | --- | ---: | ---: | ---: |"]
+    for step in sorted(by_step, reverse=True):
+        rows = by_step[step]
+        changes = speed_study.outcome_changes(rows, finest)
+        pairs = {t["unc"]: t for t in speed_study.paired_failures(rows)}
+        for t in speed_study.failure_table(rows):
+            pair = pairs[t["unc"]]
+            lines.append(f"| {step * 1e3:g} | {t['controller']} | {t['unc']:g} | {t['runs']} | "
+                         f"{t['failures']} | [{t['wilson_low']:.3%}, {t['wilson_high']:.3%}] | "
+                         f"{changes.get((t['controller'], t['unc']), 0)} | "
+                         f"{pair['only_mrise']} | {pair['only_rise']} |")
+    return lines
+
+
+def run_flips(args: argparse.Namespace, executor) -> list[str]:
+    by_step = {}
+    for step in speed_study.FLIP_STEPS:
+        out = args.out / "flips" / f"{step * 1e3:g}ms"
+        summary = run_sweep(speed_study.flip_spec(args.draws, step), out, executor)
+        print(f"flips at {step * 1e3:g} ms: {summary.ran} runs in {summary.wall_time_s:.0f} s "
+              f"({summary.skipped} already done)")
+        by_step[step] = read_runs(out)
+    return ["## flips", "", *flip_tables(by_step), ""]
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--part", choices=("grid", "mc", "both"), default="both")
+    p.add_argument("--part", choices=("grid", "mc", "both", "flips"), default="both")
     p.add_argument("--draws", type=int, default=10_000)
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--verify", type=int, default=0, metavar="K")
     args = p.parse_args()
     parts = {"grid": speed_study.fine_grid_spec(),
              "mc": speed_study.monte_carlo_spec(args.draws)}
-    chosen = ("grid", "mc") if args.part == "both" else (args.part,)
+    chosen = {"both": ("grid", "mc"), "flips": ()}.get(args.part, (args.part,))
     executor = make_executor(ExecutorSettings(args.workers), runner_factory("compiled"))
-    text: list[str] = []
+    text: list[str] = run_flips(args, executor) if args.part == "flips" else []
     for part in chosen:
         spec, out = parts[part], args.out / part
         summary = run_sweep(spec, out, executor)
@@ -89,7 +128,8 @@ def main() -> int:
         if args.verify:
             checks = verify.verify(spec, args.verify)
             text += [verify.format_summary(checks), ""]
-    (args.out / "tables.md").write_text("\n".join(text) + "\n")
+    name = "flips.md" if args.part == "flips" else "tables.md"
+    (args.out / name).write_text("\n".join(text) + "\n")
     print("\n".join(text))
     return 0
 

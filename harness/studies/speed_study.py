@@ -3,11 +3,14 @@
 - ``fine grid``: the letter's Section V grid (unc 0..0.3, i = 1..10, both laws, 50 s) at
   the converged step 0.25 ms, with ten times the letter's resolution in both axes
   (unc every 0.005, i every 0.1): 61 x 91 x 2 = 11,102 runs.
-- ``Monte Carlo``: per level +/-10, 20, 30 % and per law, N >= 10,000 plants whose eleven
+- ``Monte Carlo``: per level +/-10, 20, 30 % and per law, N >= 10,000 plants whose twelve
   parameters are drawn independently and uniformly in nominal (1 +/- unc)
   (``harness.studies.sweep.draw_plant``, common random numbers across laws and levels), at
   the letter's i = 10. The failure rate (diverged runs, or errors) is given with its 95 %
   Wilson score interval, and the worst draws are listed.
+- ``flips``: the same plants over the first second at the steps ``FLIP_STEPS``: whether a
+  draw's failure depends on the step (every failure of the 50 s runs is a flip before
+  0.22 s).
 
 Both are ordinary sweeps (``run_sweep``, resumable, one ``runs.csv`` each) on the compiled
 engine; ``scripts/speed_study.py`` runs them and prints the tables.
@@ -15,6 +18,7 @@ engine; ``scripts/speed_study.py`` runs them and prints the tables.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -35,6 +39,32 @@ def fine_grid_spec() -> SweepSpec:
 def monte_carlo_spec(draws: int, seed: int = 0, magnitude: float = 10.0) -> SweepSpec:
     return SweepSpec(unc=MC_LEVELS, magnitudes=(magnitude,), step=STEP, monte_carlo=draws,
                      seed=seed, engine="compiled")
+
+
+FLIP_STEPS = (5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+FLIP_HORIZON = 1.0  # s: every failure of the 50 s Monte Carlo is a flip before 0.22 s
+
+
+def flip_spec(draws: int, step: float, seed: int = 0) -> SweepSpec:
+    """The Monte Carlo's plants over its first second at another step: whether a draw flips
+    is then a function of the step alone (the disturbance starts at 25 s, so the first
+    second is the same experiment as the 50 s run's)."""
+    return dataclasses.replace(monte_carlo_spec(draws, seed), step=step,
+                               stop_time=FLIP_HORIZON)
+
+
+def outcome_changes(coarse: Sequence[dict[str, Any]], fine: Sequence[dict[str, Any]]
+                    ) -> dict[tuple[str, float], int]:
+    """Per (controller, unc): the draws whose outcome (failed or not) differs between two
+    runs of the same draws, e.g. at two steps."""
+    fails = {(r["controller"], float(r["unc"]), r["draw"]): _failed(r) for r in fine}
+    changes: dict[tuple[str, float], int] = {}
+    for r in coarse:
+        key = (r["controller"], float(r["unc"]))
+        other = fails.get((*key, r["draw"]))
+        if other is not None:
+            changes[key] = changes.get(key, 0) + (other != _failed(r))
+    return changes
 
 
 def wilson(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -79,6 +109,34 @@ def failure_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                       "wilson_low": low, "wilson_high": high,
                       "median_rms_x1": finished[len(finished) // 2] if finished else None,
                       "max_rms_x1": finished[-1] if finished else None})
+    return table
+
+
+def mcnemar_p(only_a: int, only_b: int) -> float:
+    """The exact two-sided McNemar p-value: the discordant pairs as Binomial(n, 1/2)."""
+    n, k = only_a + only_b, min(only_a, only_b)
+    if n == 0:
+        return 1.0
+    return min(1.0, 2 * sum(math.comb(n, j) for j in range(k + 1)) / 2 ** n)
+
+
+def paired_failures(rows: Sequence[dict[str, Any]], a: str = "mrise",
+                    b: str = "rise") -> list[dict[str, Any]]:
+    """Per unc level, over the draws both laws ran (the same plant for both): how many fail
+    for both, for `a` only and for `b` only, and McNemar's p-value for "a fails as often as
+    b" (the pairing removes the plant-to-plant spread the two Wilson intervals carry)."""
+    by_draw: dict[tuple[float, Any], dict[str, bool]] = {}
+    for r in rows:
+        if r["controller"] in (a, b):
+            by_draw.setdefault((float(r["unc"]), r["draw"]), {})[r["controller"]] = _failed(r)
+    table = []
+    for unc in sorted({u for u, _ in by_draw}):
+        pairs = [v for (u, _), v in by_draw.items() if u == unc and len(v) == 2]
+        both = sum(v[a] and v[b] for v in pairs)
+        only_a = sum(v[a] and not v[b] for v in pairs)
+        only_b = sum(v[b] and not v[a] for v in pairs)
+        table.append({"unc": unc, "pairs": len(pairs), "both": both, f"only_{a}": only_a,
+                      f"only_{b}": only_b, "p_value": mcnemar_p(only_a, only_b)})
     return table
 
 

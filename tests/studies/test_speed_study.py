@@ -53,6 +53,30 @@ def test_failure_table_and_worst_draws():
     assert [r["draw"] for r in worst] == [3, 1, 2]  # earliest divergence first
 
 
+@pytest.mark.parametrize("only_a, only_b, p", [
+    # Exact binomial tails by hand: 2 * (1 + 5) / 32, 2 * 1 / 2, and no discordant pair.
+    (1, 4, 0.375), (0, 1, 1.0), (0, 0, 1.0), (0, 10, 2 / 1024),
+])
+def test_mcnemar_p(only_a, only_b, p):
+    assert speed_study.mcnemar_p(only_a, only_b) == pytest.approx(p)
+    assert speed_study.mcnemar_p(only_b, only_a) == pytest.approx(p)
+
+
+def test_paired_failures_count_each_draw_once_per_level():
+    outcomes = {(0.3, 0): ("diverged", "diverged"), (0.3, 1): ("diverged", "ok"),
+                (0.3, 2): ("ok", "ok"), (0.3, 3): ("diverged", "ok"),
+                (0.2, 0): ("ok", "diverged")}
+    rows = [{"controller": c, "unc": u, "draw": d, "status": s, "diverged_at": 1.0}
+            for (u, d), pair in outcomes.items() for c, s in zip(("mrise", "rise"), pair)]
+    rows.append({"controller": "mrise", "unc": 0.2, "draw": 9, "status": "diverged",
+                 "diverged_at": 1.0})  # no RISE partner: not a pair
+    low, high = speed_study.paired_failures(rows)
+    assert (low["unc"], low["pairs"], low["both"], low["only_mrise"], low["only_rise"]) == (
+        0.2, 1, 0, 0, 1)
+    assert (high["pairs"], high["both"], high["only_mrise"], high["only_rise"]) == (4, 1, 2, 0)
+    assert high["p_value"] == pytest.approx(0.5)
+
+
 def test_paired_ratio_over_the_cells_both_finished():
     rows = [{"controller": c, "unc": 0.1, "magnitude": i, "status": s,
              "rms_after_disturbance.X1": x}
@@ -61,3 +85,20 @@ def test_paired_ratio_over_the_cells_both_finished():
                                ("mrise", 3.0, "diverged", None), ("rise", 3.0, "ok", 1.0)]]
     t = speed_study.paired(rows, "rms_after_disturbance.X1")
     assert (t["cells"], t["min"], t["max"], t["lower"]) == (2, 0.5, 1.5, 1)
+
+
+def test_flip_spec_flies_the_monte_carlos_plants_over_one_second():
+    mc = make_cases(speed_study.monte_carlo_spec(draws=4))
+    flips = make_cases(speed_study.flip_spec(draws=4, step=1.25e-4))
+    assert [(c.controller, c.unc, c.draw, c.plant) for c in flips] == [
+        (c.controller, c.unc, c.draw, c.plant) for c in mc]
+    assert {(c.step, c.stop_time) for c in flips} == {(1.25e-4, speed_study.FLIP_HORIZON)}
+
+
+def test_outcome_changes_between_two_runs_of_the_same_draws():
+    def rows(statuses):
+        return [{"controller": "rise", "unc": 0.3, "draw": d, "status": s}
+                for d, s in enumerate(statuses)]
+    changes = speed_study.outcome_changes(rows(["ok", "diverged", "ok", "diverged"]),
+                                          rows(["ok", "ok", "diverged", "diverged"]))
+    assert changes == {("rise", 0.3): 2}
