@@ -8,6 +8,7 @@ several moments of its pool's start-up, the race PR_SET_PDEATHSIG alone leaves o
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,6 +20,10 @@ from pathlib import Path
 import pytest
 
 from harness.cosim import workdirs
+from harness.fmus import DEFAULT_DIR
+from tests.helpers.fmu_fixtures import built_fmus
+
+__all__ = ["built_fmus"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -146,14 +151,18 @@ def test_no_worker_outlives_a_sweep_killed_during_pool_start_up(tmp_path, delay)
 
 
 @pytest.mark.slow
-def test_a_sweep_leaves_no_scratch_folder(tmp_path):
+def test_a_sweep_leaves_no_scratch_folder(tmp_path, built_fmus):
     """The real FMU sweep: each worker extracts five FMUs; none is left afterwards."""
     cache = tmp_path / "cache"
     cmd = [sys.executable, "-m", "harness.cli", "sweep", "--engine", "fmu", "--controllers",
            "mrise,rise", "--unc", "0", "--magnitude", "1,2", "--stop-time", "0.2", "--t-on",
            "0.1", "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]
+    # Run in tmp_path, with the session's FMUs copied into its build/fmus: the default
+    # FMU folder is relative to the working directory, and a sweep run from the tests'
+    # folder used to build a second set of FMUs into tests/build/.
+    shutil.copytree(Path(next(iter(built_fmus.values()))).parent, tmp_path / DEFAULT_DIR)
     before = set(Path("/tmp").glob("tmp*"))
-    done = subprocess.run(cmd, cwd=ROOT, env=env_with(cache), capture_output=True,
+    done = subprocess.run(cmd, cwd=tmp_path, env=env_with(cache), capture_output=True,
                           text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert "4 ok" in done.stdout
