@@ -2,10 +2,12 @@
 
 The equations and the loop are ``mrise_fmu.kernels`` (the functions the FMUs and
 ``mrise_fmu.simulate`` run as plain CPython); this module registers them with numba and
-compiles ``kernels.loop.run`` with two sinks for its rows:
+compiles ``kernels.loop`` with two sinks for its rows:
 
 - a table (a 2-D array, one row per output interval): ``simulate_compiled(scenario)`` returns
-  the same ``SimulationResult`` as ``mrise_fmu.simulate.simulate``;
+  the same ``SimulationResult`` as ``mrise_fmu.simulate.simulate``, and given a sink streams
+  the rows to it as ``simulate`` does (the loop run step range by step range into one chunk,
+  ``mrise_fmu.kernel_loop.run_in_ranges``);
 - metric sums (a 1-D array per run): ``simulate_batch(scenarios)`` runs many scenarios in
   parallel threads (numba ``prange``) and returns, per run, its status, time of divergence,
   final state and the metrics of ``mrise_fmu.metrics.compute_metrics`` (RMS of X1..X4 over the
@@ -29,7 +31,6 @@ import hashlib
 import math
 import os
 import sys
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +40,7 @@ import numpy as np
 
 from . import kernel_loop, metrics, simulate
 from .kernels import cascade, disturbances, law, loop, plant, references
+from .rows import CHUNK_ROWS, Sink
 
 KERNEL_MODULES = (plant, law, cascade, references, disturbances, loop)
 
@@ -188,8 +190,33 @@ def _record(sink, i, t, y, ref, command, d):
 
 
 @numba.njit(cache=True)
-def _run_table(a, rows):
-    return _run(a, rows)
+def _first(a, rows):
+    """kernels.loop.start on the row ``a`` (LAYOUT), its first row written to rows[0]."""
+    t0 = a[3]
+    state = loop.start(
+        t0, (a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15], a[16]),
+        (a[17], a[18], a[19], a[20], a[21], a[22]),
+        (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
+        (a[50], a[51], a[52], a[53], a[54]),
+        int(a[56]), (a[57], a[58], a[59], a[60], a[61], a[62]), int(a[63]), a[64], a[65])
+    _write(rows[0], 0, t0, state[1], state[2], state[4], state[3])
+    return state
+
+
+@numba.njit(cache=True)
+def _steps(a, k0, k1, state, rows, i):
+    """kernels.loop.advance over steps k0 .. k1 - 1 on the row ``a`` (LAYOUT; its step count
+    is not read: the range is given in integers, exact beyond float64's 2^53)."""
+    return loop.advance(
+        k0, k1, int(a[1]), a[2], a[3], a[4], state,
+        (a[17], a[18], a[19], a[20], a[21], a[22]),
+        (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
+        int(a[31]),
+        (a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40]),
+        (a[41], a[42], a[43], a[44], a[45], a[46], a[47], a[48], a[49]),
+        (a[50], a[51], a[52], a[53], a[54]),
+        a[55], int(a[56]), (a[57], a[58], a[59], a[60], a[61], a[62]), int(a[63]),
+        a[64], a[65], rows, i)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -221,15 +248,20 @@ def _announce(dispatcher) -> None:
 # -- public API ------------------------------------------------------------------------------
 
 
-def simulate_compiled(scenario: simulate.Scenario | None = None) -> simulate.SimulationResult:
-    """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result."""
+def simulate_compiled(scenario: simulate.Scenario | None = None,
+                      sink: Sink | None = None,
+                      chunk_rows: int = CHUNK_ROWS) -> simulate.SimulationResult:
+    """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result (with a
+    `sink`, the rows streamed to it in chunks, as ``simulate`` streams them)."""
     sc = scenario or simulate.Scenario()
     a = flatten(kernel_loop.loop_arguments(sc))
-    rows = kernel_loop.table_rows(sc)
-    _announce(_run_table)
-    start = time.perf_counter()
-    n_rows, status, t, state = _run_table(a, rows)
-    return kernel_loop.result_of(sc, rows, n_rows, status, t, state, time.perf_counter() - start)
+    _announce(_steps)
+
+    def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
+        return _steps(a, k0, k1, state, rows, i)
+
+    return kernel_loop.run_in_ranges(sc, lambda rows: _first(a, rows), steps, sink,
+                                     chunk_rows)
 
 
 @dataclass
@@ -259,7 +291,12 @@ def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None =
         windows = list(t_on)
         if len(windows) != len(scenarios):
             raise ValueError(f"t_on: {len(windows)} values for {len(scenarios)} scenarios")
-    args = np.array([flatten(kernel_loop.loop_arguments(sc)) for sc in scenarios])
+    loops = [kernel_loop.loop_arguments(sc) for sc in scenarios]
+    longest = max(args[0] for args in loops)
+    if longest > 2 ** 53:  # the step count travels in a float64 row: exact up to 2^53
+        raise ValueError(f"a batch run of {longest} steps: the compiled batch counts at most "
+                         "2^53 steps per run; run it alone (simulate_compiled)")
+    args = np.array([flatten(a) for a in loops])
     sinks = np.zeros((len(scenarios), SINK_WIDTH))
     sinks[:, T_ON] = [math.inf if w is None else float(w) for w in windows]
     status = np.zeros(len(scenarios), np.int64)

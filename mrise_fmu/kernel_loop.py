@@ -9,6 +9,7 @@ the two schedules agree does not depend on the compiler.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -20,7 +21,8 @@ from .dynamics import QuadrotorDynamics, domain_message, plant_coefficients
 from .errors import DomainError, ParameterError
 from .kernels import loop
 from .references import make_reference
-from .simulate import COLUMNS, TABLE_DTYPE, Scenario, SimulationResult, bound_message, n_steps
+from .rows import CHUNK_ROWS, RowBuffer, Sink
+from .simulate import COLUMNS, Scenario, SimulationResult, bound_message, n_steps
 
 
 def unsupported(controller: str, sensor: object = None,
@@ -63,12 +65,6 @@ def loop_arguments(sc: Scenario) -> tuple:
             ref_code, ref_p, dist_code, magnitude, t_on)
 
 
-def table_rows(sc: Scenario) -> np.ndarray:
-    """The table of ``sc`` to fill, one row per output interval, as a 2-D float array."""
-    return np.zeros((n_steps(sc.start_time, sc.stop_time, sc.step) // sc.output_every + 1,
-                     len(COLUMNS)))
-
-
 def outcome_of(sc: Scenario, status: int, t: float,
                state: tuple[float, ...]) -> tuple[str, float | None, str]:
     """(status, diverged_at, message), as ``simulate`` reports them, of a run that ended
@@ -80,18 +76,54 @@ def outcome_of(sc: Scenario, status: int, t: float,
     return "diverged", t, str(DomainError(domain_message(status, state), t))
 
 
-def result_of(sc: Scenario, rows: np.ndarray, n_rows: int, status: int, t: float,
-              state: tuple[float, ...], wall: float) -> SimulationResult:
-    """The SimulationResult of a ``kernels.loop.run`` that returned (n_rows, status, t, state)."""
-    table = np.ascontiguousarray(rows[:n_rows]).view(TABLE_DTYPE).reshape(n_rows)
-    return SimulationResult(*outcome_of(sc, status, t, state), table, wall)
+First = Callable[[np.ndarray], tuple]
+Steps = Callable[[int, int, tuple, np.ndarray, int], tuple]
 
 
-def run_kernel_loop(scenario: Scenario | None = None) -> SimulationResult:
-    """``kernels.loop.run`` for ``scenario`` in plain Python."""
+def run_in_ranges(sc: Scenario, first: First, steps: Steps, sink: Sink | None = None,
+                  chunk_rows: int = CHUNK_ROWS) -> SimulationResult:
+    """A run of ``sc`` by ``kernels.loop``'s pieces, its rows in a RowBuffer (mrise_fmu.rows):
+    ``first(rows)`` is ``loop.start`` with the first row written to rows[0], returning the
+    loop's state; ``steps(k0, k1, state, rows, i)`` is ``loop.advance`` over those steps
+    into those rows. Without a sink the buffer is the whole table and one range does; with
+    one, each range fills what is left of a chunk, so memory does not grow with n."""
+    n, every = n_steps(sc.start_time, sc.stop_time, sc.step), int(sc.output_every)
+    buffer = RowBuffer(COLUMNS, n // every + 1, sink, chunk_rows)
+    started = time.perf_counter()
+    rows, _ = buffer.reserve()
+    state = first(rows)
+    i, k, status, t = 1, 0, loop.OK, float(sc.start_time)
+    while k < n and status == loop.OK:
+        buffer.filled(i)
+        rows, i = buffer.reserve()
+        # Ranges start at multiples of every, so this one records at most len(rows) - i
+        # rows; a full table (no sink) has recorded every row: the steps after the last.
+        k1 = min(n, k + (len(rows) - i) * every) if i < len(rows) else n
+        i, status, t, state = steps(k, k1, state, rows, i)
+        k = k1
+    buffer.filled(i)
+    buffer.flush()
+    wall = time.perf_counter() - started
+    return SimulationResult(*outcome_of(sc, status, t, state[0]), buffer.table(), wall)
+
+
+def run_kernel_loop(scenario: Scenario | None = None, sink: Sink | None = None,
+                    chunk_rows: int = CHUNK_ROWS) -> SimulationResult:
+    """``kernels.loop`` for ``scenario`` in plain Python (with a sink: streamed, as
+    ``simulate``)."""
     sc = scenario or Scenario()
-    args, rows = loop_arguments(sc), table_rows(sc)
-    start = time.perf_counter()
-    n_rows, status, t, state = loop.run(*args, rows)
-    return result_of(sc, rows, n_rows, status, t, state, time.perf_counter() - start)
+    (n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner, nominal, omega,
+     ref_code, ref_p, dist_code, magnitude, t_on) = loop_arguments(sc)
 
+    def first(rows: np.ndarray) -> tuple:
+        state = loop.start(t0, s, damping, gains, nominal, ref_code, ref_p, dist_code,
+                           magnitude, t_on)
+        loop.record(rows, 0, t0, state[1], state[2], state[4], state[3])
+        return state
+
+    def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
+        return loop.advance(k0, k1, every, h, t0, bound2, state, damping, gains, substeps,
+                            k_outer, k_inner, nominal, omega, ref_code, ref_p, dist_code,
+                            magnitude, t_on, rows, i)
+
+    return run_in_ranges(sc, first, steps, sink, chunk_rows)

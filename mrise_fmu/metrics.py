@@ -21,6 +21,7 @@ steps stand for the interval since the previous row).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -43,17 +44,6 @@ def is_quadrotor_table(table: np.ndarray) -> bool:
     return set(table.dtype.names or ()) >= QUADROTOR_COLUMNS
 
 
-def signal_metrics(table: np.ndarray) -> dict:
-    """For a table of any system: RMS, min, max and final value of each recorded signal,
-    ``{"signals": {name: {...}}}`` (None for a table without rows)."""
-    if not len(table):
-        return {"signals": None}
-    return {"signals": {name: {"rms": _rms(table[name] ** 2), "min": float(table[name].min()),
-                               "max": float(table[name].max()),
-                               "final": float(table[name][-1])}
-                        for name in table.dtype.names if name != "time"}}
-
-
 def tracking_errors(table: np.ndarray) -> dict[str, np.ndarray]:
     """The twelve error signals of ERROR_COLUMNS, as arrays over the table's rows."""
     return {name: table[actual] - table[desired]
@@ -72,10 +62,6 @@ def with_errors(table: np.ndarray) -> np.ndarray:
     return out
 
 
-def _rms(values: np.ndarray) -> float:
-    return float(math.sqrt(np.mean(values))) if values.size else float("nan")
-
-
 def compute_metrics(table: np.ndarray, t_on: float | None = None,
                     hover_thrust: float | None = None) -> dict:
     """RMS of X1..X4 over the whole run and from ``t_on`` on, per-axis RMS, the
@@ -83,51 +69,214 @@ def compute_metrics(table: np.ndarray, t_on: float | None = None,
     ``control_effort_after_disturbance``): RMS of U1, of ||U2|| and, given the
     true vehicle's ``hover_thrust`` m g, of U1 - m g (the thrust the task costs).
 
-    An empty window (a run that stopped before t_on) gives None, never NaN.
+    An empty window (a run that stopped before t_on) gives None, never NaN. This is
+    :class:`TrackingMetrics` fed the whole table as one chunk.
     """
-    errors = tracking_errors(table)
-    time = table["time"]
-    windows = {"rms": np.ones(time.shape, bool)}
-    if t_on is not None:
-        windows["rms_after_disturbance"] = time >= t_on
-    metrics: dict = {}
-    for key, mask in windows.items():
+    return TrackingMetrics(t_on, hover_thrust).fed(table).result()
+
+
+def signal_metrics(table: np.ndarray) -> dict:
+    """For a table of any system: RMS, min, max and final value of each recorded signal,
+    ``{"signals": {name: {...}}}`` (None for a table without rows); :class:`SignalMetrics`
+    fed the whole table as one chunk."""
+    return SignalMetrics().fed(table).result()
+
+
+def saturation_time(table: np.ndarray, t_on: float | None = None) -> dict[str, float]:
+    """Seconds with a rotor command clipped: over the run and, with t_on, from t_on on."""
+    return SaturationTime(t_on).fed(table).result()
+
+
+def metrics_for(names: tuple[str, ...], t_on: float | None = None,
+                hover_thrust: float | None = None) -> TrackingMetrics | SignalMetrics:
+    """The accumulator for a table with these columns: the letter's measures where it has
+    the quadrotor's signals (QUADROTOR_COLUMNS), per-signal figures for any other system."""
+    if set(names) >= QUADROTOR_COLUMNS:
+        return TrackingMetrics(t_on, hover_thrust)
+    return SignalMetrics()
+
+
+# Accumulators ------------------------------------------------------------------------
+#
+# A run's table may arrive in chunks (a long horizon streamed to disk): each accumulator
+# takes consecutive chunks of rows in time order through ``add`` and gives the measures of
+# their concatenation through ``result``. The whole-table functions above feed it one
+# chunk, so there is one set of formulas. Within a chunk the sums are numpy's (pairwise);
+# across chunks they are compensated (Neumaier), so the chunk size changes a figure by a
+# few ulps at most, and one chunk gives numpy's mean exactly.
+
+
+class _Sums:
+    """Neumaier-compensated running sums of a fixed number of quantities."""
+
+    def __init__(self, n: int):
+        self.total, self.compensation = np.zeros(n), np.zeros(n)
+
+    def add(self, values: np.ndarray) -> None:
+        t = self.total + values
+        big = np.abs(self.total) >= np.abs(values)
+        self.compensation += np.where(big, (self.total - t) + values,
+                                      (values - t) + self.total)
+        self.total = t
+
+    def value(self) -> np.ndarray:
+        return self.total + self.compensation
+
+
+class _Accumulator:
+    """What every accumulator has: the rows added so far, and the one-chunk shortcut."""
+
+    rows: int
+
+    def add(self, table: np.ndarray) -> None: ...
+
+    def fed(self, table: np.ndarray) -> Any:
+        """This accumulator after adding `table` (the whole-table functions' one chunk)."""
+        self.add(table)
+        return self
+
+
+class _Window:
+    """The sums of one metrics window: squared errors per group and per axis, the effort."""
+
+    def __init__(self, hover_thrust: float | None):
+        self.hover_thrust = hover_thrust
+        self.count = 0
+        self.sums = _Sums(len(ERROR_GROUPS) + len(ERROR_COLUMNS) + 3)
+
+    def add(self, table: np.ndarray, errors: dict[str, np.ndarray], mask: np.ndarray) -> None:
         if not mask.any():
-            metrics[key] = None
-            metrics[key + "_per_axis"] = None
-            metrics[_EFFORT[key]] = None
-            continue
-        metrics[key] = {group: _rms(sum(errors[n][mask] ** 2 for n, _, _ in cols))
-                        for group, cols in ERROR_GROUPS.items()}
-        metrics[key + "_per_axis"] = {name: _rms(errors[name][mask] ** 2)
-                                      for name in ERROR_COLUMNS}
-        metrics[_EFFORT[key]] = _effort(table[mask], hover_thrust)
-    position_error = np.sqrt(errors["e_x"] ** 2 + errors["e_y"] ** 2 + errors["e_z"] ** 2)
-    metrics["max_position_error"] = float(position_error.max()) if time.size else None
-    # Only with a rotor model (its thrusts are reported; zeros mean the ideal actuation).
-    if "saturated" in table.dtype.names and any(np.any(table[f"T{k}"]) for k in range(1, 5)
-                                                  if f"T{k}" in table.dtype.names):
-        metrics["saturation"] = saturation_time(table, t_on)
-    return metrics
+            return
+        self.count += int(np.count_nonzero(mask))
+        squares = [np.add.reduce(sum(errors[n][mask] ** 2 for n, _, _ in cols))
+                   for cols in ERROR_GROUPS.values()]
+        squares += [np.add.reduce(errors[name][mask] ** 2) for name in ERROR_COLUMNS]
+        U1 = table["U1"][mask]
+        U2 = table["U2_phi"][mask] ** 2 + table["U2_theta"][mask] ** 2 \
+            + table["U2_psi"][mask] ** 2
+        hover = 0.0 if self.hover_thrust is None else self.hover_thrust
+        squares += [np.add.reduce(U1 ** 2), np.add.reduce(U2),
+                    np.add.reduce((U1 - hover) ** 2)]
+        self.sums.add(np.array(squares))
+
+    def result(self) -> tuple[dict | None, dict | None, dict | None]:
+        """(RMS per group, RMS per axis, control effort), None for an empty window."""
+        if not self.count:
+            return None, None, None
+        rms = [math.sqrt(v / self.count) for v in self.sums.value()]
+        groups = dict(zip(ERROR_GROUPS, rms, strict=False))
+        axes = dict(zip(ERROR_COLUMNS, rms[len(ERROR_GROUPS):], strict=False))
+        effort = {"U1_rms": rms[-3], "U2_rms": rms[-2]}
+        if self.hover_thrust is not None:
+            effort["U1_hover_dev_rms"] = rms[-1]
+        return groups, axes, effort
 
 
 _EFFORT = {"rms": "control_effort", "rms_after_disturbance": "control_effort_after_disturbance"}
 
 
-def _effort(table: np.ndarray, hover_thrust: float | None) -> dict[str, float]:
-    U2 = table["U2_phi"] ** 2 + table["U2_theta"] ** 2 + table["U2_psi"] ** 2
-    effort = {"U1_rms": _rms(table["U1"] ** 2), "U2_rms": _rms(U2)}
-    if hover_thrust is not None:
-        effort["U1_hover_dev_rms"] = _rms((table["U1"] - hover_thrust) ** 2)
-    return effort
+class TrackingMetrics(_Accumulator):
+    """:func:`compute_metrics` over a table given in chunks (see the section's comment)."""
+
+    def __init__(self, t_on: float | None = None, hover_thrust: float | None = None):
+        self.t_on, self.rows = t_on, 0
+        self.windows = {"rms": _Window(hover_thrust)}
+        if t_on is not None:
+            self.windows["rms_after_disturbance"] = _Window(hover_thrust)
+        self.max_position_error: float | None = None
+        self.saturation = SaturationTime(t_on)
+        self.thrust_reported = False  # a rotor model's thrusts are in the table (not zeros)
+
+    def add(self, table: np.ndarray) -> None:
+        if not len(table):
+            return
+        self.rows += len(table)
+        errors = tracking_errors(table)
+        time = table["time"]
+        masks = {"rms": np.ones(time.shape, bool)}
+        if self.t_on is not None:
+            masks["rms_after_disturbance"] = time >= self.t_on
+        for key, window in self.windows.items():
+            window.add(table, errors, masks[key])
+        position = float(np.sqrt(errors["e_x"] ** 2 + errors["e_y"] ** 2
+                                 + errors["e_z"] ** 2).max())
+        if self.max_position_error is None or position > self.max_position_error:
+            self.max_position_error = position
+        names = table.dtype.names
+        if "saturated" in names:
+            self.saturation.add(table)
+            self.thrust_reported = self.thrust_reported or any(
+                np.any(table[f"T{k}"]) for k in range(1, 5) if f"T{k}" in names)
+
+    def result(self) -> dict:
+        metrics: dict = {}
+        for key, window in self.windows.items():
+            metrics[key], metrics[key + "_per_axis"], metrics[_EFFORT[key]] = window.result()
+        metrics["max_position_error"] = self.max_position_error
+        # Only with a rotor model (its thrusts are reported; zeros mean the ideal actuation).
+        if self.thrust_reported:
+            metrics["saturation"] = self.saturation.result()
+        return metrics
 
 
-def saturation_time(table: np.ndarray, t_on: float | None = None) -> dict[str, float]:
-    """Seconds with a rotor command clipped: over the run and, with t_on, from t_on on."""
-    time = table["time"]
-    span = np.diff(time, prepend=time[:1])  # the first row closes no step
-    flagged = table["saturated"] > 0.5
-    out = {"saturated_s": float(span[flagged].sum())}
-    if t_on is not None:
-        out["saturated_after_disturbance_s"] = float(span[flagged & (time > t_on)].sum())
-    return out
+class SaturationTime(_Accumulator):
+    """:func:`saturation_time` over a table given in chunks."""
+
+    def __init__(self, t_on: float | None = None):
+        self.t_on, self.rows = t_on, 0
+        self.last_time: float | None = None  # the previous chunk's last row closes no step
+        self.sums = _Sums(2)
+
+    def add(self, table: np.ndarray) -> None:
+        if not len(table):
+            return
+        self.rows += len(table)
+        time = table["time"]
+        before = time[:1] if self.last_time is None else [self.last_time]
+        span = np.diff(time, prepend=before)  # the first row of the run closes no step
+        self.last_time = float(time[-1])
+        flagged = table["saturated"] > 0.5
+        after = np.add.reduce(span[flagged & (time > self.t_on)]) if self.t_on is not None \
+            else 0.0
+        self.sums.add(np.array([np.add.reduce(span[flagged]), after]))
+
+    def result(self) -> dict[str, float]:
+        total, after = self.sums.value()
+        out = {"saturated_s": float(total)}
+        if self.t_on is not None:
+            out["saturated_after_disturbance_s"] = float(after)
+        return out
+
+
+class SignalMetrics(_Accumulator):
+    """:func:`signal_metrics` over a table given in chunks."""
+
+    def __init__(self) -> None:
+        self.rows = 0
+        self.names: list[str] = []
+        self.squares: _Sums | None = None
+        self.low = self.high = self.final = np.zeros(0)
+
+    def add(self, table: np.ndarray) -> None:
+        if not len(table):
+            return
+        values = [table[n] for n in table.dtype.names if n != "time"]
+        if self.squares is None:
+            self.names = [n for n in table.dtype.names if n != "time"]
+            self.squares = _Sums(len(values))
+            self.low = np.full(len(values), np.inf)
+            self.high = np.full(len(values), -np.inf)
+        self.rows += len(table)
+        self.squares.add(np.array([np.add.reduce(v ** 2) for v in values]))
+        self.low = np.minimum(self.low, [v.min() for v in values])
+        self.high = np.maximum(self.high, [v.max() for v in values])
+        self.final = np.array([v[-1] for v in values])
+
+    def result(self) -> dict:
+        if self.squares is None:
+            return {"signals": None}
+        squares = self.squares.value()
+        return {"signals": {name: {"rms": math.sqrt(squares[k] / self.rows),
+                                   "min": float(self.low[k]), "max": float(self.high[k]),
+                                   "final": float(self.final[k])}
+                            for k, name in enumerate(self.names)}}

@@ -33,6 +33,7 @@ from .dynamics import QuadrotorDynamics
 from .errors import DomainError, ParameterError
 from .params import QuadrotorParams
 from .references import make_reference
+from .rows import CHUNK_ROWS, RowBuffer, Sink
 from .scenario import LETTER, check_grid, check_positive
 from .sensors import ImuParams, ImuSensor
 from .uncertainty import true_plant
@@ -86,6 +87,7 @@ class SimulationResult:
     diverged_at: float | None
     message: str
     table: np.ndarray  # TABLE_DTYPE rows, up to and including the last valid point
+    # (streamed to a sink: empty, the rows went to the sink)
     wall_time_s: float
 
 
@@ -102,8 +104,13 @@ def bound_message(t: float, error_bound: float) -> str:
     return f"t = {t:.6g} s: position error exceeds {error_bound:g} m (diverged)"
 
 
-def simulate(scenario: Scenario | None = None) -> SimulationResult:
-    """Run one closed loop in-process (see the module docstring for the semantics)."""
+def simulate(scenario: Scenario | None = None, sink: Sink | None = None,
+             chunk_rows: int = CHUNK_ROWS) -> SimulationResult:
+    """Run one closed loop in-process (see the module docstring for the semantics).
+
+    With a `sink`, the rows go to it in chunks of `chunk_rows` (mrise_fmu.rows) and the
+    result's table is empty, so a long horizon needs no memory for its rows.
+    """
     sc = scenario or Scenario()
     n = n_steps(sc.start_time, sc.stop_time, sc.step)
     if sc.output_every < 1:
@@ -117,12 +124,12 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
     disturbance = make_disturbance(sc.disturbance, sc.magnitude, sc.t_on)
 
     h, t0, every, bound2 = sc.step, sc.start_time, sc.output_every, sc.error_bound ** 2
-    rows = np.empty((n // every + 1, len(COLUMNS)))
+    rows = RowBuffer(COLUMNS, n // every + 1, sink, chunk_rows)
     ref, d, command = reference.evaluate(t0), disturbance.evaluate(t0), controller.initial_output()
     plant.hold(command, d)  # the accelerations at t0 for the first held command
     y = plant.outputs()
-    rows[0] = (t0, *y, *plant.actuation_outputs(), *ref, *command, *d)
-    n_rows, status, diverged_at, message = 1, "ok", None, ""
+    rows.next_row()[:] = (t0, *y, *plant.actuation_outputs(), *ref, *command, *d)
+    status, diverged_at, message = "ok", None, ""
     start = _time.perf_counter()
     plant.time = t0
     for k in range(n):
@@ -142,8 +149,7 @@ def simulate(scenario: Scenario | None = None) -> SimulationResult:
             status, diverged_at, message = "diverged", t, bound_message(t, sc.error_bound)
             break
         if (k + 1) % every == 0:
-            rows[n_rows] = (t, *y, *plant.actuation_outputs(), *ref, *command, *d)
-            n_rows += 1
+            rows.next_row()[:] = (t, *y, *plant.actuation_outputs(), *ref, *command, *d)
+    rows.flush()
     wall = _time.perf_counter() - start
-    table = np.ascontiguousarray(rows[:n_rows]).view(TABLE_DTYPE).reshape(n_rows)
-    return SimulationResult(status, diverged_at, message, table, wall)
+    return SimulationResult(status, diverged_at, message, rows.table(), wall)

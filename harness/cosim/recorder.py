@@ -10,22 +10,25 @@ the row convention of `mrise_fmu.simulate`, so tables compare column by column.
 Column names are the Real output names, then the externally fed inputs, or
 ``fmu.variable`` where two FMUs use the same name.
 
-Given a ``sink``, the recorder streams: it holds at most ``chunk_rows`` rows and
-hands each full chunk (a structured array) to the sink, so memory does not grow
-with the horizon; ``table()`` is then the rows not yet handed over, and
-``flush()`` hands them over too.
+Given a ``sink``, the recorder streams (mrise_fmu.rows.RowBuffer, as the in-process
+engines): it holds at most ``chunk_rows`` rows and hands each full chunk (a structured
+array) to the sink, so memory does not grow with the horizon; ``table()`` is then the
+rows not yet handed over, and ``flush()`` hands them over too.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 from fmpy.simulation import Input
 
 from harness.cosim.system import Experiment
 from harness.cosim.wiring import ExternalInput
+from mrise_fmu.rows import CHUNK_ROWS, RowBuffer, Sink
+
+__all__ = ["CHUNK_ROWS", "Recorder", "Sink", "column_names", "result_table"]
 
 
 def column_names(entries: Sequence[tuple[str, str]]) -> list[str]:
@@ -39,12 +42,6 @@ def result_table(names: Sequence[str], rows: Sequence[Sequence[float]]) -> np.nd
     """Rows (time first) as a structured array with columns ``time, *names``."""
     dtype = np.dtype([("time", np.float64)] + [(n, np.float64) for n in names])
     return np.array([tuple(r) for r in rows], dtype=dtype)
-
-
-# Rows a streaming recorder holds between hand-overs (0.4 KB each in the letter's system).
-CHUNK_ROWS = 4096
-
-Sink = Callable[[np.ndarray], None]
 
 
 class Recorder:
@@ -70,15 +67,11 @@ class Recorder:
         self.names = ["time", *column_names(entries)]
         every, n = experiment.steps_per_output, experiment.n_steps
         rows = n // every + (2 if n % every else 1)
-        self.sink = sink
-        self.data = np.empty((rows if sink is None else min(rows, chunk_rows), len(self.names)))
-        self.row = 0
+        self.buffer = RowBuffer(self.names, rows, sink, chunk_rows)
 
     def sample(self, t: float) -> None:
         """Record the communication point t (call before any FMU steps from t)."""
-        if self.row == len(self.data):  # only when streaming: the buffer is one chunk
-            self.flush()
-        row = self.data[self.row]
+        row = self.buffer.next_row()
         row[0] = t
         row[1:self.n_outputs + 1] = self.signals
         col = self.n_outputs + 1
@@ -87,17 +80,11 @@ class Recorder:
             values, _ = Input.interpolate(t, times, table)
             row[col:col + len(values)] = values
             col += len(values)
-        self.row += 1
 
     def table(self) -> np.ndarray:
         """The recorded rows (streaming: those not yet handed to the sink), structured."""
-        rows = np.ascontiguousarray(self.data[:self.row])
-        dtype = np.dtype([(n, np.float64) for n in self.names])
-        return rows.view(dtype).reshape(-1)
+        return self.buffer.table()
 
     def flush(self) -> None:
         """Hand the rows held to the sink and empty the buffer (no sink: nothing to do)."""
-        if self.sink is None or self.row == 0:
-            return
-        self.sink(self.table().copy())
-        self.row = 0
+        self.buffer.flush()

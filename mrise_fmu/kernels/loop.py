@@ -9,7 +9,9 @@ the FMUs use; the tests hold the two equal (``mrise_fmu.kernel_loop`` runs this 
 plain Python, ``mrise_fmu.compiled`` compiled). A run stops at the first t where the plant
 leaves its domain (plant.domain_status) or the position error exceeds the bound (status
 POSITION_BOUND). Rows go to ``record(sink, i, t, y, ref, command, d)``: in CPython ``sink``
-is the table (one row per output interval); compiled code may pass other sinks.
+is the table (one row per output interval); compiled code may pass other sinks. ``run`` is
+``start`` and ``advance`` over all n steps; a long run calls ``advance`` step range by step
+range with the state it returned, a table of one chunk as its sink (``kernel_loop``).
 """
 
 from __future__ import annotations
@@ -27,14 +29,10 @@ def record(sink, i: int, t: float, y, ref, command, d) -> None:
     sink[i] = (t, *y, 0.0, 0.0, 0.0, 0.0, 0.0, *ref, *command, *d)
 
 
-def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gains,
-        substeps: int, k_outer, k_inner, nominal, omega: float, ref_code: int, ref_p,
-        dist_code: int, magnitude: float, t_on: float, sink) -> tuple:
-    """n steps of h from t0 and plant state s; returns (rows recorded, status, time of the
-    last step taken, plant state then). ``bound2`` is the squared position-error bound."""
-    decay = cascade.filter_decay(omega, h)
-    outer, inner = LAW_START, LAW_START
-    f_phi, f_theta = cascade.FILTER_STATE, cascade.FILTER_STATE
+def start(t0: float, s, damping, gains, nominal, ref_code: int, ref_p, dist_code: int,
+          magnitude: float, t_on: float) -> tuple:
+    """The loop's state at t0 from plant state s: (s, y, ref, d, command, outer, inner,
+    f_phi, f_theta, t_prev), whose y, ref, command and d are the first row."""
     ref = references.evaluate(ref_code, t0, ref_p)
     d = disturbances.evaluate(dist_code, t0, magnitude, t_on)
     command = cascade.initial_output(nominal)
@@ -42,9 +40,22 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
     a = plant.accelerations(s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11],
                             plant.input_terms(command, d, gains), damping)
     y = plant.outputs(s, a)
-    record(sink, 0, t0, y, ref, command, d)
-    n_rows, t_prev, t = 1, 0.0, t0
-    for k in range(n):
+    return (s, y, ref, d, command, LAW_START, LAW_START, cascade.FILTER_STATE,
+            cascade.FILTER_STATE, 0.0)
+
+
+def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, carry,
+            damping, gains, substeps: int, k_outer, k_inner, nominal, omega: float,
+            ref_code: int, ref_p, dist_code: int, magnitude: float, t_on: float, sink,
+            i: int) -> tuple:
+    """Steps k0 .. k1 - 1 (t_k = t0 + k h) from the loop's state `carry` (see start), each
+    recorded row (k + 1 a multiple of every) going to the sink's rows i, i + 1, ...;
+    returns (next row, status, time of the last step taken, the state then). A run is
+    start, its first row, then advance over any split of 0 .. n: the same arithmetic."""
+    s, y, ref, d, command, outer, inner, f_phi, f_theta, t_prev = carry
+    decay = cascade.filter_decay(omega, h)
+    t = t0 + k0 * h
+    for k in range(k0, k1):
         t_k = t0 + k * h
         command, outer, inner, f_phi, f_theta = cascade.update(
             outer, inner, f_phi, f_theta, t_prev, t_k, h, y, ref, k_outer, k_inner, nominal,
@@ -55,7 +66,8 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
                                    substeps)
         status = plant.domain_status(s_next)
         if status != OK:
-            return n_rows, status, t, s_next
+            return i, status, t, (s_next, y, ref, d, command, outer, inner, f_phi, f_theta,
+                                  t_prev)
         s = s_next
         y = plant.outputs(s, a)
         # At t_k + h, not t: the generator FMUs step from t_k by h and evaluate there,
@@ -64,8 +76,22 @@ def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gain
         d = disturbances.evaluate(dist_code, t_k + h, magnitude, t_on)
         ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
         if ex * ex + ey * ey + ez * ez > bound2:
-            return n_rows, POSITION_BOUND, t, s
+            return i, POSITION_BOUND, t, (s, y, ref, d, command, outer, inner, f_phi,
+                                          f_theta, t_prev)
         if (k + 1) % every == 0:
-            record(sink, n_rows, t, y, ref, command, d)
-            n_rows += 1
-    return n_rows, OK, t, s
+            record(sink, i, t, y, ref, command, d)
+            i += 1
+    return i, OK, t, (s, y, ref, d, command, outer, inner, f_phi, f_theta, t_prev)
+
+
+def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gains,
+        substeps: int, k_outer, k_inner, nominal, omega: float, ref_code: int, ref_p,
+        dist_code: int, magnitude: float, t_on: float, sink) -> tuple:
+    """n steps of h from t0 and plant state s; returns (rows recorded, status, time of the
+    last step taken, plant state then). ``bound2`` is the squared position-error bound."""
+    carry = start(t0, s, damping, gains, nominal, ref_code, ref_p, dist_code, magnitude, t_on)
+    record(sink, 0, t0, carry[1], carry[2], carry[4], carry[3])
+    n_rows, status, t, carry = advance(0, n, every, h, t0, bound2, carry, damping, gains,
+                                       substeps, k_outer, k_inner, nominal, omega, ref_code,
+                                       ref_p, dist_code, magnitude, t_on, sink, 1)
+    return n_rows, status, t, carry[0]

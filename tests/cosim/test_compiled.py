@@ -70,6 +70,21 @@ def test_compiled_equals_the_python_loop(name):
                  rms_figures(compute_metrics(theirs.table, sc.t_on)), 1e-12)
 
 
+@pytest.mark.parametrize("chunk_rows", [1, 5, 4096])
+def test_compiled_streams_the_rows_it_would_return(chunk_rows):
+    """Run step range by step range into one chunk: the table of the run at once, also for
+    a run that diverges mid-chunk and for a step count the output interval does not divide."""
+    for sc in (Scenario(stop_time=2.0, t_on=1.0, output_every=3),
+               Scenario(gains=Gains.preset("paper"), stop_time=5.0)):
+        whole = compiled.simulate_compiled(sc)
+        chunks: list[np.ndarray] = []
+        result = compiled.simulate_compiled(sc, sink=chunks.append, chunk_rows=chunk_rows)
+        assert (result.status, result.diverged_at, result.message) == (
+            whole.status, whole.diverged_at, whole.message)
+        assert len(result.table) == 0 and max(map(len, chunks)) <= chunk_rows
+        np.testing.assert_array_equal(np.concatenate(chunks), whole.table)
+
+
 @pytest.mark.parametrize("controller", ["mrise", "rise"])
 def test_compiled_reports_the_papers_divergence_as_the_python_loop(controller):
     sc = Scenario(controller=controller, gains=Gains.preset("paper"), stop_time=5.0)
