@@ -1,23 +1,26 @@
 """``mrise run``, ``mrise ssp`` and ``mrise demo``: the letter's experiment from the shell.
 
 Defaults are the letter's Fig. 1-3 case (helix, unc 0.2, i = 10 from 25 s,
-50 s at 1 ms, tuned gains, MRISE). ``mrise run`` writes into ``--out``:
+50 s at 0.25 ms, tuned gains, MRISE). ``mrise run`` writes into ``--out``:
 ``result.csv`` (time, states, references, controls, errors), ``metrics.json``
 (status, diverged_at, rms and rms_after_disturbance with keys X1..X4,
 wall_time_s and the other metrics) and the figures; with ``--compare`` one
 sub-directory per controller plus the comparison figures at the top.
+
+Every engine streams: the rows go to result.csv chunk by chunk as they are
+recorded and the metrics are summed as they go, so memory does not grow with
+--stop-time (any horizon whose step count fits a 64-bit integer). A run of
+more than 20,000 rows draws its figures from one row in k (k a power of two,
+the last row included; the summary says so). A run that diverges keeps the
+rows recorded up to its divergence.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from harness.cli import args as argtypes
 from harness.cli import hardware
@@ -32,6 +35,7 @@ from harness.cosim.experiment import (
 from harness.cosim.system import SystemDescriptionError, load_system
 from harness.cosim.values import check_values
 from harness.results.plots import write_figures
+from harness.results.result_files import ResultFiles, ResultWriteError
 from harness.studies.sweep import ENGINES
 from mrise_fmu.controllers import CONTROLLERS, PRESETS
 from mrise_fmu.errors import ParameterError
@@ -130,21 +134,23 @@ def _system(args: argparse.Namespace, controller: str | None = None):
 
 
 def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
-             progress: bool) -> tuple[RunResult, list[Path]]:
+             progress: bool) -> tuple[RunResult, ResultFiles, list[Path]]:
+    """One run, its rows streamed into out/result.csv whatever the engine and horizon."""
     system, given = _system(args, controller)
-    if args.engine != "fmu":
-        from harness.cli.run_engine import run_in_process
+    with ResultFiles(out, expected_rows=system.experiment.rows) as files:
+        if args.engine != "fmu":
+            from harness.cli.run_engine import run_in_process
 
-        result = run_in_process(args, controller)
-    else:
-        t_on = given.get("t_on") if given.get("disturbance_csv") else None
-        with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
-            result = runner.run()
-    write_result(result, out)
+            result = run_in_process(args, controller, sink=files)
+        else:
+            t_on = given.get("t_on") if given.get("disturbance_csv") else None
+            with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
+                result = runner.run(sink=files)
+        files.finish(result)
     entry = CONTROLLERS.get(controller or given.get("controller") or "")
     label = "run" if entry is None else entry.label
-    figures = write_figures({label: result.table}, out, _t_on(system, given))
-    return result, figures
+    figures = write_figures({label: files.figure_table()}, out, _t_on(system, given))
+    return result, files, figures
 
 
 def _t_on(system, given: dict[str, Any]) -> float | None:
@@ -162,6 +168,10 @@ def check_run(args: argparse.Namespace) -> None:
         if controller is not None:
             check_out_dir(args.out / controller, f"--out (for --compare {controller})")
         _system(args, controller)
+        if args.engine != "fmu":
+            from harness.cli.run_engine import letter_case
+
+            letter_case(args, controller)  # what the in-process engines cannot run
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -169,25 +179,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         check_run(args)
         if not args.compare:
-            result, figures = _run_one(args, None, args.out, progress)
+            result, files, figures = _run_one(args, None, args.out, progress)
             _print_summary(args.controller or ("mrise" if args.system is None else "run"),
-                           result, args.out, figures)
+                           result, files, figures)
             return 1 if result.status == "error" else 0
-        results = {}
+        results, tables = {}, {}
         for controller in args.compare:
             out = args.out / controller
-            results[controller], figures = _run_one(args, controller, out, progress)
-            _print_summary(controller, results[controller], out, figures)
+            results[controller], files, figures = _run_one(args, controller, out, progress)
+            tables[CONTROLLERS[controller].label] = files.figure_table()
+            _print_summary(controller, results[controller], files, figures)
         system, given = _system(args, "mrise")
-        paths = write_figures({CONTROLLERS[c].label: r.table for c, r in results.items()},
-                              args.out,
-                              _t_on(system, given))
+        paths = write_figures(tables, args.out, _t_on(system, given))
         if paths:
             print("comparison figures:", *map(str, paths), sep="\n  ")
         return 1 if any(r.status == "error" for r in results.values()) else 0
     except SystemDescriptionError as exc:
         print(f"mrise run: error: {exc.one_line()}", file=sys.stderr)
         return 2
+    except ResultWriteError as exc:  # not the input: the disk (the rows written are kept)
+        print(f"mrise run: error: {exc}", file=sys.stderr)
+        return 1
 
 
 def cmd_ssp(args: argparse.Namespace) -> int:
@@ -215,33 +227,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return code
 
 
-def write_result(result: RunResult, out: Path) -> None:
-    """result.csv (the table) and metrics.json (status, times, metrics) into `out`."""
-    out.mkdir(parents=True, exist_ok=True)
-    names = result.table.dtype.names
-    data = result.table.view((np.float64, len(names))).reshape(len(result.table), len(names))
-    np.savetxt(out / "result.csv", data, delimiter=",", header=",".join(names), comments="",
-               fmt="%.12g")
-    (out / "metrics.json").write_text(json.dumps(_finite(result.summary()), indent=2) + "\n")
-
-
-def read_result(path: Path) -> np.ndarray:
-    """A result.csv back into a structured array (for figures from saved runs)."""
-    return np.genfromtxt(path, delimiter=",", names=True, deletechars="")
-
-
-def _finite(value: Any) -> Any:
-    """JSON has no NaN: non-finite numbers become null."""
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
-def _print_summary(name: str, result: RunResult, out: Path, figures: list[Path]) -> None:
+def _print_summary(name: str, result: RunResult, files: ResultFiles,
+                   figures: list[Path]) -> None:
     rms = result.metrics.get("rms") or {}
     after = result.metrics.get("rms_after_disturbance") or {}
     line = f"{name}: {result.status}"
@@ -261,5 +248,8 @@ def _print_summary(name: str, result: RunResult, out: Path, figures: list[Path])
         if "saturated_after_disturbance_s" in saturation:
             line += f" ({saturation['saturated_after_disturbance_s']:.3g} s after onset)"
         print(line)
-    written = ["result.csv", "metrics.json"] + (["figures"] if figures else [])
-    print(f"  results in {out}/ ({', '.join(written)})")
+    written = [f"result.csv with {files.rows:,} rows", "metrics.json"] + (
+        ["figures"] if figures else [])
+    print(f"  results in {files.out}/ ({', '.join(written)})")
+    if figures and files.figure_note():
+        print(f"  {files.figure_note()}")

@@ -3,9 +3,10 @@
 The case is the one ``mrise run`` would co-simulate (the options given, the letter's
 otherwise), run by the sweeps' runners (:mod:`harness.studies.sweep_runners`,
 :mod:`harness.studies.compiled_runner`); the result has the FMU run's form (the table with
-the tracking errors, the metrics of ``compute_metrics``), so the files and figures are the
-same. The in-process loops are Gauss-Seidel's schedule and take the disturbance from the
-generator: ``--algorithm jacobi``, ``--disturbance-csv`` and ``--system`` need the FMUs.
+the tracking errors, the metrics of ``compute_metrics``, accumulated as the rows stream out
+when they do), so the files and figures are the same. The in-process loops are
+Gauss-Seidel's schedule and take the disturbance from the generator: ``--algorithm
+jacobi``, ``--disturbance-csv`` and ``--system`` need the FMUs.
 """
 
 from __future__ import annotations
@@ -15,9 +16,12 @@ from dataclasses import asdict
 
 from harness.cli import hardware
 from harness.cosim.experiment import LetterCase, RunResult
+from harness.cosim.measured import MeasuredRows
 from harness.cosim.system import SystemDescriptionError
 from harness.studies.sweep import Case, Scenario, draw_plant
-from mrise_fmu.metrics import compute_metrics, with_errors
+from harness.studies.sweep_runners import core_scenario
+from mrise_fmu.metrics import with_errors
+from mrise_fmu.rows import Sink
 from mrise_fmu.scenario import LETTER
 
 
@@ -48,22 +52,25 @@ def letter_case(args: argparse.Namespace, controller: str | None) -> Case:
                 rotors=rotors)
 
 
-def run_in_process(args: argparse.Namespace, controller: str | None) -> RunResult:
-    """The run of ``mrise run`` on ``args.engine`` (core or compiled)."""
+def run_in_process(args: argparse.Namespace, controller: str | None,
+                   sink: Sink | None = None) -> RunResult:
+    """The run of ``mrise run`` on ``args.engine`` (core or compiled); with a `sink`, the
+    result table's rows go to it in chunks (both engines stream) and the table returned is
+    empty."""
     case = letter_case(args, controller)
+    rows = MeasuredRows(with_errors, case.scenario.t_on, sink)
+    stream = None if sink is None else rows
     if args.engine == "compiled":
         from harness.studies.compiled_runner import CompiledRunner
 
         try:
-            result = CompiledRunner().run_table(case)
+            result = CompiledRunner().run_table(case, sink=stream)
         except ValueError as exc:
             raise SystemDescriptionError([str(exc)]) from None
     else:
-        from harness.studies.sweep_runners import core_scenario
         from mrise_fmu.simulate import simulate
 
-        result = simulate(core_scenario(case))
-    table = with_errors(result.table)
-    metrics = compute_metrics(table, case.scenario.t_on) if len(table) else {}
-    return RunResult(result.status, result.diverged_at, result.message, table, metrics,
+        result = simulate(core_scenario(case), sink=stream)
+    table = rows(result.table)  # the whole table, or (streamed) the empty rest
+    return RunResult(result.status, result.diverged_at, result.message, table, rows.metrics(),
                      result.wall_time_s)

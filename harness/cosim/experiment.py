@@ -16,11 +16,16 @@ Python API
                                     stop_time=50.0, step=0.001)
 
     ``run(overrides=None, stop_time=None, step=None, output_interval=None,
-    algorithm=None) -> RunResult``: ``overrides`` is ``{fmu_name: {parameter:
-    value}}`` with the system's instance names (``plant``, ``controller``,
-    ``reference``, ``disturbance`` in the letter's system); the other
-    arguments replace the system's experiment for this run. Bad overrides or
-    time grids raise SystemDescriptionError before anything runs.
+    algorithm=None, sink=None, chunk_rows=4096) -> RunResult``: ``overrides`` is
+    ``{fmu_name: {parameter: value}}`` with the system's instance names (``plant``,
+    ``controller``, ``reference``, ``disturbance`` in the letter's system); the
+    time-grid arguments replace the system's experiment for this run. Bad overrides or
+    time grids raise SystemDescriptionError before anything runs. With a ``sink``
+    (a callable), the result table's rows are streamed to it in chunks of at most
+    ``chunk_rows`` as the run records them, the returned table is empty and memory
+    does not grow with the horizon; the metrics are the same, accumulated chunk by
+    chunk (harness.cosim.measured). Without one, the table is returned and at most
+    5e6 rows are accepted (harness.cosim.system.MAX_RECORDED_ROWS).
 
 ``RunResult``
     ``status`` "ok" | "diverged" | "error"; ``diverged_at`` (s) or None;
@@ -51,18 +56,14 @@ import numpy as np
 from numpy.lib.recfunctions import rename_fields, repack_fields
 
 from harness.cosim.master import Master
+from harness.cosim.measured import MeasuredRows
 from harness.cosim.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
 from harness.cosim.wiring import DEFAULT_FMU_DIR, default_locator, resolve, value_problems
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS, Gains
-from mrise_fmu.metrics import (
-    ERROR_GROUPS,
-    compute_metrics,
-    is_quadrotor_table,
-    signal_metrics,
-    with_errors,
-)
+from mrise_fmu.metrics import ERROR_GROUPS, with_errors
 from mrise_fmu.params import QuadrotorParams
+from mrise_fmu.rows import CHUNK_ROWS, Sink
 from mrise_fmu.scenario import LETTER
 from mrise_fmu.uncertainty import true_plant
 
@@ -204,22 +205,21 @@ class ExperimentRunner:
 
     def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
             stop_time: float | None = None, step: float | None = None,
-            output_interval: float | None = None, algorithm: str | None = None) -> RunResult:
+            output_interval: float | None = None, algorithm: str | None = None,
+            sink: Sink | None = None, chunk_rows: int = CHUNK_ROWS) -> RunResult:
         overrides = overrides or {}
         system = self.system.with_parameters(overrides)  # validates the FMU names
         experiment = system.with_experiment(stop=stop_time, step=step,
                                             output_interval=output_interval,
                                             algorithm=algorithm).experiment
         self._check_overrides(overrides)
-        raw = self.master.run(overrides, experiment, self._position_check())
-        table = result_table(raw.table)
         # The letter's measures where the system has the quadrotor's signals; any other
         # system (a test system, a new plant) gets per-signal figures of what it records.
-        if not is_quadrotor_table(table):
-            metrics = signal_metrics(table)
-        else:
-            metrics = compute_metrics(table, self._t_on(system)) if len(table) else {}
-        return RunResult(raw.status, raw.diverged_at, raw.message, table, metrics,
+        rows = MeasuredRows(result_table, self._t_on(system), sink)
+        raw = self.master.run(overrides, experiment, self._position_check(),
+                              sink=None if sink is None else rows, chunk_rows=chunk_rows)
+        table = rows(raw.table)  # the whole table, or (streamed) the empty rest
+        return RunResult(raw.status, raw.diverged_at, raw.message, table, rows.metrics(),
                          raw.wall_time_s)
 
     def _check_overrides(self, overrides: dict[str, dict[str, Scalar]]) -> None:
@@ -288,10 +288,12 @@ def _plant_names_plain(raw: np.ndarray) -> np.ndarray:
 
 
 def run_experiment(case: LetterCase | None = None, system: System | None = None,
-                   fmu_dir: Path | None = None, progress: bool = False) -> RunResult:
-    """One run of `system` (default: the letter's, adjusted by `case`)."""
+                   fmu_dir: Path | None = None, progress: bool = False,
+                   sink: Sink | None = None) -> RunResult:
+    """One run of `system` (default: the letter's, adjusted by `case`); with a `sink`, the
+    result table's rows go to it in chunks and the returned table is empty."""
     case = LetterCase() if case is None else case
     system = letter_system(case) if system is None else system
     t_on = case.t_on if case.disturbance_csv is not None else None
     with ExperimentRunner(system, fmu_dir, progress, t_on) as runner:
-        return runner.run()
+        return runner.run(sink=sink)

@@ -48,7 +48,7 @@ from fmpy.simulation import Input
 
 from harness.cosim import instances, workdirs
 from harness.cosim.inputs import make_input
-from harness.cosim.recorder import Recorder, Sink
+from harness.cosim.recorder import CHUNK_ROWS, Recorder, Sink
 from harness.cosim.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
 from harness.cosim.wiring import FmuInfo, Wiring
 
@@ -223,26 +223,28 @@ class Master:
     def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
             experiment: Experiment | None = None,
             check: Callable[[np.ndarray], str | None] | None = None,
-            sink: Sink | None = None) -> MasterResult:
+            sink: Sink | None = None, chunk_rows: int = CHUNK_ROWS) -> MasterResult:
         """Initialise every FMU (after reset() if it ran before) and step to the stop time.
 
         `overrides` ``{fmu: {parameter: value}}`` are set on top of the system's
         parameters; `experiment` replaces the system's time grid for this run;
         `check(signals)` is called after every step with the output vector
         (positions in `self.index`) and returns a message to stop the run as
-        diverged, or None. With a `sink`, the rows are streamed to it in chunks
-        (harness.cosim.recorder) and the result's table is empty, so a long horizon
-        needs no memory for its rows; the bound on recorded rows then does not apply.
+        diverged, or None. With a `sink`, the rows are streamed to it in chunks of
+        `chunk_rows` (harness.cosim.recorder) and the result's table is empty, so a long
+        horizon needs no memory for its rows; the bound on recorded rows then does not
+        apply. A sink that raises stops the run (the exception propagates).
         """
         exp = self.wiring.system.experiment if experiment is None else experiment
-        problems = exp.problems(streamed=sink is not None)
+        problems = exp.problems() + (exp.memory_problems() if sink is None else [])
         if problems:
             raise SystemDescriptionError(problems)
         self.log.clear()
         t_wall = wallclock.perf_counter()
         self.signals[:] = 0.0
         self._replace_dead()
-        recorder = Recorder(self.index, self.signals, self.wiring.externals, exp, sink)
+        recorder = Recorder(self.index, self.signals, self.wiring.externals, exp, sink,
+                            chunk_rows)
         self.steps_done = 0
         try:
             self._initialize(overrides or {}, exp)

@@ -65,9 +65,7 @@ class Recorder:
             self.externals.append((ext.signals["time"],
                                    np.stack([ext.signals[n] for n in names[1:]])))
         self.names = ["time", *column_names(entries)]
-        every, n = experiment.steps_per_output, experiment.n_steps
-        rows = n // every + (2 if n % every else 1)
-        self.buffer = RowBuffer(self.names, rows, sink, chunk_rows)
+        self.buffer = RowBuffer(self.names, experiment.rows, sink, chunk_rows)
 
     def sample(self, t: float) -> None:
         """Record the communication point t (call before any FMU steps from t)."""

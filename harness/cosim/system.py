@@ -51,8 +51,9 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 Algorithm = Literal["gauss-seidel", "jacobi"]
-# The recorder holds every recorded row in memory (8 bytes per column: about 0.4 KB a row
-# in the letter's system, so 2 GB at this bound); a longer recording is refused up front.
+# A run that keeps its table holds every recorded row in memory (8 bytes per column: about
+# 0.4 KB a row in the letter's system, so 2 GB at this bound); a longer recording is refused
+# up front unless it is streamed (Master.run(sink=...), as `mrise run` runs).
 MAX_RECORDED_ROWS = 5_000_000
 Scalar = float | int | str | bool
 
@@ -91,9 +92,8 @@ class Experiment:
         interval = self.step if self.output_interval is None else self.output_interval
         return int(round(interval / self.step))
 
-    def problems(self, streamed: bool = False) -> list[str]:
-        """What is wrong with the time grid (empty if nothing); `streamed`: the rows go to
-        disk as they are recorded, so their number is not bounded by memory."""
+    def problems(self) -> list[str]:
+        """What is wrong with the time grid (empty if nothing)."""
         out: list[str] = []
         values = {"start": self.start, "stop": self.stop, "step": self.step}
         if self.output_interval is not None:
@@ -114,16 +114,27 @@ class Experiment:
         except ParameterError as exc:
             out.append(f"experiment.{exc.name}: {exc.reason}")
             return out
-        rows = self.n_steps // self.steps_per_output + 1
-        if rows > MAX_RECORDED_ROWS and not streamed:
-            out.append(f"experiment records {rows:.4g} rows ({self.stop - self.start:g} s every "
-                       f"{self.step * self.steps_per_output:g} s), about "
-                       f"{rows * 400 / 1e9:.3g} GB held in memory; at most "
-                       f"{MAX_RECORDED_ROWS:.0e} rows: raise output_interval or shorten the "
-                       "horizon")
         if self.algorithm not in ALGORITHMS:
             out.append(f"experiment.algorithm = {self.algorithm!r} is not one of {ALGORITHMS}")
         return out
+
+    @property
+    def rows(self) -> int:
+        """Rows a run records: every output interval, and the stop time."""
+        every, n = self.steps_per_output, self.n_steps
+        return n // every + (2 if n % every else 1)
+
+    def memory_problems(self) -> list[str]:
+        """Why the rows of a run of this grid cannot be held in memory (empty if they can):
+        a run that keeps its table (no sink) is bounded, a streamed one is not."""
+        rows = self.rows
+        if rows <= MAX_RECORDED_ROWS:
+            return []
+        return [f"experiment records {rows:.4g} rows ({self.stop - self.start:g} s every "
+                f"{self.step * self.steps_per_output:g} s), about {rows * 400 / 1e9:.3g} GB "
+                f"held in memory; at most {MAX_RECORDED_ROWS:.0e} rows in memory: stream "
+                "them to a sink (mrise run does), raise output_interval or shorten the "
+                "horizon"]
 
 
 @dataclass(frozen=True)

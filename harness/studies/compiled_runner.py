@@ -19,6 +19,7 @@ from typing import Any
 
 from harness.studies.sweep import Case, Outcome
 from harness.studies.sweep_runners import case_metrics, core_scenario
+from mrise_fmu.rows import Sink
 
 
 @dataclass(frozen=True)
@@ -46,10 +47,10 @@ class CompiledRunner:
         # Load (or compile) the loop now: a worker's first case must not pay for it.
         self.run_table(Case("mrise", 0.0, 0.0, "tuned", 0.01, 1e-3, output_interval=1e-3))
 
-    def run_table(self, case: Case) -> Any:
-        """The ``SimulationResult`` of ``case`` (its table included); a ParameterError for
-        what the compiled loop cannot run."""
-        return self._simulate(core_scenario(case))
+    def run_table(self, case: Case, sink: Sink | None = None) -> Any:
+        """The ``SimulationResult`` of ``case`` (its table included, or with a `sink` streamed
+        to it); a ParameterError for what the compiled loop cannot run."""
+        return self._simulate(core_scenario(case), sink=sink)
 
     def __call__(self, case: Case) -> Outcome:
         result = self.run_table(case)

@@ -76,7 +76,10 @@ case("run-compare-twice", f"{RUN} --compare mrise,mrise", "--compare", "twice")
 case("run-step-not-dividing", f"{RUN} --step 0.0003 --stop-time 1", "step", "whole steps")
 case("run-interval-not-multiple", f"{RUN} --output-interval 0.0003", "output_interval",
      "multiple")
-case("run-horizon-1e9", f"{RUN} --stop-time 1e9", "rows", "GB", "output_interval")
+# A long horizon streams (1e9 s is accepted); refused only beyond a 64-bit step count.
+case("run-horizon-beyond-64-bit", f"{RUN} --stop-time 3e15", "horizon", "64-bit")
+case("run-horizon-beyond-64-bit-compiled", f"{RUN} --stop-time 3e15 --engine compiled",
+     "horizon", "64-bit")
 case("run-horizon-1e300", f"{RUN} --stop-time 1e300", "horizon", "64-bit")
 case("run-ideal-with-imu-setting", f"{RUN} --sensor ideal --accel-noise 0.1", "--sensor ideal",
      "accel_noise")

@@ -34,7 +34,7 @@ parameters = {{ k = 2.0 }}
     assert main(["run", "--system", str(system), "--out", str(out), "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert "run: ok" in printed
-    assert "(result.csv, metrics.json)" in printed  # no figures announced: none drawn
+    assert "(result.csv with 101 rows, metrics.json)" in printed  # no figures: none drawn
     assert not list(out.glob("*.png"))
     table = np.genfromtxt(out / "result.csv", delimiter=",", names=True)
     assert len(table) == 101 and table["time"][-1] == pytest.approx(1.0)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from harness.cli import main
-from harness.cli.run import read_result
 from harness.results.plots import FIGURES
+from harness.results.result_files import read_result
 from mrise_fmu.scenario import LETTER
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs

@@ -93,7 +93,7 @@ def run(tmp_path, csv_text: bytes | None, capsys) -> tuple[int, str, str]:
 def test_a_single_row_is_a_constant_input(tmp_path, capsys):
     code, out, err = run(tmp_path, f"{D}\n0,1,2,3,0.1,0.2,0.3\n".encode(), capsys)
     assert code == 0, err
-    from harness.cli.run import read_result
+    from harness.results.result_files import read_result
 
     table = read_result(tmp_path / "o" / "result.csv")
     assert np.all(table["d_x"] == 1.0) and np.all(table["d_psi"] == 0.3)

@@ -49,5 +49,5 @@ def test_a_million_steps_streamed_in_bounded_memory(small_fmus, tmp_path):
 
 def test_streaming_lifts_the_bound_on_recorded_rows():
     exp = Experiment(0.0, 1.0, 1.0 / (2 * MAX_RECORDED_ROWS))
-    assert any("rows" in p for p in exp.problems())
-    assert exp.problems(streamed=True) == []
+    assert exp.problems() == []  # the grid is fine ...
+    assert any("rows" in p and "GB" in p for p in exp.memory_problems())  # ... held, it is not

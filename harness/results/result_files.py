@@ -1,0 +1,158 @@
+"""The files of one run: ``result.csv`` written chunk by chunk, ``metrics.json``, the figure rows.
+
+``mrise run`` streams every run (whatever the engine): :class:`ResultFiles` is the sink
+the rows go to as they are recorded, so memory does not grow with the horizon. Each chunk
+is appended to ``result.csv`` (the same text as the whole table written at once: a header
+line, then ``%.12g`` per value) and a bounded, decimated copy of the rows is kept for the
+figures: every row while the run has at most ``figure_rows`` of them, else every k-th row
+(k a power of two, doubled whenever the copy would exceed ``figure_rows``), plus the last
+row, so a figure spans the whole run. Decimation picks rows, it does not average them:
+a feature shorter than k output intervals may not show in the figures (it is in
+``result.csv``). Nothing is created before the first rows arrive (or ``finish``), so a run
+refused before it starts leaves no file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+# The letter's run records 5,001 rows: its figures are drawn from every row.
+FIGURE_ROWS = 20_000
+
+
+class ResultWriteError(OSError):
+    """A result file could not be written (a full disk, a folder removed mid-run)."""
+
+
+class ResultFiles:
+    """Sink for a run's result rows (structured chunks, time first) into folder `out`.
+
+    `expected_rows`, if known, lets the first chunk estimate the size of ``result.csv``;
+    a warning goes to stderr when that exceeds the free space of its disk.
+    """
+
+    def __init__(self, out: Path, figure_rows: int = FIGURE_ROWS,
+                 expected_rows: int | None = None):
+        self.out = Path(out)
+        self.figure_rows, self.expected_rows = figure_rows, expected_rows
+        self.rows = 0  # rows written to result.csv
+        self.stride = 1  # the figures keep the rows whose index is a multiple of it
+        self._kept: list[np.ndarray] = []
+        self._last: np.ndarray | None = None
+        self._csv: IO[str] | None = None
+
+    @property
+    def csv_path(self) -> Path:
+        return self.out / "result.csv"
+
+    def __call__(self, table: np.ndarray) -> None:
+        names = table.dtype.names
+        if self._csv is None:
+            self._open(names)
+        data = np.ascontiguousarray(table).view((np.float64, len(names))).reshape(-1, len(names))
+        try:
+            np.savetxt(self._csv, data, delimiter=",", fmt="%.12g")
+        except OSError as exc:
+            self.close()
+            raise ResultWriteError(f"writing {self.csv_path} after {self.rows} rows: "
+                                   f"{exc.strerror or exc}") from None
+        if self.rows == 0 and len(table):
+            self._warn_if_the_disk_is_small(len(table))
+        self._keep(table)
+        self.rows += len(table)
+
+    def finish(self, result: Any) -> None:
+        """Close ``result.csv`` (a header only if no row came) and write ``metrics.json``
+        from `result` (a RunResult: its summary)."""
+        if self._csv is None:
+            self._open(result.table.dtype.names)
+        self.close()
+        try:
+            (self.out / "metrics.json").write_text(
+                json.dumps(_finite(result.summary()), indent=2) + "\n")
+        except OSError as exc:
+            raise ResultWriteError(f"writing {self.out / 'metrics.json'}: "
+                                   f"{exc.strerror or exc}") from None
+
+    def close(self) -> None:
+        if self._csv is not None and not self._csv.closed:
+            self._csv.close()
+
+    def figure_table(self) -> np.ndarray:
+        """The rows kept for the figures (every `stride`-th, and the last)."""
+        if not self._kept:
+            return np.zeros(0) if self._last is None else self._last
+        kept = np.concatenate(self._kept)
+        if (self.rows - 1) % self.stride:
+            kept = np.concatenate([kept, self._last])
+        return kept
+
+    def figure_note(self) -> str:
+        """How the figures were drawn, for the summary ("" when from every row)."""
+        if self.stride == 1:
+            return ""
+        return (f"figures from one row in {self.stride} ({len(self.figure_table()):,} of "
+                f"{self.rows:,} rows; result.csv has them all)")
+
+    def __enter__(self) -> ResultFiles:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _open(self, names: tuple[str, ...]) -> None:
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+            # Open across the sink's calls, closed by finish/close (the context manager).
+            self._csv = open(self.csv_path, "w", encoding="utf-8", newline="\n")  # noqa: SIM115
+            self._csv.write(",".join(names) + "\n")
+        except OSError as exc:
+            raise ResultWriteError(f"writing {self.csv_path}: {exc.strerror or exc}") from None
+
+    def _keep(self, table: np.ndarray) -> None:
+        if not len(table):
+            return
+        index = self.rows + np.arange(len(table))
+        self._kept.append(table[index % self.stride == 0].copy())
+        self._last = table[-1:].copy()
+        while sum(map(len, self._kept)) > self.figure_rows:
+            # Every kept index is a multiple of stride, in order from 0: every other one is
+            # a multiple of 2 stride.
+            self._kept = [np.concatenate(self._kept)[::2]]
+            self.stride *= 2
+
+    def _warn_if_the_disk_is_small(self, rows: int) -> None:
+        if self.expected_rows is None or self._csv is None:
+            return
+        self._csv.flush()
+        per_row = self.csv_path.stat().st_size / rows  # header included: an upper bound
+        needed = per_row * self.expected_rows
+        free = shutil.disk_usage(self.out).free
+        if needed > free:
+            print(f"mrise run: warning: {self.csv_path} will take about {needed / 1e9:.3g} GB "
+                  f"({self.expected_rows:.4g} rows) and its disk has {free / 1e9:.3g} GB free; "
+                  "the run stops with an error when the disk is full (the rows written are "
+                  "kept)", file=sys.stderr)
+
+
+def read_result(path: Path) -> np.ndarray:
+    """A result.csv back into a structured array (for figures from saved runs)."""
+    return np.genfromtxt(path, delimiter=",", names=True, deletechars="")
+
+
+def _finite(value: Any) -> Any:
+    """JSON has no NaN: non-finite numbers become null."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
