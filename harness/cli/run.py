@@ -235,6 +235,8 @@ def _print_summary(name: str, result: RunResult, files: ResultFiles,
     if result.diverged_at is not None:
         line += f" at t = {result.diverged_at:g} s"
     line += f" in {result.wall_time_s:.1f} s"
+    if files.write_s >= 0.05:
+        line += f" ({files.write_s:.1f} s of it writing result.csv)"
     print(line)
     if result.message:
         print(f"  {result.message}")

@@ -18,6 +18,7 @@ import json
 import math
 import shutil
 import sys
+import time
 from pathlib import Path
 from typing import IO, Any
 
@@ -38,11 +39,13 @@ class ResultFiles:
     a warning goes to stderr when that exceeds the free space of its disk.
     """
 
-    def __init__(self, out: Path, figure_rows: int = FIGURE_ROWS,
+    def __init__(self, out: Path, figure_rows: int | None = None,
                  expected_rows: int | None = None):
         self.out = Path(out)
-        self.figure_rows, self.expected_rows = figure_rows, expected_rows
+        self.figure_rows = FIGURE_ROWS if figure_rows is None else figure_rows
+        self.expected_rows = expected_rows
         self.rows = 0  # rows written to result.csv
+        self.write_s = 0.0  # time spent writing them (part of the run's wall time)
         self.stride = 1  # the figures keep the rows whose index is a multiple of it
         self._kept: list[np.ndarray] = []
         self._last: np.ndarray | None = None
@@ -53,6 +56,11 @@ class ResultFiles:
         return self.out / "result.csv"
 
     def __call__(self, table: np.ndarray) -> None:
+        started = time.perf_counter()
+        self._write(table)
+        self.write_s += time.perf_counter() - started
+
+    def _write(self, table: np.ndarray) -> None:
         names = table.dtype.names
         if self._csv is None:
             self._open(names)
@@ -69,14 +77,15 @@ class ResultFiles:
         self.rows += len(table)
 
     def finish(self, result: Any) -> None:
-        """Close ``result.csv`` (a header only if no row came) and write ``metrics.json``
-        from `result` (a RunResult: its summary)."""
+        """Close ``result.csv`` (a header only if no row came) and write ``metrics.json``:
+        `result`'s summary (a RunResult) and ``write_time_s``, the part of its wall time
+        spent writing ``result.csv``."""
         if self._csv is None:
             self._open(result.table.dtype.names)
         self.close()
         try:
-            (self.out / "metrics.json").write_text(
-                json.dumps(_finite(result.summary()), indent=2) + "\n")
+            summary = {**result.summary(), "write_time_s": self.write_s}
+            (self.out / "metrics.json").write_text(json.dumps(_finite(summary), indent=2) + "\n")
         except OSError as exc:
             raise ResultWriteError(f"writing {self.out / 'metrics.json'}: "
                                    f"{exc.strerror or exc}") from None

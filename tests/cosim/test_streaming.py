@@ -51,3 +51,53 @@ def test_streaming_lifts_the_bound_on_recorded_rows():
     exp = Experiment(0.0, 1.0, 1.0 / (2 * MAX_RECORDED_ROWS))
     assert exp.problems() == []  # the grid is fine ...
     assert any("rows" in p and "GB" in p for p in exp.memory_problems())  # ... held, it is not
+
+
+# The letter's FMUs through ExperimentRunner: what `mrise run` streams -------------------
+
+SHORT = dict(stop_time=1.0, step=1e-3, output_interval=1e-3)  # 1,001 rows
+# Leaves the model's domain at 0.087 s: 87 rows, several chunks of 7 or 50 rows.
+DIVERGING = {"disturbance": {"magnitude": 300.0, "t_on": 0.0}}
+
+
+def flat(value, prefix: str = "") -> dict:
+    if isinstance(value, dict):
+        out: dict = {}
+        for k, v in value.items():
+            out.update(flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix.rstrip("."): value}
+
+
+@pytest.fixture(scope="module")
+def letter_runner():
+    from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+
+    with ExperimentRunner(letter_system(LetterCase(t_on=0.5))) as runner:
+        yield runner
+
+
+@pytest.mark.parametrize("overrides", [{}, DIVERGING], ids=["ok", "diverged"])
+def test_a_streamed_fmu_run_is_the_run_that_keeps_its_table(letter_runner, overrides):
+    whole = letter_runner.run(overrides=overrides, **SHORT)
+    assert len(whole.table) > 1 and whole.metrics["rms"] is not None
+    figures = flat(whole.metrics)
+    for chunk_rows in (7, 50, CHUNK_ROWS):
+        chunks: list[np.ndarray] = []
+        streamed = letter_runner.run(overrides=overrides, sink=chunks.append,
+                                     chunk_rows=chunk_rows, **SHORT)
+        assert (streamed.status, streamed.diverged_at, streamed.message) == (
+            whole.status, whole.diverged_at, whole.message)
+        assert len(streamed.table) == 0 and streamed.table.dtype == whole.table.dtype
+        assert max(map(len, chunks)) <= chunk_rows
+        np.testing.assert_array_equal(np.concatenate(chunks), whole.table)
+        ours = flat(streamed.metrics)
+        assert ours.keys() == figures.keys()
+        for key, value in figures.items():  # summed chunk by chunk: the same figures
+            if value is None:
+                assert ours[key] is None, key
+            else:
+                assert ours[key] == pytest.approx(value, rel=1e-12, abs=0.0), key
+    if overrides:  # the rows up to the divergence are kept, streamed or not
+        assert whole.status == "diverged" and len(whole.table) > 50
+        assert whole.table["time"][-1] < whole.diverged_at
