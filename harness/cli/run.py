@@ -32,6 +32,7 @@ from harness.cosim.experiment import (
     RunResult,
     adjust_system,
 )
+from harness.cosim.hardware import parameter_issue
 from harness.cosim.system import SystemDescriptionError, load_system
 from harness.cosim.values import check_values
 from harness.results.plots import write_figures
@@ -119,17 +120,15 @@ def _system(args: argparse.Namespace, controller: str | None = None):
     if args.system is None:
         letter = LetterCase()
         given = {k: (v if v is not None else getattr(letter, k)) for k, v in given.items()}
-    where = str(args.system or LETTER_SYSTEM)
     base = load_system(args.system or LETTER_SYSTEM)
     try:
         system = hardware.apply(adjust_system(base, **given), args)
     except ParameterError as exc:  # the file's sensor or rotor values
-        raise SystemDescriptionError([f"{where}: {exc.name}: {exc.reason}"]) from None
-    problems = system.problems()
+        raise SystemDescriptionError(base.render([parameter_issue(base, exc)])) from None
+    problems = system.problems()  # with the file's line and column where it has the culprit
     if problems:
-        prefix = f"{args.system}: " if args.system is not None else ""
-        raise SystemDescriptionError([prefix + p for p in problems])
-    check_values(system, where)  # the core's rules, before any FMU is built or loaded
+        raise SystemDescriptionError(problems)
+    check_values(system)  # the core's rules, before any FMU is built or loaded
     return system, given
 
 

@@ -25,8 +25,10 @@ from dataclasses import replace
 from typing import Any
 
 from harness.cosim.system import Connection, FmuSpec, System, SystemDescriptionError
+from harness.cosim.system_file import ANY, Issue, Match
 from mrise_fmu import interface
 from mrise_fmu.actuation import RotorParams
+from mrise_fmu.errors import ParameterError
 from mrise_fmu.sensors import ImuParams
 
 SENSOR = "sensor"  # the instance name (and role) of the IMU in a system
@@ -66,6 +68,16 @@ def sensor_of(system: System) -> ImuParams | None:
     if not has_sensor(system):
         return None
     return ImuParams.from_mapping(system.fmu(SENSOR).parameters)
+
+
+def parameter_issue(system: System, exc: ParameterError) -> Issue:
+    """The Issue of a refused rotor or IMU setting of `system` (the plant's or the sensor's
+    parameter it names)."""
+    fmu = "plant" if exc.name in ROTOR_PARAMETERS else SENSOR
+    names = {f.name for f in system.fmus}
+    value = system.fmu(fmu).parameters.get(exc.name, ANY) if fmu in names else ANY
+    return Issue(f"{fmu}.{exc.name}: {exc.reason}", ("fmu", Match.of(name=fmu), "parameters",
+                                                     exc.name), value)
 
 
 def rotor_parameters(rotors: RotorParams | None) -> dict[str, Any]:

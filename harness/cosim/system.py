@@ -36,12 +36,14 @@ what it can without them (names, the time grid).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
+from harness.cosim.system_file import Issue, Match, SystemFile, line_column, render
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.scenario import check_grid
 
@@ -94,28 +96,39 @@ class Experiment:
 
     def problems(self) -> list[str]:
         """What is wrong with the time grid (empty if nothing)."""
-        out: list[str] = []
+        return [issue.text for issue in self.issues()]
+
+    def issues(self) -> list[Issue]:
+        """:meth:`problems`, each with the key of ``[experiment]`` it is about."""
+        def issue(name: str, text: str) -> Issue:
+            return Issue(text, ("experiment", name), getattr(self, name))
+
+        out: list[Issue] = []
         values = {"start": self.start, "stop": self.stop, "step": self.step}
         if self.output_interval is not None:
             values["output_interval"] = self.output_interval
         for name, v in values.items():
             if not isinstance(v, (int, float)) or not math.isfinite(v):
-                out.append(f"experiment.{name} = {v!r} is not a finite number")
+                out.append(issue(name, f"experiment.{name} = {v!r} is not a finite number"))
         if out:
             return out
         if self.step <= 0:
-            out.append(f"experiment.step = {self.step} must be > 0")
+            out.append(issue("step", f"experiment.step = {self.step} must be > 0"))
         if self.stop <= self.start:
-            out.append(f"experiment.stop = {self.stop} must be > start = {self.start}")
+            out.append(issue("stop", f"experiment.stop = {self.stop} must be > start = "
+                                     f"{self.start}"))
         if out:
             return out
         try:  # the core's rule, so a bad grid reads the same from any entry point
             check_grid(self.stop - self.start, self.step, self.output_interval)
         except ParameterError as exc:
-            out.append(f"experiment.{exc.name}: {exc.reason}")
+            # check_grid names the horizon: the stop time is where a file sets it
+            key = "stop" if exc.name == "horizon" else exc.name
+            out.append(issue(key, f"experiment.{exc.name}: {exc.reason}"))
             return out
         if self.algorithm not in ALGORITHMS:
-            out.append(f"experiment.algorithm = {self.algorithm!r} is not one of {ALGORITHMS}")
+            out.append(issue("algorithm", f"experiment.algorithm = {self.algorithm!r} is not "
+                                          f"one of {ALGORITHMS}"))
         return out
 
     @property
@@ -159,6 +172,11 @@ class Connection:
     def __str__(self) -> str:
         return f"{self.src_fmu}.{self.src_var} -> {self.dst_fmu}.{self.dst_var}"
 
+    def address(self, end: str = "from") -> tuple:
+        """Where a system file writes this connection's `end` ("from" or "to")."""
+        return ("connection", Match.of(**{"from": f"{self.src_fmu}.{self.src_var}",
+                                          "to": f"{self.dst_fmu}.{self.dst_var}"}), end)
+
 
 @dataclass(frozen=True)
 class InputSpec:
@@ -176,6 +194,10 @@ class InputSpec:
     def label(self) -> str:
         return str(self.file) if self.file is not None else f"signals for {self.fmu}"
 
+    def address(self, key: str = "file") -> tuple:
+        """Where a system file writes this input's `key`."""
+        return ("input", Match.of(file=self.file), key)
+
 
 @dataclass(frozen=True)
 class System:
@@ -187,6 +209,8 @@ class System:
     inputs: tuple[InputSpec, ...] = ()
     unconnected: tuple[str, ...] = ()  # "fmu.input" that keep their start value
     base_dir: Path = field(default_factory=Path.cwd)  # relative paths resolve against it
+    # The file it was read from (load_system), for messages with line and column.
+    origin: SystemFile | None = field(default=None, compare=False, repr=False)
 
     def fmu(self, name: str) -> FmuSpec:
         for f in self.fmus:
@@ -226,48 +250,85 @@ class System:
         return replace(self, inputs=self.inputs + (spec,))
 
     def problems(self) -> list[str]:
-        """What is wrong without looking at the FMUs (empty if nothing)."""
-        out = self.experiment.problems()
+        """What is wrong without looking at the FMUs (empty if nothing), one line each,
+        with the file's line and column where the system came from a file."""
+        return self.render(self.issues())
+
+    def render(self, issues: list[Issue]) -> list[str]:
+        """Issues about this system as lines (harness.cosim.system_file)."""
+        return render(issues, self.origin)
+
+    def issues(self) -> list[Issue]:
+        """:meth:`problems` with the address, in the system file, of what each is about."""
+        out = self.experiment.issues()
         names = [f.name for f in self.fmus]
         if not names:
-            out.append("system has no FMU")
+            out.append(Issue("system has no FMU", ("fmu",)))
         for n in sorted({n for n in names if names.count(n) > 1}):
-            out.append(f"FMU name {n!r} is used more than once")
+            out.append(Issue(f"FMU name {n!r} is used more than once",
+                             ("fmu", Match.of(1, name=n), "name")))
         for n in names:
             if not n or "." in n:
-                out.append(f"FMU name {n!r} must be non-empty and contain no '.'")
+                out.append(Issue(f"FMU name {n!r} must be non-empty and contain no '.'",
+                                 ("fmu", Match.of(name=n), "name")))
         known = set(names)
         for c in self.connections:
-            for fmu in (c.src_fmu, c.dst_fmu):
+            for fmu, end in ((c.src_fmu, "from"), (c.dst_fmu, "to")):
                 if fmu not in known:
-                    out.append(f"connection {c}: unknown FMU {fmu!r}")
+                    out.append(Issue(f"connection {c}: unknown FMU {fmu!r}", c.address(end)))
         for i in self.inputs:
             if i.fmu not in known:
-                out.append(f"input {i.label}: unknown FMU {i.fmu!r}")
+                out.append(Issue(f"input {i.label}: unknown FMU {i.fmu!r}", i.address("fmu")))
             if (i.file is None) == (i.signals is None):
-                out.append(f"input for {i.fmu!r}: give exactly one of a file or signals")
+                out.append(Issue(f"input for {i.fmu!r}: give exactly one of a file or signals"))
         for u in self.unconnected:
             if u.split(".", 1)[0] not in known:
-                out.append(f"unconnected {u!r}: unknown FMU")
+                out.append(Issue(f"unconnected {u!r}: unknown FMU"))
         order = self.experiment.order
         if order is not None and sorted(order) != sorted(names):
-            out.append(f"experiment.order {list(order)} must list every FMU exactly once "
-                       f"({sorted(names)})")
+            out.append(Issue(f"experiment.order {list(order)} must list every FMU exactly once "
+                             f"({sorted(names)})", ("experiment", "order"), list(order)))
         return out
 
 
 # TOML loading ------------------------------------------------------------
 
 def load_system(path: str | Path) -> System:
-    """Read a system from a TOML file; raises SystemDescriptionError naming each problem."""
+    """Read a system from a TOML file; raises SystemDescriptionError naming each problem,
+    one line each: ``FILE:LINE:COLUMN: what is wrong`` where the file has the culprit."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        raw = path.read_bytes()
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise SystemDescriptionError([f"{path}: not UTF-8 text (byte {exc.start})"]) from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise SystemDescriptionError([f"{path}: {exc}"]) from None
-    return system_from_mapping(data, base_dir=path.parent.resolve(), where=str(path))
+        line, column = line_column(raw, exc.start)
+        raise SystemDescriptionError([f"{path}:{line}:{column}: not UTF-8 text (byte "
+                                      f"{raw[exc.start]:#04x})"]) from None
+    except OSError as exc:
+        raise SystemDescriptionError([f"{path}: {exc.strerror or exc}"]) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SystemDescriptionError([_syntax_error(path, text, exc)]) from None
+    origin = SystemFile(path, text, data, path.parent.resolve())
+    return system_from_mapping(data, base_dir=origin.base_dir, where=str(path), origin=origin)
+
+
+_AT = re.compile(r"^(?P<what>.*) \(at (?:line (?P<line>\d+), column (?P<column>\d+)|end of "
+                 r"document)\)$", re.DOTALL)
+
+
+def _syntax_error(path: Path, text: str, exc: Exception) -> str:
+    """tomllib's "what (at line N, column M)" as ``FILE:N:M: what``."""
+    message = str(exc)
+    m = _AT.match(message)
+    if m is None:
+        return f"{path}: {message}"
+    if m["line"] is None:  # at the end of the document
+        line, column = line_column(text, len(text))
+    else:
+        line, column = int(m["line"]), int(m["column"])
+    return f"{path}:{line}:{column}: {m['what']}"
 
 
 _TOP_KEYS = {"experiment", "fmu", "connection", "input", "unconnected"}
@@ -277,57 +338,109 @@ _CONNECTION_KEYS = {"from", "to"}
 _INPUT_KEYS = {"fmu", "file", "columns"}
 
 
-def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "system") -> System:
-    """Build a System from the mapping of a TOML file (see the module docstring)."""
-    problems: list[str] = []
+def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "system",
+                        origin: SystemFile | None = None) -> System:
+    """Build a System from the mapping of a TOML file (see the module docstring);
+    `origin`: the file it was read from, for positions in the messages."""
+    issues: list[Issue] = []
 
-    def unknown_keys(section: str, mapping: dict[str, Any], allowed: set[str]) -> None:
+    def unknown_keys(section: str, at: tuple, mapping: dict[str, Any], allowed: set[str]
+                     ) -> None:
         for k in sorted(set(mapping) - allowed):
-            problems.append(f"{where}: unknown key {k!r} in {section} "
-                            f"(allowed: {sorted(allowed)})")
+            issues.append(Issue(f"unknown key {k!r} in {section} (allowed: {sorted(allowed)})",
+                                (*at, k)))
 
-    unknown_keys("the top level", data, _TOP_KEYS)
+    def of_type(value: Any, kind: type | tuple[type, ...], what: str, at: tuple) -> bool:
+        if isinstance(value, kind):
+            return True
+        issues.append(Issue(f"{what} must be {_KINDS[kind]}, not {type(value).__name__} "
+                            f"{value!r}", at))
+        return False
+
+    def strings(value: Any, what: str, at: tuple) -> tuple[str, ...]:
+        if of_type(value, list, what, at) and all(
+                of_type(v, str, f"{what}[{k}]", (*at, k)) for k, v in enumerate(value)):
+            return tuple(value)
+        return ()
+
+    def tables(key: str) -> list[tuple[int, dict[str, Any]]]:
+        """The elements of the array of tables `key`, those that are tables."""
+        value = data.get(key, [])
+        if not of_type(value, list, f"{key} (an array of tables, [[{key}]])", (key,)):
+            return []
+        return [(i, t) for i, t in enumerate(value)
+                if of_type(t, dict, f"{key} #{i + 1}", (key, i))]
+
+    unknown_keys("the top level", (), data, _TOP_KEYS)
     exp_data = data.get("experiment", {})
-    unknown_keys("[experiment]", exp_data, _EXPERIMENT_KEYS)
+    if not of_type(exp_data, dict, "experiment (a table, [experiment])", ("experiment",)):
+        exp_data = {}
+    unknown_keys("[experiment]", ("experiment",), exp_data, _EXPERIMENT_KEYS)
     exp_fields = {k: v for k, v in exp_data.items() if k in _EXPERIMENT_KEYS}
     if "order" in exp_fields:
-        exp_fields["order"] = tuple(exp_fields["order"])
+        exp_fields["order"] = strings(exp_fields["order"], "experiment.order",
+                                      ("experiment", "order"))
     experiment = Experiment(**exp_fields)
 
-    fmus, unconnected = [], list(data.get("unconnected", ()))
-    for i, f in enumerate(data.get("fmu", [])):
-        unknown_keys(f"[[fmu]] #{i + 1}", f, _FMU_KEYS)
+    fmus = []
+    unconnected = list(strings(data.get("unconnected", []), "unconnected", ("unconnected",)))
+    for i, f in tables("fmu"):
+        at = ("fmu", i)
+        unknown_keys(f"[[fmu]] #{i + 1}", at, f, _FMU_KEYS)
         if "name" not in f or "source" not in f:
-            problems.append(f"{where}: [[fmu]] #{i + 1} needs 'name' and 'source'")
+            issues.append(Issue(f"[[fmu]] #{i + 1} needs 'name' and 'source'", at))
             continue
-        fmus.append(FmuSpec(f["name"], f["source"], dict(f.get("parameters", {})),
-                            dict(f.get("start", {}))))
-        unconnected += [f"{f['name']}.{v}" for v in f.get("unconnected", ())]
+        if not (of_type(f["name"], str, f"[[fmu]] #{i + 1} name", (*at, "name"))
+                and of_type(f["source"], str, f"[[fmu]] #{i + 1} source", (*at, "source"))):
+            continue
+        values = {key: f.get(key, {}) for key in ("parameters", "start")}
+        if not all(of_type(v, dict, f"[[fmu]] {f['name']!r} {key}", (*at, key))
+                   for key, v in values.items()):
+            continue
+        fmus.append(FmuSpec(f["name"], f["source"], dict(values["parameters"]),
+                            dict(values["start"])))
+        unconnected += [f"{f['name']}.{v}" for v in strings(
+            f.get("unconnected", []), f"[[fmu]] {f['name']!r} unconnected", (*at, "unconnected"))]
 
     connections = []
-    for i, c in enumerate(data.get("connection", [])):
-        unknown_keys(f"[[connection]] #{i + 1}", c, _CONNECTION_KEYS)
-        try:
-            src_fmu, src_var = _split(c["from"])
-            dst_fmu, dst_var = _split(c["to"])
-        except (KeyError, ValueError) as exc:
-            problems.append(f"{where}: [[connection]] #{i + 1}: {exc}")
-            continue
-        connections.append(Connection(src_fmu, src_var, dst_fmu, dst_var))
+    for i, c in tables("connection"):
+        at = ("connection", i)
+        unknown_keys(f"[[connection]] #{i + 1}", at, c, _CONNECTION_KEYS)
+        ends = []
+        for end in ("from", "to"):
+            if end not in c:
+                issues.append(Issue(f"[[connection]] #{i + 1} needs {end!r}", at))
+                continue
+            try:
+                ends.append(_split(c[end]))
+            except ValueError as exc:
+                issues.append(Issue(f"[[connection]] #{i + 1}: {exc}", (*at, end)))
+        if len(ends) == 2:
+            (src_fmu, src_var), (dst_fmu, dst_var) = ends
+            connections.append(Connection(src_fmu, src_var, dst_fmu, dst_var))
 
     inputs = []
-    for i, s in enumerate(data.get("input", [])):
-        unknown_keys(f"[[input]] #{i + 1}", s, _INPUT_KEYS)
-        if "fmu" not in s or "file" not in s:
-            problems.append(f"{where}: [[input]] #{i + 1} needs 'fmu' and 'file'")
+    for i, spec in tables("input"):
+        at = ("input", i)
+        unknown_keys(f"[[input]] #{i + 1}", at, spec, _INPUT_KEYS)
+        if "fmu" not in spec or "file" not in spec:
+            issues.append(Issue(f"[[input]] #{i + 1} needs 'fmu' and 'file'", at))
             continue
-        cols = tuple(s["columns"]) if "columns" in s else None
-        inputs.append(InputSpec(s["fmu"], base_dir / s["file"], columns=cols))
+        if not (of_type(spec["fmu"], str, f"[[input]] #{i + 1} fmu", (*at, "fmu"))
+                and of_type(spec["file"], str, f"[[input]] #{i + 1} file", (*at, "file"))):
+            continue
+        cols = strings(spec["columns"], f"[[input]] #{i + 1} columns", (*at, "columns")) \
+            if "columns" in spec else None
+        inputs.append(InputSpec(spec["fmu"], base_dir / spec["file"], columns=cols))
 
-    if problems:
-        raise SystemDescriptionError(problems)
+    if issues:
+        raise SystemDescriptionError(render(issues, origin) if origin is not None
+                                     else [f"{where}: {issue.text}" for issue in issues])
     return System(tuple(fmus), experiment, tuple(connections), tuple(inputs),
-                  tuple(unconnected), base_dir)
+                  tuple(unconnected), base_dir, origin)
+
+
+_KINDS: dict[Any, str] = {dict: "a table", list: "an array", str: "a string"}
 
 
 def _split(ref: str) -> tuple[str, str]:

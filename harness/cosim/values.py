@@ -13,40 +13,44 @@ from __future__ import annotations
 
 from harness.cosim.inputs import load_signals
 from harness.cosim.system import System, SystemDescriptionError
+from harness.cosim.system_file import ANY, Issue, Match
 from mrise_fmu.components import BUILDERS, parameter_values
 from mrise_fmu.errors import ParameterError
 
 
-def parameter_problems(system: System, where: str = "system") -> list[str]:
-    """One line per component FMU whose parameters its core refuses (empty if none)."""
-    problems = []
+def parameter_issues(system: System) -> list[Issue]:
+    """One per component FMU whose parameters its core refuses (empty if none)."""
+    issues = []
     for fmu in system.fmus:
         build = BUILDERS.get(fmu.source)
         if build is None:
             continue
+        at = ("fmu", Match.of(name=fmu.name), "parameters")
         try:
             build(parameter_values(fmu.source, fmu.parameters))
         except ParameterError as exc:
-            problems.append(f"{where}: {fmu.name}.{exc.name}: {exc.reason}")
+            issues.append(Issue(f"{fmu.name}.{exc.name}: {exc.reason}", (*at, exc.name),
+                                fmu.parameters.get(exc.name, ANY)))
         except (TypeError, ValueError, KeyError) as exc:
-            problems.append(f"{where}: {fmu.name}: a parameter is not a value of its type "
-                            f"({exc})")
-    return problems
+            issues.append(Issue(f"{fmu.name}: a parameter is not a value of its type ({exc})",
+                                at))
+    return issues
 
 
-def input_problems(system: System) -> list[str]:
-    """One line per external input (a CSV) that cannot feed its FMU (empty if none)."""
-    problems = []
+def input_issues(system: System) -> list[Issue]:
+    """One per external input (a CSV) that cannot feed its FMU (empty if none)."""
+    issues = []
     for spec in system.inputs:
         try:
             load_signals(spec)
         except ValueError as exc:
-            problems.append(str(exc))
-    return problems
+            issues.append(Issue(str(exc), spec.address("file")))
+    return issues
 
 
-def check_values(system: System, where: str = "system") -> None:
-    """Raise SystemDescriptionError listing every refused parameter and input file."""
-    problems = parameter_problems(system, where) + input_problems(system)
-    if problems:
-        raise SystemDescriptionError(problems)
+def check_values(system: System) -> None:
+    """Raise SystemDescriptionError listing every refused parameter and input file, with
+    its line and column in the system's file where it is written there."""
+    issues = parameter_issues(system) + input_issues(system)
+    if issues:
+        raise SystemDescriptionError(system.render(issues))

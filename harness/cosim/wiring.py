@@ -26,6 +26,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from harness.cosim.inputs import load_signals
 from harness.cosim.system import Connection, System, SystemDescriptionError
+from harness.cosim.system_file import Issue, Match
 from harness.fmus import DEFAULT_DIR as DEFAULT_FMU_DIR
 from mrise_fmu.interface import COMPONENTS
 
@@ -112,8 +113,9 @@ def resolve(system: System, locate: Callable[[str, Path], Path] | None = None) -
 
     by_name = {f.name: f for f in fmus}
     for spec in system.fmus:
-        problems += value_problems(spec.name, by_name[spec.name], spec.parameters, "parameter")
-        problems += value_problems(spec.name, by_name[spec.name], spec.start, "start")
+        problems += system.render(
+            value_issues(spec.name, by_name[spec.name], spec.parameters, "parameter")
+            + value_issues(spec.name, by_name[spec.name], spec.start, "start"))
 
     externals, fed_externally = _externals(system, by_name, problems)
     connections = _connections(system, fmus, fed_externally, problems)
@@ -124,20 +126,31 @@ def resolve(system: System, locate: Callable[[str, Path], Path] | None = None) -
 
 
 def value_problems(fmu: str, info: FmuInfo, values: dict, kind: str) -> list[str]:
+    """What the FMU's model description refuses of `values` (its parameters or start
+    values), one line each."""
+    return [issue.text for issue in value_issues(fmu, info, values, kind)]
+
+
+def value_issues(fmu: str, info: FmuInfo, values: dict, kind: str) -> list[Issue]:
+    """:func:`value_problems`, each with the address of the value in a system file."""
+    table = "parameters" if kind == "parameter" else "start"
+    return [Issue(text, ("fmu", Match.of(name=fmu), table, name), value)
+            for name, value in values.items()
+            for text in _refusals(fmu, info.variables.get(name), name, value, kind)]
+
+
+def _refusals(fmu: str, v: ScalarVariable | None, name: str, value, kind: str) -> list[str]:
+    if v is None:
+        return [f"FMU {fmu!r}: unknown {kind} {name!r}"]
     out = []
-    for name, value in values.items():
-        v = info.variables.get(name)
-        if v is None:
-            out.append(f"FMU {fmu!r}: unknown {kind} {name!r}")
-            continue
-        if kind == "parameter" and v.causality != "parameter":
-            out.append(f"FMU {fmu!r}: {name!r} is not a parameter (causality {v.causality})")
-        if v.variability == "constant" or v.causality in ("independent",):
-            out.append(f"FMU {fmu!r}: {name!r} cannot be set (variability {v.variability})")
-        allowed = _PY_TYPES.get(v.type, ())
-        # bool is an int in Python; refuse it for numbers, and numbers for Boolean.
-        if not isinstance(value, allowed) or (v.type != "Boolean" and isinstance(value, bool)):
-            out.append(f"FMU {fmu!r}: {kind} {name!r} = {value!r} does not fit type {v.type}")
+    if kind == "parameter" and v.causality != "parameter":
+        out.append(f"FMU {fmu!r}: {name!r} is not a parameter (causality {v.causality})")
+    if v.variability == "constant" or v.causality in ("independent",):
+        out.append(f"FMU {fmu!r}: {name!r} cannot be set (variability {v.variability})")
+    allowed = _PY_TYPES.get(v.type, ())
+    # bool is an int in Python; refuse it for numbers, and numbers for Boolean.
+    if not isinstance(value, allowed) or (v.type != "Boolean" and isinstance(value, bool)):
+        out.append(f"FMU {fmu!r}: {kind} {name!r} = {value!r} does not fit type {v.type}")
     return out
 
 
@@ -149,7 +162,7 @@ def _externals(system: System, by_name: dict[str, FmuInfo],
         try:
             signals = load_signals(spec)
         except ValueError as exc:
-            problems.append(str(exc))
+            problems += system.render([Issue(str(exc), spec.address("file"))])
             # The inputs this file was to feed are not also "without a source": one bad
             # file is one message.
             meant = spec.columns if spec.columns is not None else [
@@ -158,14 +171,17 @@ def _externals(system: System, by_name: dict[str, FmuInfo],
             continue
         for col in signals.dtype.names[1:]:
             v = info.variables.get(col)
+            at = spec.address("columns" if spec.columns is not None else "file")
             if v is None or v.causality != "input":
-                problems.append(f"input {spec.label}: column {col!r} is not an input of "
-                                f"FMU {spec.fmu!r}")
+                problems += system.render([Issue(f"input {spec.label}: column {col!r} is not "
+                                                 f"an input of FMU {spec.fmu!r}", at)])
             elif v.type != "Real":
-                problems.append(f"input {spec.label}: {spec.fmu}.{col} is {v.type}; "
-                                f"only Real inputs take external signals")
+                problems += system.render([Issue(f"input {spec.label}: {spec.fmu}.{col} is "
+                                                 f"{v.type}; only Real inputs take external "
+                                                 "signals", at)])
             elif (spec.fmu, col) in fed:
-                problems.append(f"input {spec.fmu}.{col} is fed by more than one input file")
+                problems += system.render([Issue(f"input {spec.fmu}.{col} is fed by more than "
+                                                 "one input file", at)])
             else:
                 fed.add((spec.fmu, col))
         externals.append(ExternalInput(spec.fmu, signals, spec.label))
@@ -180,14 +196,17 @@ def _connections(system: System, fmus: list[FmuInfo], fed: set[tuple[str, str]],
         src = by_name[c.src_fmu].variables.get(c.src_var)
         dst = by_name[c.dst_fmu].variables.get(c.dst_var)
         if src is None:
-            problems.append(f"connection {c}: FMU {c.src_fmu!r} has no variable {c.src_var!r}")
+            problems += system.render([Issue(f"connection {c}: FMU {c.src_fmu!r} has no "
+                                             f"variable {c.src_var!r}", c.address("from"))])
         if dst is None:
-            problems.append(f"connection {c}: FMU {c.dst_fmu!r} has no variable {c.dst_var!r}")
+            problems += system.render([Issue(f"connection {c}: FMU {c.dst_fmu!r} has no "
+                                             f"variable {c.dst_var!r}", c.address("to"))])
         if src is None or dst is None:
             continue
         key = (c.dst_fmu, c.dst_var)
         if key in explicit or key in fed:
-            problems.append(f"connection {c}: input {c.dst_fmu}.{c.dst_var} already has a source")
+            problems += system.render([Issue(f"connection {c}: input {c.dst_fmu}.{c.dst_var} "
+                                             "already has a source", c.address("to"))])
             continue
         explicit[key] = c
 
@@ -210,20 +229,25 @@ def _connections(system: System, fmus: list[FmuInfo], fed: set[tuple[str, str]],
                 result.append(explicit[key])
                 continue
             producers = [p for p in outputs.get(v.name, []) if p != f.name]
+            at = ("fmu", Match.of(name=f.name))  # the FMU whose input it is
             if not producers:
-                problems.append(f"input {f.name}.{v.name} has no source: no other FMU has an "
-                                f"output {v.name!r}; connect it, feed it from an input file or "
-                                f"list it under 'unconnected'")
+                problems += system.render([Issue(
+                    f"input {f.name}.{v.name} has no source: no other FMU has an output "
+                    f"{v.name!r}; connect it, feed it from an input file or list it under "
+                    "'unconnected'", at)])
             elif len(producers) > 1:
-                problems.append(f"input {f.name}.{v.name} is ambiguous: outputs of the same name "
-                                f"in {producers}; add an explicit connection")
+                problems += system.render([Issue(
+                    f"input {f.name}.{v.name} is ambiguous: outputs of the same name in "
+                    f"{producers}; add an explicit connection", at)])
             else:
                 result.append(Connection(producers[0], v.name, f.name, v.name))
 
     # An explicit connection to a non-input was not picked up above: check it too.
     for c in [c for c in explicit.values() if c not in result] + result:
-        problems += _compatibility(c, by_name[c.src_fmu].variables[c.src_var],
-                                   by_name[c.dst_fmu].variables[c.dst_var])
+        # An explicit connection where the file has it; a by-name default at its input's FMU.
+        at = c.address() if c in explicit.values() else ("fmu", Match.of(name=c.dst_fmu))
+        problems += system.render([Issue(text, at) for text in _compatibility(
+            c, by_name[c.src_fmu].variables[c.src_var], by_name[c.dst_fmu].variables[c.dst_var])])
     return result
 
 

@@ -97,61 +97,118 @@ case("run-compare-out-is-a-file", "run --compare --out {tmp}/o", "--compare mris
 case("run-compare-out-under-a-file", f"run --compare --out {{tmp}}/{FILE}/o", "--out",
      "is a file", files={FILE: "x"})
 # --- mrise run --system: system files ------------------------------------------------------
+# Every message points at the culprit: FILE:LINE:COLUMN of the key it is about, found by
+# `marker`, the text the key starts (in the replacement when it is there, else the first in
+# the file).
 SYS = "run --out {tmp}/o --system {tmp}/s.toml"
-for id_, old, new, fragments in [
-    ("unc-5", "unc = 0.2", "unc = 5.0", ("plant.unc", "[0, 1)")),
-    ("unc-negative", "unc = 0.2", "unc = -1.0", ("plant.unc", "[0, 1)")),
-    ("unc-nan", "unc = 0.2", "unc = nan", ("plant.unc", "finite")),
-    ("unc-text", "unc = 0.2", 'unc = "a lot"', ("plant.unc", "number")),
-    ("m-negative", "unc = 0.2", "unc = 0.2, m = -1.0", ("plant.m", "> 0")),
-    ("m-zero", "unc = 0.2", "unc = 0.2, m = 0.0", ("plant.m", "> 0")),
-    ("g-inf", "unc = 0.2", "unc = 0.2, g = inf", ("plant.g", "> 0")),
-    ("l-negative", "unc = 0.2", "unc = 0.2, l = -0.4", ("plant.l", "> 0")),
-    ("J1-zero", "unc = 0.2", "unc = 0.2, J1 = 0.0", ("plant.J1", "> 0")),
-    ("k_x-negative", "unc = 0.2", "unc = 0.2, k_x = -0.1", ("plant.k_x", ">= 0")),
-    ("substeps-zero", "unc = 0.2", "unc = 0.2, substeps = 0", ("plant.substeps", ">= 1")),
-    ("substeps-half", "unc = 0.2", "unc = 0.2, substeps = 1.5", ("plant.substeps", "integer")),
-    ("mixer-unknown", "unc = 0.2", 'unc = 0.2, mixer = "h"', ("s.toml", "mixer")),
-    ("T_max-negative", "unc = 0.2", 'unc = 0.2, mixer = "x", T_max = -1.0', ("s.toml", "T_max")),
-    ("speed-zero", "speed = 1.0", "speed = 0.0", ("reference.speed", "> 0")),
-    ("speed-negative", "speed = 1.0", "speed = -2.0", ("reference.speed", "> 0")),
+
+
+def at(text: str, offset: int) -> str:
+    line = text.count("\n", 0, offset) + 1
+    return f"s.toml:{line}:{offset - (text.rfind(chr(10), 0, offset) + 1) + 1}: "
+
+
+def system_case(id_: str, old: str, new: str, fragments: tuple[str, ...], marker: str,
+                argv: str = SYS) -> None:
+    text = system(old, new)
+    offset = (LETTER_TOML.index(old) + new.index(marker) if marker in new
+              else text.index(marker))
+    case(f"system-{id_}", argv, at(text, offset), *fragments, files={"s.toml": text})
+
+
+for id_, old, new, fragments, marker in [
+    ("unc-5", "unc = 0.2", "unc = 5.0", ("plant.unc", "[0, 1)"), "unc"),
+    ("unc-negative", "unc = 0.2", "unc = -1.0", ("plant.unc", "[0, 1)"), "unc"),
+    ("unc-nan", "unc = 0.2", "unc = nan", ("plant.unc", "finite"), "unc"),
+    ("unc-text", "unc = 0.2", 'unc = "a lot"', ("plant.unc", "number"), "unc"),
+    ("m-negative", "unc = 0.2", "unc = 0.2, m = -1.0", ("plant.m", "> 0"), "m ="),
+    ("m-zero", "unc = 0.2", "unc = 0.2, m = 0.0", ("plant.m", "> 0"), "m ="),
+    ("g-inf", "unc = 0.2", "unc = 0.2, g = inf", ("plant.g", "> 0"), "g ="),
+    ("l-negative", "unc = 0.2", "unc = 0.2, l = -0.4", ("plant.l", "> 0"), "l ="),
+    ("J1-zero", "unc = 0.2", "unc = 0.2, J1 = 0.0", ("plant.J1", "> 0"), "J1"),
+    ("k_x-negative", "unc = 0.2", "unc = 0.2, k_x = -0.1", ("plant.k_x", ">= 0"), "k_x"),
+    ("substeps-zero", "unc = 0.2", "unc = 0.2, substeps = 0", ("plant.substeps", ">= 1"),
+     "substeps"),
+    ("substeps-half", "unc = 0.2", "unc = 0.2, substeps = 1.5", ("plant.substeps", "integer"),
+     "substeps"),
+    ("mixer-unknown", "unc = 0.2", 'unc = 0.2, mixer = "h"', ("plant.mixer",), "mixer"),
+    ("T_max-negative", "unc = 0.2", 'unc = 0.2, mixer = "x", T_max = -1.0', ("plant.T_max",),
+     "T_max"),
+    ("speed-zero", "speed = 1.0", "speed = 0.0", ("reference.speed", "> 0"), "speed"),
+    ("speed-negative", "speed = 1.0", "speed = -2.0", ("reference.speed", "> 0"), "speed"),
     ("radius-zero", 'trajectory = "helix",', 'trajectory = "helix", radius = 0.0,',
-     ("reference.radius", "> 0")),
+     ("reference.radius", "> 0"), "radius"),
     ("trajectory-unknown", 'trajectory = "helix"', 'trajectory = "loop"',
-     ("reference", "loop")),
+     ("reference", "loop"), "trajectory"),
     ("magnitude-negative", "magnitude = 10.0", "magnitude = -3.0",
-     ("disturbance.magnitude", ">= 0")),
-    ("magnitude-nan", "magnitude = 10.0", "magnitude = nan", ("disturbance.magnitude", "finite")),
-    ("t_on-text", "t_on = 25.0", 't_on = "soon"', ("disturbance.t_on", "number")),
-    ("t_on-negative", "t_on = 25.0", "t_on = -1.0", ("disturbance.t_on", ">= 0")),
-    ("kind-unknown", 'kind = "sinusoid"', 'kind = "gust"', ("disturbance.kind", "gust")),
-    ("step-zero", "step = 0.00025", "step = 0.0", ("s.toml", "experiment.step")),
-    ("step-text", "step = 0.00025", 'step = "fine"', ("s.toml", "experiment.step")),
-    ("stop-before-start", "stop = 50.0", "stop = -1.0", ("s.toml", "experiment.stop")),
+     ("disturbance.magnitude", ">= 0"), "magnitude"),
+    ("magnitude-nan", "magnitude = 10.0", "magnitude = nan", ("disturbance.magnitude", "finite"),
+     "magnitude"),
+    ("t_on-text", "t_on = 25.0", 't_on = "soon"', ("disturbance.t_on", "number"), "t_on"),
+    ("t_on-negative", "t_on = 25.0", "t_on = -1.0", ("disturbance.t_on", ">= 0"), "t_on"),
+    ("kind-unknown", 'kind = "sinusoid"', 'kind = "gust"', ("disturbance.kind", "gust"), "kind"),
+    ("step-zero", "step = 0.00025", "step = 0.0", ("experiment.step",), "step"),
+    ("step-text", "step = 0.00025", 'step = "fine"', ("experiment.step",), "step"),
+    ("stop-before-start", "stop = 50.0", "stop = -1.0", ("experiment.stop",), "stop"),
     ("interval-not-multiple", "output_interval = 0.01", "output_interval = 0.0003",
-     ("s.toml", "output_interval", "multiple")),
+     ("output_interval", "multiple"), "output_interval"),
+    ("step-not-dividing", "step = 0.00025", "step = 0.0003", ("experiment.step", "whole steps"),
+     "step"),
     ("algorithm-unknown", 'algorithm = "gauss-seidel"', 'algorithm = "newton"',
-     ("s.toml", "algorithm")),
-    ("unknown-experiment-key", "start = 0.0", "start = 0.0\nend = 3.0", ("s.toml", "'end'")),
+     ("algorithm",), "algorithm"),
+    ("order-not-every-fmu", 'algorithm = "gauss-seidel"',
+     'algorithm = "gauss-seidel"\norder = ["plant"]', ("experiment.order", "every FMU"), "order"),
+    ("order-not-strings", 'algorithm = "gauss-seidel"',
+     'algorithm = "gauss-seidel"\norder = ["plant", 3]', ("experiment.order[1]", "a string"),
+     "3"),
+    ("unknown-experiment-key", "start = 0.0", "start = 0.0\nend = 3.0", ("'end'",), "end"),
+    ("unknown-top-level-key", "[experiment]", "seed = 3\n\n[experiment]", ("'seed'",), "seed"),
     ("unknown-fmu-key", 'source = "QuadrotorPlant"', 'source = "QuadrotorPlant"\nsize = 2',
-     ("s.toml", "'size'")),
-    ("fmu-without-source", 'source = "QuadrotorPlant"', "", ("s.toml", "needs 'name'")),
-    ("duplicate-fmu-name", 'name = "reference"', 'name = "plant"', ("'plant'", "more than once")),
+     ("'size'",), "size"),
+    ("fmu-without-source", 'source = "QuadrotorPlant"', "", ("needs 'name'",), "[[fmu]]"),
+    ("fmu-name-a-number", 'name = "reference"', "name = 7", ("name", "a string"), "name"),
+    ("parameters-not-a-table", "parameters = { unc = 0.2 }", 'parameters = "unc"',
+     ("'plant' parameters", "a table"), "parameters"),
+    ("dotted-parameter", "parameters = { unc = 0.2 }", "parameters.unc = 5.0",
+     ("plant.unc", "[0, 1)"), "unc"),
+    ("parameter-sub-table", "parameters = { unc = 0.2 }", "[fmu.parameters]\nunc = 5.0",
+     ("plant.unc", "[0, 1)"), "unc"),
+    ("duplicate-fmu-name", 'name = "reference"', 'name = "plant"', ("'plant'", "more than once"),
+     'name = "plant"'),
     ("bad-connection", "[[fmu]]\nname = \"plant\"",
      "[[connection]]\nfrom = \"plant\"\nto = \"controller.x\"\n\n[[fmu]]\nname = \"plant\"",
-     ("s.toml", "[[connection]]", "fmu.variable")),
+     ("[[connection]]", "fmu.variable"), "from"),
     ("connection-unknown-fmu", "[[fmu]]\nname = \"plant\"",
      "[[connection]]\nfrom = \"wind.x\"\nto = \"controller.x\"\n\n[[fmu]]\nname = \"plant\"",
-     ("unknown FMU 'wind'",)),
+     ("unknown FMU 'wind'",), "from"),
+    ("connection-without-to", "[[fmu]]\nname = \"plant\"",
+     "[[connection]]\nfrom = \"plant.x\"\n\n[[fmu]]\nname = \"plant\"", ("needs 'to'",),
+     "[[connection]]"),
     ("input-file-missing", "[[fmu]]\nname = \"plant\"",
      "[[input]]\nfmu = \"plant\"\nfile = \"nowhere.csv\"\n\n[[fmu]]\nname = \"plant\"",
-     ("nowhere.csv", "no such file")),
+     ("nowhere.csv", "no such file"), "file"),
+    ("input-unknown-fmu", "[[fmu]]\nname = \"plant\"",
+     "[[input]]\nfmu = \"wind\"\nfile = \"d.csv\"\n\n[[fmu]]\nname = \"plant\"",
+     ("unknown FMU 'wind'",), "fmu ="),
 ]:
-    case(f"system-{id_}", SYS, *fragments, files={"s.toml": system(old, new)})
-case("system-not-toml", SYS, "s.toml", files={"s.toml": "[experiment\nstop = 1"})
-case("system-missing", SYS, "s.toml", "No such file")
-case("system-is-a-folder", SYS, "s.toml", files={"s.toml": None})
-case("system-not-utf8", SYS, "s.toml", files={"s.toml": b"[experiment]\nstop = \xff\n"})
+    system_case(id_, old, new, fragments, marker)
+system_case("ssp-m-negative", "unc = 0.2", "unc = 0.2, m = -2.0", ("mrise ssp", "plant.m"),
+            "m =", argv="ssp --out {tmp}/x.ssp --system {tmp}/s.toml")
+case("system-not-toml", SYS, "s.toml:1:12: ", "Expected ']'",
+     files={"s.toml": "[experiment\nstop = 1"})
+case("system-not-toml-at-the-end", SYS, "s.toml:2:", "s.toml",
+     files={"s.toml": '[experiment]\nalgorithm = "jacobi'})
+case("system-duplicate-key", SYS, "s.toml:3:", files={"s.toml": "[experiment]\nstop = 1.0\n"
+                                                                "stop = 2.0\n"})
+case("system-not-utf8", SYS, "s.toml:2:8: ", "not UTF-8",
+     files={"s.toml": b"[experiment]\nstop = \xff\n"})
+case("system-fmu-not-an-array", SYS, "s.toml:1:1: ", "[[fmu]]", files={"s.toml": "fmu = 3\n"})
+# A file that cannot be read has no line to point at: its name and why.
+case("system-missing", SYS, "s.toml: No such file")
+case("system-is-a-folder", SYS, "s.toml: Is a directory", files={"s.toml": None})
+# A value the command line set over the file's is the option's: no position in the file.
+case("system-option-over-file", SYS + " --step 0.0003", "error: experiment.step",
+     "whole steps", files={"s.toml": LETTER_TOML})
 # --- disturbance CSVs ----------------------------------------------------------------------
 CSV = "run --out {tmp}/o --disturbance-csv {tmp}/d.csv"
 for id_, content, fragments in [
@@ -179,8 +236,6 @@ case("ssp-out-under-a-file", f"ssp --out {{tmp}}/{FILE}/x.ssp", "--out", "is a f
      files={FILE: "x"})
 case("ssp-unc-nan", "ssp --out {tmp}/x.ssp --unc nan", "--unc", "finite")
 case("ssp-unc-1.5", "ssp --out {tmp}/x.ssp --unc 1.5", "--unc", "[0, 1)")
-case("ssp-system-m-negative", "ssp --out {tmp}/x.ssp --system {tmp}/s.toml", "plant.m",
-     files={"s.toml": system("unc = 0.2", "unc = 0.2, m = -2.0")})
 case("demo-out-is-a-file", f"demo --out {{tmp}}/{FILE}", "--out", "not a folder",
      files={FILE: "x"})
 case("demo-out-in-proc", "demo --out /proc/mrise-x", "--out", "not writable")

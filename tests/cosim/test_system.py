@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -43,31 +44,43 @@ def problems_of(path: Path) -> str:
     return str(info.value)
 
 
+def pointed_at(path: Path, problems: str, expected: str) -> str:
+    """The text the problem holding `expected` points at: ``FILE:LINE:COLUMN: ...``."""
+    m = re.search(rf"{re.escape(str(path))}:(\d+):(\d+): [^\n]*{re.escape(expected)}", problems)
+    assert m is not None, problems
+    return path.read_text().splitlines()[int(m[1]) - 1][int(m[2]) - 1:]
+
+
 def test_a_valid_file_resolves_with_default_connections(tmp_path, small_fmus):
     wiring = resolve(load_system(write_system(tmp_path, small_fmus)))
     assert sorted(map(str, wiring.connections)) == ["gain.u -> integrator.u",
                                                    "integrator.x -> gain.x"]
 
 
-@pytest.mark.parametrize(("body", "expected"), [
+@pytest.mark.parametrize(("body", "expected", "key"), [
     ('[[connection]]\nfrom = "nosuch.y"\nto = "gain.x"',
-     "unknown FMU 'nosuch'"),
+     "unknown FMU 'nosuch'", "from"),
     ('[[connection]]\nfrom = "integrator.nope"\nto = "gain.x"',
-     "FMU 'integrator' has no variable 'nope'"),
+     "FMU 'integrator' has no variable 'nope'", "from"),
+    ('[[connection]]\nfrom = "integrator.x"\nto = "gain.nope"',
+     "FMU 'gain' has no variable 'nope'", "to"),
     ('[[connection]]\nfrom = "integrator.u"\nto = "gain.x"',
-     "integrator.u is not an output"),
+     "integrator.u is not an output", "from"),
     ('[[connection]]\nfrom = "integrator.x"\nto = "gain.k"',
-     "gain.k is not an input"),
+     "gain.k is not an input", "from"),
     ('[[connection]]\nfrom = "gain.u"\nto = "gain.x"',
-     "connects an FMU to itself"),
+     "connects an FMU to itself", "from"),
 ])
-def test_bad_connections_name_the_offender(tmp_path, small_fmus, body, expected):
-    assert expected in problems_of(write_system(tmp_path, small_fmus, body))
+def test_bad_connections_name_the_offender(tmp_path, small_fmus, body, expected, key):
+    path = write_system(tmp_path, small_fmus, body)
+    assert pointed_at(path, problems_of(path), expected).startswith(key)
 
 
 def test_an_input_without_source(tmp_path, small_fmus):
-    assert "input integrator.w has no source" in problems_of(
-        write_system(tmp_path, small_fmus, integrator=""))
+    path = write_system(tmp_path, small_fmus, integrator="")
+    problems = problems_of(path)
+    assert pointed_at(path, problems, "input integrator.w has no source") == "[[fmu]]"
+    assert problems.count("[[fmu]]") == 0 and 'name = "integrator"' in path.read_text()
 
 
 @pytest.mark.parametrize("output, expected", [
@@ -112,18 +125,20 @@ def test_bad_parameters(tmp_path, small_fmus, params, expected):
         from = "gain.u"
         to = "integrator.u"
         """
-    assert expected in problems_of(write_system(tmp_path, small_fmus, body))
+    path = write_system(tmp_path, small_fmus, body)
+    assert pointed_at(path, problems_of(path), expected).startswith(params)
 
 
-@pytest.mark.parametrize(("experiment", "expected"), [
-    ("stop = 1.0\nstep = 0.3", "does not divide the horizon"),
-    ("stop = 1.0\nstep = 0.01\noutput_interval = 0.015", "not a positive multiple of step"),
-    ("stop = 0.0\nstep = 0.01", "must be > start"),
-    ('stop = 1.0\nstep = 0.01\nalgorithm = "newton"', "is not one of"),
+@pytest.mark.parametrize(("experiment", "expected", "key"), [
+    ("stop = 1.0\nstep = 0.3", "does not divide the horizon", "step"),
+    ("stop = 1.0\nstep = 0.01\noutput_interval = 0.015", "not a positive multiple of step",
+     "output_interval"),
+    ("stop = 0.0\nstep = 0.01", "must be > start", "stop"),
+    ('stop = 1.0\nstep = 0.01\nalgorithm = "newton"', "is not one of", "algorithm"),
 ])
-def test_bad_time_grid(tmp_path, small_fmus, experiment, expected):
+def test_bad_time_grid(tmp_path, small_fmus, experiment, expected, key):
     path = write_system(tmp_path, small_fmus, experiment=experiment)
-    assert expected in problems_of(path)
+    assert pointed_at(path, problems_of(path), expected).startswith(key)
 
 
 def test_a_step_that_divides_in_decimal_is_accepted(tmp_path, small_fmus):
@@ -159,7 +174,9 @@ def test_input_file_feeds_the_input(tmp_path, small_fmus):
 def test_bad_input_files(tmp_path, small_fmus, csv, columns, expected):
     write_csv(tmp_path, csv)
     path = write_system(tmp_path, small_fmus, input_body(columns), integrator="")
-    assert expected in problems_of(path)
+    # The system file's line of the input (its columns where it names them), then the CSV's.
+    key = "columns" if columns and "missing" not in expected else "file"
+    assert pointed_at(path, problems_of(path), expected).startswith(key)
 
 
 def test_unknown_keys_and_bad_references(tmp_path, small_fmus):
