@@ -363,6 +363,14 @@ def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "syst
             return tuple(value)
         return ()
 
+    def required(table: dict[str, Any], at: tuple, section: str, keys: tuple[str, ...]
+                 ) -> bool:
+        """The table has every key of `keys`, each a string (else an issue)."""
+        if any(k not in table for k in keys):
+            issues.append(Issue(f"{section} needs {' and '.join(map(repr, keys))}", at))
+            return False
+        return all(of_type(table[k], str, f"{section} {k}", (*at, k)) for k in keys)
+
     def tables(key: str) -> list[tuple[int, dict[str, Any]]]:
         """The elements of the array of tables `key`, those that are tables."""
         value = data.get(key, [])
@@ -387,11 +395,7 @@ def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "syst
     for i, f in tables("fmu"):
         at = ("fmu", i)
         unknown_keys(f"[[fmu]] #{i + 1}", at, f, _FMU_KEYS)
-        if "name" not in f or "source" not in f:
-            issues.append(Issue(f"[[fmu]] #{i + 1} needs 'name' and 'source'", at))
-            continue
-        if not (of_type(f["name"], str, f"[[fmu]] #{i + 1} name", (*at, "name"))
-                and of_type(f["source"], str, f"[[fmu]] #{i + 1} source", (*at, "source"))):
+        if not required(f, at, f"[[fmu]] #{i + 1}", ("name", "source")):
             continue
         values = {key: f.get(key, {}) for key in ("parameters", "start")}
         if not all(of_type(v, dict, f"[[fmu]] {f['name']!r} {key}", (*at, key))
@@ -423,11 +427,7 @@ def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "syst
     for i, spec in tables("input"):
         at = ("input", i)
         unknown_keys(f"[[input]] #{i + 1}", at, spec, _INPUT_KEYS)
-        if "fmu" not in spec or "file" not in spec:
-            issues.append(Issue(f"[[input]] #{i + 1} needs 'fmu' and 'file'", at))
-            continue
-        if not (of_type(spec["fmu"], str, f"[[input]] #{i + 1} fmu", (*at, "fmu"))
-                and of_type(spec["file"], str, f"[[input]] #{i + 1} file", (*at, "file"))):
+        if not required(spec, at, f"[[input]] #{i + 1}", ("fmu", "file")):
             continue
         cols = strings(spec["columns"], f"[[input]] #{i + 1} columns", (*at, "columns")) \
             if "columns" in spec else None

@@ -20,6 +20,7 @@ from harness.results import result_files
 from harness.results.result_files import ResultFiles, read_result
 from mrise_fmu.metrics import compute_metrics, with_errors
 from mrise_fmu.simulate import Scenario, simulate
+from tests.helpers.metrics import assert_same_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -31,25 +32,6 @@ def table(rows: int, columns: int = 3) -> np.ndarray:
     for k in range(columns - 1):
         out[f"c{k}"] = np.sin(out["time"] * (k + 1)) * 10 ** k
     return out
-
-
-def flat(value, prefix: str = "") -> dict:
-    if isinstance(value, dict):
-        out: dict = {}
-        for k, v in value.items():
-            out.update(flat(v, f"{prefix}{k}."))
-        return out
-    return {prefix.rstrip("."): value}
-
-
-def assert_same_metrics(ours: dict, theirs: dict, rel: float = 1e-12) -> None:
-    a, b = flat(ours), flat(theirs)
-    assert a.keys() == b.keys()
-    for key, value in b.items():
-        if value is None:
-            assert a[key] is None, key
-        else:
-            assert a[key] == pytest.approx(value, rel=rel, abs=0.0), key
 
 
 # --- ResultFiles: the sink -----------------------------------------------------------------

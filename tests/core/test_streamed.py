@@ -20,32 +20,13 @@ from mrise_fmu.metrics import (
 )
 from mrise_fmu.rows import RowBuffer
 from mrise_fmu.simulate import Scenario, simulate
+from tests.helpers.metrics import assert_same_metrics
 
 
 def streamed(run, scenario: Scenario, chunk_rows: int):
     chunks: list[np.ndarray] = []
     result = run(scenario, sink=chunks.append, chunk_rows=chunk_rows)
     return result, chunks
-
-
-def flat(value, prefix: str = "") -> dict[str, float | None]:
-    """Every number of a metrics dict, by its dotted key."""
-    if isinstance(value, dict):
-        out: dict[str, float | None] = {}
-        for k, v in value.items():
-            out.update(flat(v, f"{prefix}{k}."))
-        return out
-    return {prefix.rstrip("."): value}
-
-
-def assert_same_metrics(ours: dict, theirs: dict, rel: float = 1e-12) -> None:
-    a, b = flat(ours), flat(theirs)
-    assert a.keys() == b.keys()
-    for key, value in b.items():
-        if value is None:
-            assert a[key] is None, key
-        else:
-            assert a[key] == pytest.approx(value, rel=rel, abs=0.0), key
 
 
 def chunks_of(table: np.ndarray, size: int) -> list[np.ndarray]:

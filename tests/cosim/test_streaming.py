@@ -11,6 +11,7 @@ from harness.cosim.master import Master
 from harness.cosim.recorder import CHUNK_ROWS
 from harness.cosim.system import MAX_RECORDED_ROWS, Experiment, FmuSpec, System
 from harness.cosim.wiring import resolve
+from tests.helpers.metrics import assert_same_metrics
 
 pytestmark = pytest.mark.slow  # runs the tiny test FMUs
 
@@ -60,15 +61,6 @@ SHORT = dict(stop_time=1.0, step=1e-3, output_interval=1e-3)  # 1,001 rows
 DIVERGING = {"disturbance": {"magnitude": 300.0, "t_on": 0.0}}
 
 
-def flat(value, prefix: str = "") -> dict:
-    if isinstance(value, dict):
-        out: dict = {}
-        for k, v in value.items():
-            out.update(flat(v, f"{prefix}{k}."))
-        return out
-    return {prefix.rstrip("."): value}
-
-
 @pytest.fixture(scope="module")
 def letter_runner():
     from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
@@ -81,7 +73,6 @@ def letter_runner():
 def test_a_streamed_fmu_run_is_the_run_that_keeps_its_table(letter_runner, overrides):
     whole = letter_runner.run(overrides=overrides, **SHORT)
     assert len(whole.table) > 1 and whole.metrics["rms"] is not None
-    figures = flat(whole.metrics)
     for chunk_rows in (7, 50, CHUNK_ROWS):
         chunks: list[np.ndarray] = []
         streamed = letter_runner.run(overrides=overrides, sink=chunks.append,
@@ -91,13 +82,7 @@ def test_a_streamed_fmu_run_is_the_run_that_keeps_its_table(letter_runner, overr
         assert len(streamed.table) == 0 and streamed.table.dtype == whole.table.dtype
         assert max(map(len, chunks)) <= chunk_rows
         np.testing.assert_array_equal(np.concatenate(chunks), whole.table)
-        ours = flat(streamed.metrics)
-        assert ours.keys() == figures.keys()
-        for key, value in figures.items():  # summed chunk by chunk: the same figures
-            if value is None:
-                assert ours[key] is None, key
-            else:
-                assert ours[key] == pytest.approx(value, rel=1e-12, abs=0.0), key
+        assert_same_metrics(streamed.metrics, whole.metrics)  # summed chunk by chunk
     if overrides:  # the rows up to the divergence are kept, streamed or not
         assert whole.status == "diverged" and len(whole.table) > 50
         assert whole.table["time"][-1] < whole.diverged_at
