@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from mrise_fmu.simulate import Scenario, simulate
 from tests.helpers.metrics import assert_same_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
+shutil_usage = namedtuple("shutil_usage", "total used free")
 
 
 def table(rows: int, columns: int = 3) -> np.ndarray:
@@ -75,6 +77,22 @@ def test_a_run_without_rows_leaves_a_header(tmp_path):
     files.finish(RunResult("error", None, "failed in initialisation", table(0), {}))
     assert (tmp_path / "o" / "result.csv").read_text() == "time,c0,c1\n"
     assert json.loads((tmp_path / "o" / "metrics.json").read_text())["status"] == "error"
+
+
+def test_a_result_csv_larger_than_the_free_disk_is_announced(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(result_files.shutil, "disk_usage",
+                        lambda path: shutil_usage(total=10 ** 9, used=10 ** 9 - 10 ** 5,
+                                                  free=10 ** 5))
+    rows = table(100, 5)
+    with ResultFiles(tmp_path / "o", expected_rows=10 ** 6) as files:
+        files(rows[:50])
+        files(rows[50:])
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("mrise run: warning: ") and "1e+06 rows" in line
+    assert "0.0001 GB free" in line and files.rows == 100  # a warning: the run goes on
+    with ResultFiles(tmp_path / "p", expected_rows=100) as files:
+        files(rows)
+    assert capsys.readouterr().err == ""  # it fits
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
