@@ -97,20 +97,28 @@ def flatten(args: tuple) -> np.ndarray:
     return np.array(row)
 
 
+@register_jitable
+def _arguments(a):
+    """kernels.loop.run's arguments but the sink, from the row ``a`` (LAYOUT)."""
+    return (int(a[0]), int(a[1]), a[2], a[3], a[4],
+            (a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15], a[16]),
+            (a[17], a[18], a[19], a[20], a[21], a[22]),
+            (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
+            int(a[31]),
+            (a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40]),
+            (a[41], a[42], a[43], a[44], a[45], a[46], a[47], a[48], a[49]),
+            (a[50], a[51], a[52], a[53], a[54]),
+            a[55], int(a[56]), (a[57], a[58], a[59], a[60], a[61], a[62]), int(a[63]),
+            a[64], a[65])
+
+
 @numba.njit(cache=True)
 def _run(a, sink):
     """kernels.loop.run on the row ``a`` (LAYOUT)."""
-    return loop.run(
-        int(a[0]), int(a[1]), a[2], a[3], a[4],
-        (a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15], a[16]),
-        (a[17], a[18], a[19], a[20], a[21], a[22]),
-        (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
-        int(a[31]),
-        (a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40]),
-        (a[41], a[42], a[43], a[44], a[45], a[46], a[47], a[48], a[49]),
-        (a[50], a[51], a[52], a[53], a[54]),
-        a[55], int(a[56]), (a[57], a[58], a[59], a[60], a[61], a[62]), int(a[63]),
-        a[64], a[65], sink)
+    (n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner, nominal, omega,
+     ref_code, ref_p, dist_code, magnitude, t_on) = _arguments(a)
+    return loop.run(n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner,
+                    nominal, omega, ref_code, ref_p, dist_code, magnitude, t_on, sink)
 
 
 # -- the sinks ------------------------------------------------------------------------------
@@ -192,13 +200,10 @@ def _record(sink, i, t, y, ref, command, d):
 @numba.njit(cache=True)
 def _first(a, rows):
     """kernels.loop.start on the row ``a`` (LAYOUT), its first row written to rows[0]."""
-    t0 = a[3]
-    state = loop.start(
-        t0, (a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15], a[16]),
-        (a[17], a[18], a[19], a[20], a[21], a[22]),
-        (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
-        (a[50], a[51], a[52], a[53], a[54]),
-        int(a[56]), (a[57], a[58], a[59], a[60], a[61], a[62]), int(a[63]), a[64], a[65])
+    (_, _, _, t0, _, s, damping, gains, _, _, _, nominal, _, ref_code, ref_p, dist_code,
+     magnitude, t_on) = _arguments(a)
+    state = loop.start(t0, s, damping, gains, nominal, ref_code, ref_p, dist_code, magnitude,
+                       t_on)
     _write(rows[0], 0, t0, state[1], state[2], state[4], state[3])
     return state
 
@@ -207,16 +212,11 @@ def _first(a, rows):
 def _steps(a, k0, k1, state, rows, i):
     """kernels.loop.advance over steps k0 .. k1 - 1 on the row ``a`` (LAYOUT; its step count
     is not read: the range is given in integers, exact beyond float64's 2^53)."""
-    return loop.advance(
-        k0, k1, int(a[1]), a[2], a[3], a[4], state,
-        (a[17], a[18], a[19], a[20], a[21], a[22]),
-        (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
-        int(a[31]),
-        (a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40]),
-        (a[41], a[42], a[43], a[44], a[45], a[46], a[47], a[48], a[49]),
-        (a[50], a[51], a[52], a[53], a[54]),
-        a[55], int(a[56]), (a[57], a[58], a[59], a[60], a[61], a[62]), int(a[63]),
-        a[64], a[65], rows, i)
+    (_, every, h, t0, bound2, _, damping, gains, substeps, k_outer, k_inner, nominal, omega,
+     ref_code, ref_p, dist_code, magnitude, t_on) = _arguments(a)
+    return loop.advance(k0, k1, every, h, t0, bound2, state, damping, gains, substeps,
+                        k_outer, k_inner, nominal, omega, ref_code, ref_p, dist_code,
+                        magnitude, t_on, rows, i)
 
 
 @numba.njit(cache=True, parallel=True)
