@@ -11,6 +11,7 @@ from harness.cosim.master import Master
 from harness.cosim.recorder import CHUNK_ROWS
 from harness.cosim.system import MAX_RECORDED_ROWS, Experiment, FmuSpec, System
 from harness.cosim.wiring import resolve
+from tests.helpers.metrics import assert_same_metrics
 
 pytestmark = pytest.mark.slow  # runs the tiny test FMUs
 
@@ -49,5 +50,39 @@ def test_a_million_steps_streamed_in_bounded_memory(small_fmus, tmp_path):
 
 def test_streaming_lifts_the_bound_on_recorded_rows():
     exp = Experiment(0.0, 1.0, 1.0 / (2 * MAX_RECORDED_ROWS))
-    assert any("rows" in p for p in exp.problems())
-    assert exp.problems(streamed=True) == []
+    assert exp.problems() == []  # the grid is fine ...
+    assert any("rows" in p and "GB" in p for p in exp.memory_problems())  # ... held, it is not
+
+
+# The letter's FMUs through ExperimentRunner: what `mrise run` streams -------------------
+
+SHORT = dict(stop_time=1.0, step=1e-3, output_interval=1e-3)  # 1,001 rows
+# Leaves the model's domain at 0.087 s: 87 rows, several chunks of 7 or 50 rows.
+DIVERGING = {"disturbance": {"magnitude": 300.0, "t_on": 0.0}}
+
+
+@pytest.fixture(scope="module")
+def letter_runner():
+    from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+
+    with ExperimentRunner(letter_system(LetterCase(t_on=0.5))) as runner:
+        yield runner
+
+
+@pytest.mark.parametrize("overrides", [{}, DIVERGING], ids=["ok", "diverged"])
+def test_a_streamed_fmu_run_is_the_run_that_keeps_its_table(letter_runner, overrides):
+    whole = letter_runner.run(overrides=overrides, **SHORT)
+    assert len(whole.table) > 1 and whole.metrics["rms"] is not None
+    for chunk_rows in (7, 50, CHUNK_ROWS):
+        chunks: list[np.ndarray] = []
+        streamed = letter_runner.run(overrides=overrides, sink=chunks.append,
+                                     chunk_rows=chunk_rows, **SHORT)
+        assert (streamed.status, streamed.diverged_at, streamed.message) == (
+            whole.status, whole.diverged_at, whole.message)
+        assert len(streamed.table) == 0 and streamed.table.dtype == whole.table.dtype
+        assert max(map(len, chunks)) <= chunk_rows
+        np.testing.assert_array_equal(np.concatenate(chunks), whole.table)
+        assert_same_metrics(streamed.metrics, whole.metrics)  # summed chunk by chunk
+    if overrides:  # the rows up to the divergence are kept, streamed or not
+        assert whole.status == "diverged" and len(whole.table) > 50
+        assert whole.table["time"][-1] < whole.diverged_at
