@@ -16,6 +16,7 @@ allocator's warm-up).
 
     .venv/bin/python scripts/soak.py                # 10,000 reused and 1,000 fresh
     .venv/bin/python scripts/soak.py --reused 2000 --fresh 200
+    .venv/bin/python scripts/soak.py --fresh 0 --cases ok,diverged   # without the errors
 """
 
 from __future__ import annotations
@@ -43,8 +44,11 @@ def rss_kb() -> int:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def soak(kind: str, n: int, stop_time: float) -> dict:
-    """Run the soak in this process and return its RSS samples and status counts."""
+def soak(kind: str, n: int, stop_time: float, cases: tuple[str, ...] = ("ok", "error",
+                                                                          "diverged")) -> dict:
+    """Run the soak in this process and return its RSS samples and status counts; the
+    reused runner cycles through `cases` (names of CASES)."""
+    cycle = [c for c in CASES if c[0] in cases]
     from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system, run_experiment
 
     samples: list[tuple[int, int]] = []
@@ -55,7 +59,7 @@ def soak(kind: str, n: int, stop_time: float) -> dict:
     if kind == "reused":
         with ExperimentRunner(letter_system(LetterCase())) as runner:
             for k in range(n):
-                expected, overrides = CASES[k % len(CASES)]
+                expected, overrides = cycle[k % len(cycle)]
                 result = runner.run(overrides=overrides, stop_time=stop_time)
                 counts[result.status] = counts.get(result.status, 0) + 1
                 if result.status != expected and len(unexpected) < 5:
@@ -95,18 +99,26 @@ def main() -> int:
     parser.add_argument("--reused", type=int, default=10_000, help="runs through one runner")
     parser.add_argument("--fresh", type=int, default=1_000, help="run_experiment calls")
     parser.add_argument("--stop-time", type=float, default=0.2, help="simulated s per run")
+    parser.add_argument("--cases", default="ok,error,diverged",
+                        help="the reused soak's cycle, a comma-separated subset of "
+                             f"{','.join(c[0] for c in CASES)} (default: all three)")
     parser.add_argument("--child", choices=("reused", "fresh"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    cases = tuple(args.cases.split(","))
+    unknown = sorted(set(cases) - {c[0] for c in CASES})
+    if unknown:
+        parser.error(f"--cases: unknown {', '.join(unknown)}")
     if args.child:
         n = args.reused if args.child == "reused" else args.fresh
-        print(json.dumps(soak(args.child, n, args.stop_time)))
+        print(json.dumps(soak(args.child, n, args.stop_time, cases)))
         return 0
     for kind, n in (("reused", args.reused), ("fresh", args.fresh)):
         if n <= 0:
             continue
         done = subprocess.run([sys.executable, __file__, "--child", kind, "--reused",
                                str(args.reused), "--fresh", str(args.fresh), "--stop-time",
-                               str(args.stop_time)], cwd=ROOT, capture_output=True, text=True)
+                               str(args.stop_time), "--cases", args.cases], cwd=ROOT,
+                              capture_output=True, text=True)
         if done.returncode != 0:
             print(f"\n{kind}: the soak process ended with code {done.returncode}\n"
                   f"{done.stderr[-2000:]}")
