@@ -20,13 +20,29 @@ from mrise_fmu.metrics import (
 )
 from mrise_fmu.rows import RowBuffer
 from mrise_fmu.simulate import Scenario, simulate
-from tests.helpers.metrics import assert_same_metrics
 
 
 def streamed(run, scenario: Scenario, chunk_rows: int):
     chunks: list[np.ndarray] = []
     result = run(scenario, sink=chunks.append, chunk_rows=chunk_rows)
     return result, chunks
+
+
+def figures(metrics: dict, prefix: str = "") -> dict:
+    """Every number of a metrics dict by its dotted key (tests/core imports only the core)."""
+    out: dict = {}
+    for key, value in metrics.items():
+        out.update(figures(value, f"{prefix}{key}.") if isinstance(value, dict)
+                   else {prefix + key: value})
+    return out
+
+
+def assert_same_metrics(ours: dict, theirs: dict, rel: float = 1e-12) -> None:
+    a, b = figures(ours), figures(theirs)
+    assert a.keys() == b.keys()
+    for key, value in b.items():  # None (an empty window) where theirs is None
+        same = a[key] is None if value is None else a[key] == pytest.approx(value, rel=rel, abs=0)
+        assert same, (key, a[key], value)
 
 
 def chunks_of(table: np.ndarray, size: int) -> list[np.ndarray]:
