@@ -13,6 +13,8 @@ import hashlib
 import os
 from pathlib import Path
 
+LOOP = "_steps"  # the compiled function every run calls: its index file marks a compiled loop
+
 
 def cache_dir() -> Path:
     """This version's folder (see the module docstring)."""

@@ -238,7 +238,7 @@ def simulate_compiled(scenario: simulate.Scenario | None = None,
     `sink`, the rows streamed to it in chunks, as ``simulate`` streams them)."""
     sc = scenario or simulate.Scenario()
     a = flatten(kernel_loop.loop_arguments(sc))
-    _announce(_steps)
+    _announce(_steps)  # compile_cache.LOOP names it
 
     def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
         return _steps(a, k0, k1, state, rows, i)

@@ -34,9 +34,9 @@ class CompiledRunnerFactory:
         workers pay again); without numba, the ImportError comes from here."""
         import importlib.util
 
-        from mrise_fmu.compile_cache import is_compiled
+        from mrise_fmu.compile_cache import LOOP, is_compiled
 
-        if importlib.util.find_spec("numba") is None or not is_compiled("_run_table"):
+        if importlib.util.find_spec("numba") is None or not is_compiled(LOOP):
             CompiledRunner()
         return cls()
 

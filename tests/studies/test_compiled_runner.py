@@ -115,6 +115,12 @@ def test_compare_study_on_the_compiled_engine_equals_the_core_engine():
 
 
 @pytest.mark.slow
+def test_the_cache_marker_names_the_function_every_compiled_run_calls():
+    from mrise_fmu import compile_cache, compiled
+
+    assert getattr(compiled, compile_cache.LOOP).py_func.__name__ == compile_cache.LOOP
+
+
 def test_prepare_compiles_once_then_leaves_the_cache_to_the_workers(tmp_path):
     """The sweep's process compiles a version the machine has not compiled yet (its workers
     must not each compile it); once compiled, it neither imports numba nor loads the loop."""
