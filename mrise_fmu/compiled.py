@@ -7,7 +7,7 @@ compiles ``kernels.loop`` with two sinks for its rows:
 - a table (a 2-D array, one row per output interval): ``simulate_compiled(scenario)`` returns
   the same ``SimulationResult`` as ``mrise_fmu.simulate.simulate``, and given a sink streams
   the rows to it as ``simulate`` does (the loop run step range by step range into one chunk,
-  ``mrise_fmu.kernel_loop.run_in_ranges``);
+  ``mrise_fmu.compiled_arguments.run_in_ranges``);
 - metric sums (a 1-D array per run): ``simulate_batch(scenarios)`` runs many scenarios in
   parallel threads (numba ``prange``) and returns, per run, its status, time of divergence,
   final state and the metrics of ``mrise_fmu.metrics.compute_metrics`` (RMS of X1..X4 over the
@@ -36,7 +36,7 @@ import numba
 import numpy as np
 from numba.extending import overload, register_jitable
 
-from . import kernel_loop, metrics, simulate
+from . import compiled_arguments, metrics, simulate
 from .compile_cache import cache_dir, is_compiled, remove_compiled
 from .kernels import cascade, disturbances, law, loop, plant, references
 from .rows import CHUNK_ROWS, Sink
@@ -64,15 +64,16 @@ for _module in KERNEL_MODULES:
 
 # kernels.loop.run's arguments (but the sink), as (name, width): the layout of a run's row.
 LAYOUT = (("n", 1), ("every", 1), ("h", 1), ("t0", 1), ("bound2", 1), ("state", 12),
-          ("damping", 6), ("gains", 8), ("substeps", 1), ("k_outer", 9), ("k_inner", 9),
+          ("damping", 6), ("input_gains", 8), ("substeps", 1), ("k_outer", 9), ("k_inner", 9),
           ("nominal", 5), ("omega", 1), ("derivative", 1), ("ref_code", 1), ("ref_p", 7),
           ("dist_code", 1),
           ("magnitude", 1), ("t_on", 1))
 ROW_WIDTH = sum(w for _, w in LAYOUT)
 
 
-def flatten(args: tuple) -> np.ndarray:
-    """``kernel_loop.loop_arguments(...)`` as one float64 row (integers are exact in float64)."""
+def pack_arguments(args: tuple) -> np.ndarray:
+    """``compiled_arguments.loop_arguments(...)`` as one float64 row (integers are exact in
+    float64)."""
     row = []
     for (name, width), value in zip(LAYOUT, args, strict=True):
         values = tuple(value) if width > 1 else (value,)
@@ -100,9 +101,9 @@ def _arguments(a):
 @numba.njit(cache=True)
 def _run(a, sink):
     """kernels.loop.run on the row ``a`` (LAYOUT)."""
-    (n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner, nominal, omega,
+    (n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
      derivative, ref_code, ref_p, dist_code, magnitude, t_on) = _arguments(a)
-    return loop.run(n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner,
+    return loop.run(n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner,
                     nominal, omega, derivative, ref_code, ref_p, dist_code, magnitude, t_on,
                     sink)
 
@@ -186,9 +187,9 @@ def _record(sink, i, t, y, ref, command, d):
 @numba.njit(cache=True)
 def _first(a, rows):
     """kernels.loop.start on the row ``a`` (LAYOUT), its first row written to rows[0]."""
-    (_, _, _, t0, _, s, damping, gains, _, _, _, nominal, _, _, ref_code, ref_p, dist_code,
+    (_, _, _, t0, _, s, damping, input_gains, _, _, _, nominal, _, _, ref_code, ref_p, dist_code,
      magnitude, t_on) = _arguments(a)
-    state = loop.start(t0, s, damping, gains, nominal, ref_code, ref_p, dist_code, magnitude,
+    state = loop.start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code, magnitude,
                        t_on)
     _write(rows[0], 0, t0, state[1], state[2], state[4], state[3])
     return state
@@ -198,9 +199,9 @@ def _first(a, rows):
 def _steps(a, k0, k1, state, rows, i):
     """kernels.loop.advance over steps k0 .. k1 - 1 on the row ``a`` (LAYOUT; its step count
     is not read: the range is given in integers, exact beyond float64's 2^53)."""
-    (_, every, h, t0, bound2, _, damping, gains, substeps, k_outer, k_inner, nominal, omega,
+    (_, every, h, t0, bound2, _, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
      derivative, ref_code, ref_p, dist_code, magnitude, t_on) = _arguments(a)
-    return loop.advance(k0, k1, every, h, t0, bound2, state, damping, gains, substeps,
+    return loop.advance(k0, k1, every, h, t0, bound2, state, damping, input_gains, substeps,
                         k_outer, k_inner, nominal, omega, derivative, ref_code, ref_p,
                         dist_code, magnitude, t_on, rows, i)
 
@@ -267,13 +268,13 @@ def simulate_compiled(scenario: simulate.Scenario | None = None,
     """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result (with a
     `sink`, the rows streamed to it in chunks, as ``simulate`` streams them)."""
     sc = scenario or simulate.Scenario()
-    a = flatten(kernel_loop.loop_arguments(sc))
+    a = pack_arguments(compiled_arguments.loop_arguments(sc))
     _announce(_steps)  # compile_cache.LOOP names it
 
     def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
         return _call(_steps, a, k0, k1, state, rows, i)
 
-    return kernel_loop.run_in_ranges(sc, lambda rows: _call(_first, a, rows), steps, sink,
+    return compiled_arguments.run_in_ranges(sc, lambda rows: _call(_first, a, rows), steps, sink,
                                      chunk_rows)
 
 
@@ -304,12 +305,12 @@ def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None =
         windows = list(t_on)
         if len(windows) != len(scenarios):
             raise ValueError(f"t_on: {len(windows)} values for {len(scenarios)} scenarios")
-    loops = [kernel_loop.loop_arguments(sc) for sc in scenarios]
+    loops = [compiled_arguments.loop_arguments(sc) for sc in scenarios]
     longest = max(args[0] for args in loops)
     if longest > 2 ** 53:  # the step count travels in a float64 row: exact up to 2^53
         raise ValueError(f"a batch run of {longest} steps: the compiled batch counts at most "
                          "2^53 steps per run; run it alone (simulate_compiled)")
-    args = np.array([flatten(a) for a in loops])
+    args = np.array([pack_arguments(a) for a in loops])
     sinks = np.zeros((len(scenarios), SINK_WIDTH))
     sinks[:, T_ON] = [math.inf if w is None else float(w) for w in windows]
     status = np.zeros(len(scenarios), np.int64)
@@ -330,7 +331,7 @@ def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None =
     results = []
     for c, sc in enumerate(scenarios):
         state = tuple(float(v) for v in states[c])
-        outcome = kernel_loop.outcome_of(sc, int(status[c]), float(times[c]), state)
+        outcome = compiled_arguments.outcome_of(sc, int(status[c]), float(times[c]), state)
         results.append(BatchResult(*outcome, state, metrics_of(sinks[c], windows[c] is not None)))
     return results
 

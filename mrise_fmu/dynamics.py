@@ -38,8 +38,9 @@ def plant_coefficients(p: QuadrotorParams) -> tuple[tuple[float, ...], tuple[flo
 def derivatives(s: Sequence[float], U1: float, U2_phi: float, U2_theta: float, U2_psi: float,
                 d: Sequence[float], p: QuadrotorParams) -> tuple[float, ...]:
     """Right-hand side of eq. (1)-(2): d(state)/dt for inputs held constant."""
-    damping, gains = plant_coefficients(p)
-    return kernel.rhs(s, kernel.input_terms((U1, U2_phi, U2_theta, U2_psi), d, gains), damping)
+    damping, input_gains = plant_coefficients(p)
+    U = (U1, U2_phi, U2_theta, U2_psi)
+    return kernel.rhs(s, kernel.input_terms(U, d, input_gains), damping)
 
 
 def domain_message(status: int, s: Sequence[float]) -> str:
@@ -69,7 +70,7 @@ class QuadrotorDynamics:
             raise ParameterError("initial", f"needs (x, y, z, psi) or the {N_STATE}-value "
                                  f"state, got {len(self.initial)} values")
         self.actuation = actuation
-        self._damping, self._gains = plant_coefficients(params)
+        self._damping, self._input_gains = plant_coefficients(params)
         self.reset()
 
     def reset(self) -> None:
@@ -93,12 +94,12 @@ class QuadrotorDynamics:
             commands = self.actuation.mix(self.actuation.thrust)
         _, _, _, vx, vy, vz, _, _, _, p, q, r = self.state
         self.accel = kernel.accelerations(vx, vy, vz, p, q, r, self._g1,
-                                          input_terms(commands, disturbance, self._gains),
+                                          input_terms(commands, disturbance, self._input_gains),
                                           self._damping)
 
     def _rhs(self, s: Sequence[float], U: Sequence[float], d: Sequence[float]) -> list[float]:
         """d(state)/dt as a list."""
-        return list(kernel.rhs(s, kernel.input_terms(U, d, self._gains), self._damping))
+        return list(kernel.rhs(s, kernel.input_terms(U, d, self._input_gains), self._damping))
 
     def step(self, h: float, commands: Sequence[float], disturbance: Sequence[float]) -> None:
         """Advance by ``h`` with ``commands`` (U1, U2_phi, U2_theta, U2_psi) and the
@@ -109,7 +110,7 @@ class QuadrotorDynamics:
         if self.actuation is not None:
             commands = self.actuation.apply(h, commands)
         s, a, g1 = rk4_step(self.state, self._g1,
-                            input_terms(commands, disturbance, self._gains), self._damping, h,
+                            input_terms(commands, disturbance, self._input_gains), self._damping, h,
                             self.substeps)
         self.time += h
         if domain_status(s) != IN_DOMAIN:

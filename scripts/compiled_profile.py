@@ -27,7 +27,7 @@ from dataclasses import replace
 import numba
 import numpy as np
 
-from mrise_fmu import compiled, kernel_loop
+from mrise_fmu import compiled, compiled_arguments
 from mrise_fmu.kernels import cascade, disturbances, law, loop, plant, references
 from mrise_fmu.simulate import COLUMNS, Scenario
 
@@ -194,7 +194,7 @@ def bench_empty(rows):
 
 def kernel_profile(h: float, repeats: int) -> None:
     sc = Scenario(stop_time=50.0, step=h, output_every=1)
-    args = kernel_loop.loop_arguments(sc)
+    args = compiled_arguments.loop_arguments(sc)
     (n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner, nominal, omega,
      _, ref_code, ref_p, dist_code, magnitude, t_on) = args
     rows = compiled.simulate_compiled(sc).table.view((float, len(COLUMNS)))
@@ -249,17 +249,19 @@ def per_run_profile(h: float, repeats: int) -> None:
     case = replace(make_cases(SweepSpec(step=h))[75], stop_time=50.0)
     runner = CompiledRunner()
     sc = core_scenario(case)
-    a = compiled.flatten(kernel_loop.loop_arguments(sc))
-    rows = kernel_loop.table_rows(sc)
+    a = compiled.pack_arguments(compiled_arguments.loop_arguments(sc))
+    rows = compiled_arguments.table_rows(sc)
     out = compiled._run_table(a, rows)
-    result = kernel_loop.result_of(sc, rows, *out, 0.0)
+    result = compiled_arguments.result_of(sc, rows, *out, 0.0)
     outcome = runner(case)
     parts = [
         ("core_scenario(case)", lambda: core_scenario(case)),
-        ("loop_arguments + flatten", lambda: compiled.flatten(kernel_loop.loop_arguments(sc))),
-        ("table_rows", lambda: kernel_loop.table_rows(sc)),
+        ("loop_arguments + pack_arguments",
+         lambda: compiled.pack_arguments(compiled_arguments.loop_arguments(sc))),
+        ("table_rows", lambda: compiled_arguments.table_rows(sc)),
         ("the compiled loop", lambda: compiled._run_table(a, rows)),
-        ("result_of (table view, outcome)", lambda: kernel_loop.result_of(sc, rows, *out, 0.0)),
+        ("result_of (table view, outcome)",
+         lambda: compiled_arguments.result_of(sc, rows, *out, 0.0)),
         ("case_metrics (numpy, 2 windows)", lambda: case_metrics(case, result.table)),
         ("make_row", lambda: make_row(case, outcome, 0.0)),
         ("whole runner call", lambda: runner(case)),

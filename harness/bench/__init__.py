@@ -7,7 +7,7 @@ harness.cli.bench.
 
 from __future__ import annotations
 
-from harness.bench.compiled import estimate_engines
+from harness.bench.compiled_variant import estimate_engines
 from harness.bench.report import format_report, make_report
 from harness.bench.settings import VARIANTS, BenchSettings, Timing
 from harness.bench.variants import run_bench

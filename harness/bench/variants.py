@@ -12,7 +12,7 @@ tuned gains, 1 ms, recorded every 10 ms) side by side with
   export (``harness.interop.ssp``), so the system is wired in one place;
   libcosim's fixed-step algorithm is Jacobi. It steps
   the whole horizon in one call with a last-value observer, its fastest way;
-- (d) ``compiled``: the core's loop compiled with numba (``harness.bench.compiled``).
+- (d) ``compiled``: the core's loop compiled with numba (``harness.bench.compiled_variant``).
 
 Each variant is set up once (FMUs instantiated, outside the timing) and then
 run ``repeats`` times; the repeats are interleaved and their order rotates, so
@@ -20,7 +20,7 @@ that noise from other processes hits every variant alike, and medians are
 reported. Wall and CPU time are both measured: on a shared machine the CPU
 time says how much of the wall time was ours.
 
-The sweep estimates (``harness.bench.compiled``) run a sample of the default
+The sweep estimates (``harness.bench.compiled_variant``) run a sample of the default
 ``mrise sweep`` grid (2 controllers x 7 uncertainties x 10 magnitudes, 50 s each)
 on the process pool with all cores, per engine, and extrapolate: pool start-up +
 grid runs x mean run time / workers (and the same for 10,000 Monte Carlo draws).
@@ -43,7 +43,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from harness.bench.compiled import compiled_by_step, compiled_variant, estimate_engines
+from harness.bench.compiled_variant import compiled_by_step, compiled_variant, estimate_engines
 from harness.bench.report import make_report
 from harness.bench.settings import VARIANTS, BenchSettings, Timing
 

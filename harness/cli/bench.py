@@ -63,7 +63,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from harness.cosim.system import SystemDescriptionError
-    from mrise_fmu.kernel_loop import unsupported
+    from mrise_fmu.compiled_arguments import unsupported
 
     problem = unsupported(args.controller)  # the bench times the compiled engine too
     if problem is not None:

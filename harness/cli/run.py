@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.cli import args as argtypes
-from harness.cli import hardware
+from harness.cli import hardware_options
 from harness.cli.paths import check_out_dir, check_out_file
 from harness.cli.run_engine import fmu_refusals
 from harness.cosim.experiment import (
@@ -34,7 +34,7 @@ from harness.cosim.experiment import (
     adjust_system,
 )
 from harness.cosim.files import FolderBusyError, folder_lock
-from harness.cosim.hardware import parameter_issue
+from harness.cosim.sensor_and_rotors import parameter_issue
 from harness.cosim.system import (
     ALGORITHMS,
     CONNECTIONS_START,
@@ -146,7 +146,7 @@ def _case_options(p: argparse.ArgumentParser) -> None:
                    help="feed the plant's d_* inputs from this CSV (a time column and "
                         "d_x d_y d_z d_phi d_theta d_psi) "
                         "instead of the DisturbanceGenerator FMU")
-    hardware.add_options(p)
+    hardware_options.add_options(p)
 
 
 def _system(args: argparse.Namespace, controller: str | None = None):
@@ -158,7 +158,7 @@ def _system(args: argparse.Namespace, controller: str | None = None):
         given = {k: (v if v is not None else getattr(letter, k)) for k, v in given.items()}
     base = load_system(args.system or LETTER_SYSTEM)
     try:
-        system = hardware.apply(adjust_system(base, **given), args)
+        system = hardware_options.apply(adjust_system(base, **given), args)
     except ParameterError as exc:  # the file's sensor or rotor values
         raise SystemDescriptionError(base.render([parameter_issue(base, exc)])) from None
     problems = system.problems()  # with the file's line and column where it has the culprit

@@ -15,14 +15,14 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict
 
-from harness.cli import hardware
+from harness.cli import hardware_options
 from harness.cosim.experiment import LetterCase, RunResult
 from harness.cosim.measured import MeasuredRows
 from harness.cosim.system import SystemDescriptionError
 from harness.studies.sweep import IN_PROCESS_DEFAULTS, Case, Scenario, draw_plant
 from harness.studies.sweep_runners import core_scenario
+from mrise_fmu.compiled_arguments import unsupported
 from mrise_fmu.controllers import CONTROLLERS
-from mrise_fmu.kernel_loop import unsupported
 from mrise_fmu.metrics import with_errors
 from mrise_fmu.rows import Sink
 from mrise_fmu.scenario import LETTER
@@ -44,8 +44,8 @@ def letter_case(args: argparse.Namespace, controller: str | None) -> Case:
         from mrise_fmu.compile_cache import cache_dir
 
         cache_dir()  # a numba cache folder that may not be trusted: refused before any work
-        problem = unsupported(name, hardware.sensor_from_args(args, None) or None,
-                              hardware.rotors_from_args(args, None) or None)
+        problem = unsupported(name, hardware_options.sensor_from_args(args, None) or None,
+                              hardware_options.rotors_from_args(args, None) or None)
         if problem is not None:
             raise SystemDescriptionError([f"--engine compiled: {problem[0]}: {problem[1]}"])
     values = {**asdict(LetterCase()), "stop_time": LETTER.horizon, "step": LETTER.step,
@@ -55,8 +55,8 @@ def letter_case(args: argparse.Namespace, controller: str | None) -> Case:
         values["controller"] = controller
     plant = (draw_plant(values["seed"], 0, values["unc"])
              if values["uncertainty"] == "independent" else ())
-    sensor = hardware.sensor_from_args(args, None) or None
-    rotors = hardware.rotors_from_args(args, None) or None
+    sensor = hardware_options.sensor_from_args(args, None) or None
+    rotors = hardware_options.rotors_from_args(args, None) or None
     setup = {k: getattr(args, k) for k in IN_PROCESS_DEFAULTS
              if getattr(args, k, None) is not None}
     if setup.get("attitude_derivative") == "analytic" and \

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable
 
 from harness.cli import args as argtypes
-from harness.cli import hardware
+from harness.cli import hardware_options
 from harness.cli.args import DefaultsHelpFormatter, non_negative_int, positive_int
 from harness.cli.paths import OutputPathError, check_out_dir, check_out_file
 from harness.cosim.system import SystemDescriptionError
@@ -93,7 +93,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="fmu: the FMU co-simulation; core: the in-process closed loop (no FMI); "
                    "compiled: that loop compiled with numba (ideal hardware, the laws of "
                    "mrise_fmu.kernels.law)")
-    hardware.add_options(p)
+    hardware_options.add_options(p)
     p.add_argument("--out", type=argtypes.path,
                    required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
@@ -126,8 +126,8 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     unc = args.unc if args.unc is not None else (
         LETTER_MC_UNC if args.monte_carlo else LETTER_UNC)
     try:
-        sensor = hardware.sensor_from_args(args, None) or None
-        rotors = hardware.rotors_from_args(args, None) or None
+        sensor = hardware_options.sensor_from_args(args, None) or None
+        rotors = hardware_options.rotors_from_args(args, None) or None
     except SystemDescriptionError as exc:
         raise SpecError("; ".join(exc.problems)) from None
     return SweepSpec(

@@ -9,7 +9,7 @@ loop each (the executors of :mod:`harness.studies.executors`, Dask included).
 
 The compiled loop is the letter's: a law whose update is ``mrise_fmu.kernels.law``'s (MRISE,
 RISE: ``Controller.compiles``), ideal actuation, true outputs
-(``mrise_fmu.kernel_loop.unsupported``; a sweep's spec, ``mrise run`` and the studies refuse
+(``mrise_fmu.compiled_arguments.unsupported``; a sweep's spec, ``mrise run`` and the studies refuse
 the rest in one line before anything runs, a case that slips through is an error row).
 """
 

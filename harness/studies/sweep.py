@@ -38,13 +38,13 @@ from harness.studies.runs_table import (
 )
 from mrise_fmu.accelerometer import SpecificForceParams
 from mrise_fmu.actuation import RotorParams
+from mrise_fmu.compiled_arguments import unsupported
 from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.controllers import controller as registered
 from mrise_fmu.controllers.cascade import derivative_code
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
-from mrise_fmu.kernel_loop import unsupported
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import (
@@ -412,15 +412,15 @@ class CaseRunner(Protocol):
     def __call__(self, case: Case) -> Outcome: ...
 
 
-def flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """``{"rms": {"X1": 1.0}}`` -> ``{"rms.X1": 1.0}``; sequences are indexed ``name.0``."""
     flat: dict[str, Any] = {}
     for key, value in metrics.items():
         name = f"{prefix}{key}"
         if isinstance(value, Mapping):
-            flat.update(flatten(value, name + "."))
+            flat.update(flatten_metrics(value, name + "."))
         elif isinstance(value, (list, tuple, np.ndarray)):
-            flat.update(flatten({str(i): v for i, v in enumerate(value)}, name + "."))
+            flat.update(flatten_metrics({str(i): v for i, v in enumerate(value)}, name + "."))
         elif isinstance(value, np.generic):
             flat[name] = value.item()
         else:
@@ -441,7 +441,7 @@ def make_row(case: Case, outcome: Any, wall_time_s: float) -> Row:
         message = getattr(outcome, "message", "") or ""
     diverged_at = getattr(outcome, "diverged_at", None)
     # None (an empty window, e.g. a run shorter than t_on) is left out: an empty cell says it.
-    metrics = {k: v for k, v in flatten(getattr(outcome, "metrics", None) or {}).items()
+    metrics = {k: v for k, v in flatten_metrics(getattr(outcome, "metrics", None) or {}).items()
                if k not in _OUTCOME_KEYS and v is not None}
     return {"case_id": case.case_id, **case.inputs(), "status": status,
             "diverged_at": None if diverged_at is None else float(diverged_at),

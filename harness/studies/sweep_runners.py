@@ -64,7 +64,7 @@ def case_metrics(case: Case, table: Any) -> dict[str, Any]:
 
 def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
     """The FMU parameters that make the letter's system run ``case`` (by instance name)."""
-    from harness.cosim.hardware import SENSOR, rotor_parameters
+    from harness.cosim.sensor_and_rotors import SENSOR, rotor_parameters
 
     sc = case.scenario
     overrides: dict[str, dict[str, Scalar]] = {
@@ -118,7 +118,7 @@ class FmuRunner:
         key = (controller, sensor)
         if key not in self._runners:
             from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
-            from harness.cosim.hardware import with_sensor
+            from harness.cosim.sensor_and_rotors import with_sensor
             from harness.cosim.system import load_system
             from mrise_fmu.sensors import ImuParams
 

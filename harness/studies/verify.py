@@ -17,7 +17,7 @@ import random
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from harness.studies.sweep import Case, SweepSpec, flatten, make_cases
+from harness.studies.sweep import Case, SweepSpec, flatten_metrics, make_cases
 from harness.studies.sweep_runners import case_metrics
 
 TOLERANCE = 1e-9  # the check fails above this
@@ -76,8 +76,8 @@ def check_case(case: Case, compiled: Callable, fmu: Callable) -> CaseCheck:
     state = (_largest({n: float(a.table[n][-1]) for n in STATE},
                       {n: float(b.table[n][-1]) for n in STATE})[0]
              if len(a.table) and len(b.table) else math.inf)
-    figures, worst = _largest(flatten(case_metrics(case, a.table)),
-                              flatten(case_metrics(case, b.table)))
+    figures, worst = _largest(flatten_metrics(case_metrics(case, a.table)),
+                              flatten_metrics(case_metrics(case, b.table)))
     return CaseCheck(case.case_id, (a.status, b.status), times, state, figures, worst,
                      problems)
 

@@ -5,13 +5,13 @@
         plant RK4 over [t_n, t_n + h], command_n and the disturbance at t_n held
 
 It is ``mrise_fmu.simulate``'s schedule (described there), which runs it over the objects
-the FMUs use; the tests hold the two equal (``mrise_fmu.kernel_loop`` runs this one as
+the FMUs use; the tests hold the two equal (``mrise_fmu.compiled_arguments`` runs this one as
 plain Python, ``mrise_fmu.compiled`` compiled). A run stops at the first t where the plant
 leaves its domain (plant.domain_status) or the position error exceeds the bound (status
 POSITION_BOUND). Rows go to ``record(sink, i, t, y, ref, command, d)``: in CPython ``sink``
 is the table (one row per output interval); compiled code may pass other sinks. ``run`` is
 ``start`` and ``advance`` over all n steps; a long run calls ``advance`` step range by step
-range with the state it returned, a table of one chunk as its sink (``kernel_loop``).
+range with the state it returned, a table of one chunk as its sink (``compiled_arguments``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def record(sink, i: int, t: float, y, ref, command, d) -> None:
     sink[i] = (t, *y, 0.0, 0.0, 0.0, 0.0, 0.0, *ref, *command, *d)
 
 
-def start(t0: float, s, damping, gains, nominal, ref_code: int, ref_p, dist_code: int,
+def start(t0: float, s, damping, input_gains, nominal, ref_code: int, ref_p, dist_code: int,
           magnitude: float, t_on: float) -> tuple:
     """The loop's state at t0 from plant state s: (s, y, ref, d, command, outer, inner,
     f_phi, f_theta, t_prev, g1), whose y, ref, command and d are the first row (g1, the
@@ -40,14 +40,14 @@ def start(t0: float, s, damping, gains, nominal, ref_code: int, ref_p, dist_code
     # The accelerations at t0 for the first held command (QuadrotorDynamics.hold).
     g1 = plant.attitude_column(s[6], s[7], s[8])
     a = plant.accelerations(s[3], s[4], s[5], s[9], s[10], s[11], g1,
-                            plant.input_terms(command, d, gains), damping)
+                            plant.input_terms(command, d, input_gains), damping)
     y = plant.outputs(s, a)
     return (s, y, ref, d, command, LAW_START, LAW_START, cascade.FILTER_STATE,
             cascade.FILTER_STATE, 0.0, g1)
 
 
 def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, carry,
-            damping, gains, substeps: int, k_outer, k_inner, nominal, omega: float,
+            damping, input_gains, substeps: int, k_outer, k_inner, nominal, omega: float,
             derivative: float, ref_code: int, ref_p, dist_code: int, magnitude: float,
             t_on: float, sink, i: int) -> tuple:
     """Steps k0 .. k1 - 1 (t_k = t0 + k h) from the loop's state `carry` (see start), each
@@ -65,7 +65,7 @@ def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, ca
             omega, decay, derivative)
         t_prev = t_k
         t = t0 + (k + 1) * h
-        s_next, a, g1_next = plant.rk4_step(s, g1, plant.input_terms(command, d, gains),
+        s_next, a, g1_next = plant.rk4_step(s, g1, plant.input_terms(command, d, input_gains),
                                             damping, h, substeps)
         status = plant.domain_status(s_next)
         if status != OK:
@@ -89,15 +89,15 @@ def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, ca
     return i, OK, t, (s, y, ref, d, command, outer, inner, f_phi, f_theta, t_prev, g1)
 
 
-def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, gains,
+def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, input_gains,
         substeps: int, k_outer, k_inner, nominal, omega: float, derivative: float,
         ref_code: int, ref_p, dist_code: int, magnitude: float, t_on: float, sink) -> tuple:
     """n steps of h from t0 and plant state s; returns (rows recorded, status, time of the
     last step taken, plant state then). ``bound2`` is the squared position-error bound;
     ``derivative`` is cascade.FILTER or cascade.ANALYTIC (phi_d, theta_d's derivatives)."""
-    carry = start(t0, s, damping, gains, nominal, ref_code, ref_p, dist_code, magnitude, t_on)
+    carry = start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code, magnitude, t_on)
     record(sink, 0, t0, carry[1], carry[2], carry[4], carry[3])
-    n_rows, status, t, carry = advance(0, n, every, h, t0, bound2, carry, damping, gains,
+    n_rows, status, t, carry = advance(0, n, every, h, t0, bound2, carry, damping, input_gains,
                                        substeps, k_outer, k_inner, nominal, omega,
                                        derivative, ref_code, ref_p, dist_code, magnitude,
                                        t_on, sink, 1)

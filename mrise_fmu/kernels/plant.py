@@ -31,18 +31,18 @@ FLIPPED = 2
 def coefficients(m: float, g: float, l: float, c: float, J1: float, J2: float, J3: float,  # noqa: E741
                  k_x: float, k_y: float, k_z: float, k_phi: float, k_theta: float,
                  k_psi: float) -> tuple:
-    """(damping, gains) of eq. (1)-(2) pre-divided by m and J:
-    damping = (K1/m, K2/J), gains = (1/m, g, l/J1, l/J2, c/J3, 1/J1, 1/J2, 1/J3)."""
+    """(damping, input_gains) of eq. (1)-(2) pre-divided by m and J:
+    damping = (K1/m, K2/J), input_gains = (1/m, g, l/J1, l/J2, c/J3, 1/J1, 1/J2, 1/J3)."""
     inv_m = 1.0 / m
     damping = (k_x * inv_m, k_y * inv_m, k_z * inv_m, k_phi / J1, k_theta / J2, k_psi / J3)
-    gains = (inv_m, g, l / J1, l / J2, c / J3, 1.0 / J1, 1.0 / J2, 1.0 / J3)
-    return damping, gains
+    input_gains = (inv_m, g, l / J1, l / J2, c / J3, 1.0 / J1, 1.0 / J2, 1.0 / J3)
+    return damping, input_gains
 
 
-def input_terms(U, d, gains) -> tuple:
+def input_terms(U, d, input_gains) -> tuple:
     """The terms of eq. (1)-(2) that depend on the inputs only, pre-divided by m and J:
     (U1/m, d_Lambda/m - g e3, G2 U2/J + d_Gamma/J). Constant while the inputs are held."""
-    inv_m, g, lJ1, lJ2, cJ3, iJ1, iJ2, iJ3 = gains
+    inv_m, g, lJ1, lJ2, cJ3, iJ1, iJ2, iJ3 = input_gains
     return (U[0] * inv_m, d[0] * inv_m, d[1] * inv_m, d[2] * inv_m - g,
             lJ1 * U[1] + d[3] * iJ1, lJ2 * U[2] + d[4] * iJ2, cJ3 * U[3] + d[5] * iJ3)
 

@@ -10,7 +10,7 @@ import pytest
 from harness.cli import build_parser, main
 from harness.cli.run import _system
 from harness.cosim.experiment import LETTER_SYSTEM, ExperimentRunner
-from harness.cosim.hardware import SENSOR, sensor_of, with_rotors, with_sensor
+from harness.cosim.sensor_and_rotors import SENSOR, sensor_of, with_rotors, with_sensor
 from harness.cosim.system import load_system
 from harness.results.result_files import read_result
 from mrise_fmu.actuation import RotorParams

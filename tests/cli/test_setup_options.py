@@ -8,7 +8,7 @@ from contextlib import nullcontext
 
 import pytest
 
-from harness.cli import hardware, main
+from harness.cli import hardware_options, main
 from harness.cli.run_engine import letter_case
 from harness.studies.sweep_runners import core_scenario
 from mrise_fmu.accelerometer import SpecificForceParams
@@ -55,5 +55,5 @@ def test_the_options_reach_the_in_process_scenario():
 
 def test_the_specific_force_sensor_from_its_options():
     args = _args(sensor="imu-specific-force", imu_grade="tactical", k_tilt=2, imu_seed=4)
-    assert hardware.sensor_from_args(args, None) == SpecificForceParams(
+    assert hardware_options.sensor_from_args(args, None) == SpecificForceParams(
         "tactical", k_tilt=2.0, seed=4)

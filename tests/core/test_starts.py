@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from mrise_fmu.compiled_arguments import run_kernel_loop
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.kernel_loop import run_kernel_loop
 from mrise_fmu.kernels.cascade import attitude_rates, desired_attitude
 from mrise_fmu.kernels.law import constants, rate, update
 from mrise_fmu.references import Helix, RampedIn

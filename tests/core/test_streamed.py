@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mrise_fmu.actuation import RotorParams
+from mrise_fmu.compiled_arguments import run_kernel_loop
 from mrise_fmu.controllers import Gains
-from mrise_fmu.kernel_loop import run_kernel_loop
 from mrise_fmu.metrics import (
     SignalMetrics,
     TrackingMetrics,

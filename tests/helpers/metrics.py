@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from harness.studies.sweep import flatten
+from harness.studies.sweep import flatten_metrics
 
 
 def assert_same_metrics(ours: dict, theirs: dict, rel: float = 1e-12) -> None:
     """The same keys; every figure within `rel` (relative), None where theirs is None."""
-    a, b = flatten(ours), flatten(theirs)
+    a, b = flatten_metrics(ours), flatten_metrics(theirs)
     assert a.keys() == b.keys()
     for key, value in b.items():
         if value is None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mrise_fmu.compiled_arguments import run_kernel_loop
 from mrise_fmu.controllers import Gains
-from mrise_fmu.kernel_loop import run_kernel_loop
 from mrise_fmu.simulate import Scenario, simulate
 
 CASES = [

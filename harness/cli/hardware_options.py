@@ -17,7 +17,7 @@ import argparse
 from dataclasses import fields, replace
 
 from harness.cli.args import non_negative_float, non_negative_int
-from harness.cosim import hardware
+from harness.cosim import sensor_and_rotors as rig
 from harness.cosim.system import System, SystemDescriptionError
 from mrise_fmu.accelerometer import GRADES, SpecificForceParams
 from mrise_fmu.actuation import MIXERS, RotorParams
@@ -28,7 +28,7 @@ SENSORS = ("ideal", "imu", "imu-specific-force")
 SPECIFIC_FORCE_OPTIONS = {"imu_grade": "grade", "imu_rate": "sample_rate",
                           "ang_accel_filter": "ang_accel_tau", "imu_seed": "seed",
                           "k_tilt": "k_tilt"}
-MIXER_CHOICES = (hardware.IDEAL_ACTUATION, *MIXERS)
+MIXER_CHOICES = (rig.IDEAL_ACTUATION, *MIXERS)
 # option dest -> ImuParams field
 IMU_OPTIONS = {"accel_noise": "accel_noise", "gyro_noise": "gyro_noise",
                "accel_filter": "accel_tau", "ang_accel_filter": "ang_accel_tau",
@@ -110,7 +110,7 @@ def rotors_from_args(args: argparse.Namespace, base: RotorParams | None
     given = {ROTOR_OPTIONS[k]: getattr(args, k) for k in ROTOR_OPTIONS
              if getattr(args, k, None) is not None}
     mixer = getattr(args, "mixer", None)
-    if mixer == hardware.IDEAL_ACTUATION or (mixer is None and base is None):
+    if mixer == rig.IDEAL_ACTUATION or (mixer is None and base is None):
         if given:
             raise SystemDescriptionError([f"{', '.join('--' + k.replace('_', '-') for k in given)}"
                                           " needs a rotor model: --mixer x or +"])
@@ -140,12 +140,12 @@ def _option_of(field: str) -> str:
 
 def apply(system: System, args: argparse.Namespace) -> System:
     """`system` with the sensing and actuation options of `args` applied."""
-    sensor = sensor_from_args(args, hardware.sensor_of(system))
+    sensor = sensor_from_args(args, rig.sensor_of(system))
     if sensor is not False:
-        system = hardware.with_sensor(system, sensor)
-    rotors = rotors_from_args(args, hardware.rotors_of(system))
+        system = rig.with_sensor(system, sensor)
+    rotors = rotors_from_args(args, rig.rotors_of(system))
     if rotors is not False:
-        system = hardware.with_rotors(system, rotors)
+        system = rig.with_rotors(system, rotors)
     return system
 
 

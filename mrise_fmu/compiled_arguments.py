@@ -59,13 +59,13 @@ def loop_arguments(sc: Scenario) -> tuple:
     reference = reference_for(sc.start, sc.trajectory, sc.speed, sc.ramp_time)
     # Checks substeps; the initial state.
     plant = QuadrotorDynamics(true, sc.substeps, **start_state(sc, reference))
-    damping, gains = plant_coefficients(true)
+    damping, input_gains = plant_coefficients(true)
     controller = make_controller(sc.controller, sc.gains, sc.nominal, sc.attitude_derivative)
     ref_code, ref_p = reference.kernel_arguments()
     dist_code, magnitude, t_on = make_disturbance(sc.disturbance, sc.magnitude,
                                                   sc.t_on).kernel_arguments()
     return (n, int(sc.output_every), float(sc.step), float(sc.start_time), bound * bound,
-            plant.state, damping, gains, plant.substeps,
+            plant.state, damping, input_gains, plant.substeps,
             controller.outer.constants, controller.inner.constants,
             nominal_constants(sc.nominal), float(sc.gains.omega_f), controller.derivative,
             ref_code, ref_p, dist_code, magnitude, t_on)
@@ -118,17 +118,17 @@ def run_kernel_loop(scenario: Scenario | None = None, sink: Sink | None = None,
     """``kernels.loop`` for ``scenario`` in plain Python (with a sink: streamed, as
     ``simulate``)."""
     sc = scenario or Scenario()
-    (n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner, nominal, omega,
+    (n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
      derivative, ref_code, ref_p, dist_code, magnitude, t_on) = loop_arguments(sc)
 
     def first(rows: np.ndarray) -> tuple:
-        state = loop.start(t0, s, damping, gains, nominal, ref_code, ref_p, dist_code,
+        state = loop.start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code,
                            magnitude, t_on)
         loop.record(rows, 0, t0, state[1], state[2], state[4], state[3])
         return state
 
     def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
-        return loop.advance(k0, k1, every, h, t0, bound2, state, damping, gains, substeps,
+        return loop.advance(k0, k1, every, h, t0, bound2, state, damping, input_gains, substeps,
                             k_outer, k_inner, nominal, omega, derivative, ref_code, ref_p,
                             dist_code, magnitude, t_on, rows, i)
 
