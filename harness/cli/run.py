@@ -18,6 +18,7 @@ rows recorded up to its divergence.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -250,7 +251,11 @@ def check_run(args: argparse.Namespace) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     try:
         check_run(args)
-        with folder_lock(args.out):  # one writer per folder, as a sweep's
+        with contextlib.ExitStack() as held:
+            # One writer per folder, as a sweep's: --compare writes into each controller's
+            # folder too, which another run or sweep may have as its --out.
+            for folder in (args.out, *(args.out / c for c in args.compare or ())):
+                held.enter_context(folder_lock(folder))
             return _run_checked(args)
     except FolderBusyError as exc:
         print(f"mrise run: error: --out: {exc}", file=sys.stderr)

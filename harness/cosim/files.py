@@ -44,6 +44,9 @@ MAX_CSV_FIELD = 128 * 1024
 MAX_NAME_BYTES = 255
 
 LOCK_FILE = ".mrise.lock"
+# The lock file of sweeps written before the one lock for run and sweep: a sweep of such a
+# version still running in a folder holds this one (it never removed it), so it is honoured.
+OLD_SWEEP_LOCK = ".sweep.lock"
 
 
 class InputFileError(ValueError):
@@ -197,7 +200,8 @@ def folder_lock(folder: Path | str) -> Iterator[None]:
     The lock is an ``flock`` on ``folder/.mrise.lock`` (dropped by the kernel whatever ends
     the process). On release the file is removed before it is unlocked; a process that
     opened it just before and locks it after is told by the inode check that it holds a
-    removed file, and is refused like any second writer."""
+    removed file, and is refused like any second writer. An older sweep's
+    ``.sweep.lock`` in the folder is honoured as well (:data:`OLD_SWEEP_LOCK`)."""
     folder = Path(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -223,13 +227,35 @@ def folder_lock(folder: Path | str) -> Iterator[None]:
             same = False
         if not same:  # released and removed by its holder between our open and lock
             raise busy
+        old = _hold_old_sweep_lock(folder / OLD_SWEEP_LOCK, busy)
         try:
             yield
         finally:
             with contextlib.suppress(OSError):
                 os.unlink(path)
+            if old is not None:
+                os.close(old)
     finally:
         os.close(fd)  # closing drops the lock, after the file is gone
+
+
+def _hold_old_sweep_lock(path: Path, busy: FolderBusyError) -> int | None:
+    """A shared ``flock`` on an older sweep's lock file `path`, held by the caller while it
+    writes (so such a sweep started meanwhile is refused too), or None when there is none;
+    `busy` while an older sweep holds it. The file is probed, never created nor followed."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
+        return None  # no older sweep's lock (or not a file an older sweep could hold)
+    try:
+        if stat.S_ISREG(os.fstat(fd).st_mode):
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            return fd
+    except BlockingIOError:
+        os.close(fd)
+        raise busy from None
+    os.close(fd)
+    return None
 
 
 def check_name_lengths(path: Path | str, option: str) -> None:

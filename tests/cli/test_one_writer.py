@@ -41,6 +41,29 @@ def held_by_another_process(folder: Path):
     assert child.returncode == 0
 
 
+@contextlib.contextmanager
+def held_by_an_older_sweep(folder: Path):
+    """An older version's sweep in `folder`: an exclusive ``flock`` on ``.sweep.lock``, which
+    it created and never removed."""
+    code = textwrap.dedent(f"""
+        import fcntl, pathlib, sys
+        folder = pathlib.Path({str(folder)!r})
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / ".sweep.lock", "a") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            print("held", flush=True)
+            sys.stdin.readline()
+    """)
+    child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "held"
+        yield
+    finally:
+        child.communicate("\n", timeout=30)
+    assert child.returncode == 0
+
+
 def test_a_second_run_on_a_folder_is_refused_in_one_line(tmp_path, capsys):
     out = tmp_path / "o"
     with held_by_another_process(out):
@@ -126,3 +149,39 @@ def test_a_sweep_runs_on_the_fmus_it_started_with(tmp_path, monkeypatch, built_f
 
     outcome = runner(Case("mrise", 0.0, 1.0, "tuned", 0.02, 2.5e-4))
     assert outcome.status == "ok", outcome.message
+
+
+def test_an_older_sweeps_lock_is_honoured_while_held_and_harmless_after(tmp_path, capsys):
+    out = tmp_path / "o"
+    spec = SweepSpec(controllers=("mrise",), unc=(0.0,), magnitudes=(1.0,), stop_time=1.0,
+                     scenario=Scenario(t_on=0.5))
+    with held_by_an_older_sweep(out):
+        code = main([*RUN, "--out", str(out)])
+        with pytest.raises(SweepDirError, match="another mrise"):
+            run_sweep(spec, out, SerialExecutor(FakeFactory()), progress=False)
+    _, err = capsys.readouterr()
+    assert code == 2 and "another mrise command" in err
+    assert not (out / "result.csv").exists() and not (out / "runs.csv").exists()
+    # Left behind by a finished older sweep: not held, so the folder is free.
+    assert main([*RUN, "--out", str(out)]) == 0
+    assert (out / "result.csv").exists() and (out / ".sweep.lock").exists()
+
+
+def test_an_older_sweeps_lock_that_is_a_link_is_not_followed(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / ".sweep.lock").symlink_to(tmp_path / "elsewhere")
+    with folder_lock(out):
+        pass
+    assert not (tmp_path / "elsewhere").exists()
+
+
+def test_compare_holds_each_controllers_folder(tmp_path, capsys):
+    out = tmp_path / "o"
+    with held_by_another_process(out / "rise"):
+        code = main([*RUN, "--compare", "mrise,rise", "--out", str(out)])
+    _, err = capsys.readouterr()
+    assert code == 2
+    (line,) = err.strip().splitlines()
+    assert "another mrise command" in line and str(out / "rise") in line
+    assert not (out / "mrise" / "result.csv").exists()  # refused before any run
