@@ -423,12 +423,6 @@ def _extracted(path) -> str:
     return _EXTRACTED[key]
 
 
-def unpack_root() -> str:
-    """A folder to unpack FMUs in whose path is ASCII (see
-    :func:`harness.cosim.workdirs.ascii_temp_root`)."""
-    return workdirs.ascii_temp_root()
-
-
 def _text(value: bytes | str | None) -> str:
     if value is None:
         return ""

@@ -133,11 +133,11 @@ def test_an_fmu_unpacked_under_a_non_ascii_path_runs(built_fmus, tmp_path):
 def test_the_master_never_unpacks_under_a_non_ascii_path(monkeypatch, tmp_path):
     import tempfile
 
-    from harness.cosim.master import unpack_root
+    from harness.cosim.workdirs import ascii_temp_root
 
     folder = tmp_path / "Jürgen"
     folder.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(folder))
-    assert unpack_root().isascii() and Path(unpack_root()).is_dir()
+    assert ascii_temp_root().isascii() and Path(ascii_temp_root()).is_dir()
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    assert unpack_root() == str(tmp_path)
+    assert ascii_temp_root() == str(tmp_path)
