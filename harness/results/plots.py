@@ -42,12 +42,17 @@ def _colour(label: str, i: int) -> str:
     return colours.get(label, PALETTE[i % len(PALETTE)])
 
 
+def layer(i: int, n: int) -> dict[str, object]:
+    """The i-th of n compared laws' width and height: the first widest and lowest, each next
+    narrower and higher, so lines (and markers) that coincide all stay visible."""
+    return {"linewidth": 1.0 + 1.2 * (n - 1 - i) / max(n - 1, 1), "zorder": 2 + i}
+
+
 def line_style(label: str, i: int, n: int) -> dict[str, object]:
-    """How the i-th of n compared laws is drawn: the first widest, solid and lowest, each
-    next narrower, dashed and higher, so coinciding lines all stay visible."""
+    """How the i-th of n compared laws is drawn: :func:`layer`, and solid, dashed, ... in
+    turn, in its registry colour."""
     return {"color": _colour(label, i), "linestyle": LINESTYLES[i % len(LINESTYLES)],
-            "linewidth": 1.0 + 1.2 * (n - 1 - i) / max(n - 1, 1), "zorder": 2 + i,
-            "label": label}
+            **layer(i, n), "label": label}
 
 
 def _difference(reference: np.ndarray, table: np.ndarray, column: str) -> np.ndarray:

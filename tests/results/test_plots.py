@@ -95,3 +95,45 @@ def test_a_run_that_stops_early_leaves_no_difference_after_its_end():
     y = np.asarray(line.get_ydata())
     assert np.all(np.isfinite(y[:40])) and np.all(np.isnan(y[40:]))
 
+
+
+def _coinciding_convergence_study() -> dict:
+    """Two laws with the same figures at every step (the whole-run X4 of the letter's case
+    nearly does this)."""
+    values = {g: [1.0 + 2.0 ** -k for k in range(4)] for g in ("X1", "X2", "X3", "X4")}
+    windows = {"rms": values, "rms_after_disturbance": values}
+    limit = {w: {g: 1.0 for g in values} for w in windows}
+    return {"steps": [2e-3, 1e-3, 5e-4, 2.5e-4],
+            "controllers": {"mrise": windows, "rise": windows},
+            "limit": {"mrise": limit, "rise": limit}}
+
+
+def _coinciding_tradeoff() -> dict:
+    def run(law: str, scale: float) -> dict:
+        return {"law": law, "scale": scale, "status": "ok",
+                "rms_after_disturbance": {"X1": 0.1 / scale},
+                "control_effort_after_disturbance": {"U1_hover_dev_rms": 7.0 + scale},
+                "command_effort": {"peak_rotor_thrust": 90.0 * scale}}
+
+    return {"tradeoff": [run(law, s) for law in ("mrise", "rise") for s in (0.5, 1.0, 2.0)],
+            "matched": {"s0": {"rise": run("rise", 1.0)}}}
+
+
+def test_study_figures_show_coinciding_laws():
+    from harness.results.study_plots import figure_convergence, figure_tradeoff
+
+    for fig in (figure_convergence(_coinciding_convergence_study()),
+                figure_tradeoff(_coinciding_tradeoff())):
+        lines = lines_by_label(fig)
+        mrise = [line for label, found in lines.items() if label.startswith("MRISE")
+                 for _, line in found]
+        rise = [line for label, found in lines.items() if label.startswith("RISE")
+                and "matched" not in label for _, line in found]
+        assert mrise and len(mrise) == len(rise)
+        for upper, lower in zip(rise, mrise, strict=True):
+            # Same data: RISE on top, narrower, with smaller markers of another shape.
+            assert upper.get_zorder() > lower.get_zorder()
+            assert upper.get_linewidth() < lower.get_linewidth()
+            assert upper.get_markersize() < lower.get_markersize()
+            assert upper.get_marker() != lower.get_marker()
+            assert upper.get_color() != lower.get_color()
