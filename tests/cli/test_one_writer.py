@@ -22,17 +22,11 @@ RUN = ["run", "--engine", "core", "--stop-time", "0.05", "--t-on", "0.01", "--no
 
 
 @contextlib.contextmanager
-def held_by_another_process(folder: Path):
-    """`folder`'s lock, held by a child process until the block ends."""
-    code = textwrap.dedent(f"""
-        import sys
-        from harness.cosim.files import folder_lock
-        with folder_lock({str(folder)!r}):
-            print("held", flush=True)
-            sys.stdin.readline()
-    """)
-    child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
-                             stdout=subprocess.PIPE, text=True)
+def _held_by_a_child(code: str):
+    """Runs `code` (which prints "held" once it holds its lock, then reads a line) in a child
+    process until the block ends."""
+    child = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout.readline().strip() == "held"
         yield
@@ -41,11 +35,21 @@ def held_by_another_process(folder: Path):
     assert child.returncode == 0
 
 
-@contextlib.contextmanager
+def held_by_another_process(folder: Path):
+    """`folder`'s lock, held by a child process until the block ends."""
+    return _held_by_a_child(f"""
+        import sys
+        from harness.cosim.files import folder_lock
+        with folder_lock({str(folder)!r}):
+            print("held", flush=True)
+            sys.stdin.readline()
+    """)
+
+
 def held_by_an_older_sweep(folder: Path):
     """An older version's sweep in `folder`: an exclusive ``flock`` on ``.sweep.lock``, which
     it created and never removed."""
-    code = textwrap.dedent(f"""
+    return _held_by_a_child(f"""
         import fcntl, pathlib, sys
         folder = pathlib.Path({str(folder)!r})
         folder.mkdir(parents=True, exist_ok=True)
@@ -54,14 +58,6 @@ def held_by_an_older_sweep(folder: Path):
             print("held", flush=True)
             sys.stdin.readline()
     """)
-    child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
-                             stdout=subprocess.PIPE, text=True)
-    try:
-        assert child.stdout.readline().strip() == "held"
-        yield
-    finally:
-        child.communicate("\n", timeout=30)
-    assert child.returncode == 0
 
 
 def test_a_second_run_on_a_folder_is_refused_in_one_line(tmp_path, capsys):
