@@ -21,6 +21,13 @@ TIME_VARIABLE = False
 # The contract's port types (mrise_fmu.interface.PortType) as pythonfmu's variable classes.
 VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "String": String}
 
-__all__ = ["FMI_VERSION", "TIME_VARIABLE", "VARIABLE_TYPES",
+# How this version's C functions are named, so that a refusal names the call the host made:
+# fmi2Get<type>, fmi2SetFMUstate.
+CALL_PREFIX = "fmi2"
+CALL_TYPES = {"Real": "Real", "Integer": "Integer", "String": "String", "Boolean": "Boolean"}
+STATE = "FMUstate"
+
+__all__ = ["CALL_PREFIX", "CALL_TYPES", "FMI_VERSION", "STATE", "TIME_VARIABLE",
+           "VARIABLE_TYPES",
            "Causality", "Initial", "Slave", "Status",
            "Variability"]

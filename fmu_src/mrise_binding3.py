@@ -26,6 +26,11 @@ TIME_VARIABLE = True
 
 VARIABLE_TYPES = {"Real": Float64, "Integer": Int32, "String": String, "Boolean": Boolean}
 
+# A refusal names the FMI 3.0 call the host made: fmi3GetFloat64, fmi3SetFMUState.
+CALL_PREFIX = "fmi3"
+CALL_TYPES = {"Real": "Float64", "Integer": "Int32", "String": "String", "Boolean": "Boolean"}
+STATE = "FMUState"
+
 # The base's method name -> the name pythonfmu3's library calls.
 FMI3_NAMES = {"get_real": "get_float64", "set_real": "set_float64",
               "get_integer": "get_int32", "set_integer": "set_int32"}
@@ -46,6 +51,7 @@ class Slave(Fmi3Slave):
                 setattr(cls, theirs, cls.__dict__[ours])
 
 
-__all__ = ["FMI_VERSION", "TIME_VARIABLE", "VARIABLE_TYPES",
+__all__ = ["CALL_PREFIX", "CALL_TYPES", "FMI_VERSION", "STATE", "TIME_VARIABLE",
+           "VARIABLE_TYPES",
            "Causality", "Fmi3Slave", "Initial", "Slave",
            "Status", "Variability"]

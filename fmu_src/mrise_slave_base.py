@@ -27,6 +27,9 @@ from typing import Any, ClassVar
 
 # pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0), whichever the build staged (mrise_binding).
 from mrise_binding import (
+    CALL_PREFIX,
+    CALL_TYPES,
+    STATE,
     TIME_VARIABLE,
     VARIABLE_TYPES,
     Causality,
@@ -253,14 +256,14 @@ class CoreSlave(Slave):
             else:
                 out.append(self._values[vr])
         if problems:
-            self.refuse(f"fmi2Get{type_}: {'; '.join(problems)}")
+            self.refuse(f"{CALL_PREFIX}Get{CALL_TYPES[type_]}: {'; '.join(problems)}")
         return out
 
     def _checked_set(self, vrs: list[int], values: list[Any], type_: str) -> None:
         """Set ``vrs`` to ``values`` if every one may be set to its value; else none is."""
         if len(values) != len(vrs):
-            self.refuse(f"fmi2Set{type_}: {len(vrs)} value references, {len(values)} values; "
-                        "nothing set")
+            self.refuse(f"{CALL_PREFIX}Set{CALL_TYPES[type_]}: {len(vrs)} value references, "
+                        f"{len(values)} values; nothing set")
             return
         problems: list[str] = []
         for vr, value in zip(vrs, values):
@@ -270,7 +273,7 @@ class CoreSlave(Slave):
             if reason:
                 problems.append(reason)
         if problems:
-            self.refuse(f"fmi2Set{type_}: {'; '.join(problems)}; nothing set")
+            self.refuse(f"{CALL_PREFIX}Set{CALL_TYPES[type_]}: {'; '.join(problems)}; nothing set")
             return
         cast = _CASTS[type_]
         for vr, value in zip(vrs, values):
@@ -425,7 +428,8 @@ class CoreSlave(Slave):
             restored = (float(state["start_time"]), float(state["time"]),
                         bool(state["initialized"]), state["failure"], state["core"])
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
-            self.refuse(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); nothing changed")
+            self.refuse(f"{CALL_PREFIX}Set{STATE}: not a state of this FMU ({exc!r}); "
+                        "nothing changed")
             return
         self._restore(values, *restored)
 

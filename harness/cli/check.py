@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from harness.fmus.check import CHECKS, check_file, opened, table
+from harness.fmus.check import CHECKS, check_file, labels, opened, table
 
 
 def check_names(text: str) -> list[str]:
@@ -23,7 +23,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     for path in paths:  # every file refused before any check runs
         with opened(path):
             pass
-    results = [r for path in paths for r in check_file(path, args.checks)]
+    results = [r for path, label in zip(paths, labels(paths))
+               for r in check_file(path, args.checks, label)]
     print(table(results))
     failed = [r for r in results if r.status == "fail"]
     print(f"\n{len(failed)} of {len(results)} checks failed" if failed

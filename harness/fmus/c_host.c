@@ -1,82 +1,42 @@
-/* A small FMI 2.0 host in C that makes the host errors a real importer can make.
+/* A small FMI 2.0 / FMI 3.0 host in C that makes the host errors a real importer can make.
  *
- * harness/fmus/check.py compiles it at check time and runs each case in its own
- * child process (under `env -i`, so nothing of a Python environment helps):
+ * harness/fmus/c_host.py compiles it twice at check time (-DMRISE_FMI=2 and -DMRISE_FMI=3)
+ * and runs each case in its own child process (under `env -i`, so nothing of a Python
+ * environment helps):
  *
- *   c_host CASE DIR MODEL GUID OUT_VR PAR_VR BAD GOOD [DIR2 MODEL2 GUID2]
+ *   c_host CASE DIR MODEL TOKEN OUT_VR PAR_VR BAD GOOD [DIR2 MODEL2 TOKEN2]
  *
- * DIR is an unpacked FMU, MODEL its model identifier, OUT_VR an output's value
- * reference, PAR_VR a Real parameter's, BAD a value outside its declared range
- * and GOOD a valid one. The host prints one line per FMI call it makes
- * ("<call> <status>" with the fmi2Status number, "<call> null|instance" for
- * fmi2Instantiate) and "done" at the end; the checker compares them with what
- * FMI 2.0 and the FMU's contract ask for, and reads a signal or an abort from
- * the exit status. The FMU's log goes to stderr. Only the exit_* cases return
- * from main; the others leave with _exit once done.
+ * DIR is an unpacked FMU, MODEL its model identifier, TOKEN its GUID (FMI 2.0) or
+ * instantiationToken (FMI 3.0), OUT_VR an output's value reference, PAR_VR a Real
+ * parameter's, BAD a value outside its declared range and GOOD a valid one. The host prints
+ * one line per FMI call it makes ("<call> <status>" with the status number, "<call>
+ * null|instance" for the instantiation) and "done" at the end; the checker compares them
+ * with what the FMI standard and the FMU's contract ask for, and reads a signal or an abort
+ * from the exit status. The FMU's log goes to stderr. Only the exit_* cases return from
+ * main; the others leave with _exit once done.
  *
- * The FMI types are declared here (FMI 2.0, fmi2TypesPlatform.h "default"),
- * as in native_shim.c, so that it needs nothing but a C compiler.
+ * The cases are written once, against the few calls below ("getReal" is fmi2GetReal or
+ * fmi3GetFloat64, "deSerializeFMUstate" fmi2DeSerializeFMUstate or fmi3DeserializeFMUState,
+ * "enterInitializationMode" FMI 2.0's fmi2SetupExperiment and fmi2EnterInitializationMode
+ * or FMI 3.0's fmi3EnterInitializationMode); each version defines them. FMI 2.0's types are
+ * declared here (fmi2TypesPlatform.h "default"), as in native_shim.c; FMI 3.0's come from
+ * the standard's headers that pythonfmu3 ships, so the calls are checked against them.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <limits.h>
 #include <pthread.h>
 #include <stdarg.h>
+#include <stdbool.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
-typedef void *fmi2Component;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Byte;
-typedef const char *fmi2String;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef struct {
-    void (*logger)(void *, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(void *, fmi2Status);
-    void *componentEnvironment;
-} fmi2CallbackFunctions;
-
-typedef struct {
-    fmi2Component (*instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                 const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-    void (*freeInstance)(fmi2Component);
-    fmi2Status (*setupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean,
-                                  fmi2Real);
-    fmi2Status (*enterInit)(fmi2Component);
-    fmi2Status (*exitInit)(fmi2Component);
-    fmi2Status (*terminate)(fmi2Component);
-    fmi2Status (*getReal)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Real[]);
-    fmi2Status (*getInteger)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Integer[]);
-    fmi2Status (*setReal)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Real[]);
-    fmi2Status (*deSerialize)(fmi2Component, const fmi2Byte[], size_t, fmi2FMUstate *);
-    fmi2Status (*doStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-} Api;
-
-typedef struct {
-    Api api;
-    char uri[PATH_MAX + 16];
-    const char *guid;
-} Fmu;
-
-static void logger(void *env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...) {
-    (void)env;
-    fprintf(stderr, "log %s %d %s: %s\n", name ? name : "(null)", (int)status,
-            category ? category : "", message ? message : "");
-}
-
-static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
-static fmi2ValueReference OUT_VR, PAR_VR;
-static double BAD, GOOD;
+#ifndef MRISE_FMI
+#define MRISE_FMI 2
+#endif
 
 static void *symbol(void *lib, const char *name) {
     void *f = dlsym(lib, name);
@@ -87,120 +47,313 @@ static void *symbol(void *lib, const char *name) {
     return f;
 }
 
-static void load(Fmu *fmu, const char *dir, const char *model, const char *guid) {
+#define RESOLVE(field, name) *(void **)&a->field = symbol(lib, name)
+
+#if MRISE_FMI == 3
+#include "fmi3Functions.h"
+
+typedef fmi3Instance Instance;
+typedef fmi3ValueReference Vr;
+enum { ERROR = fmi3Error, FATAL = fmi3Fatal };
+#define BINARIES "binaries/x86_64-linux"
+
+typedef struct {
+    fmi3InstantiateCoSimulationTYPE *instantiate;
+    fmi3FreeInstanceTYPE *freeInstance;
+    fmi3EnterInitializationModeTYPE *enterInit;
+    fmi3ExitInitializationModeTYPE *exitInit;
+    fmi3TerminateTYPE *terminate;
+    fmi3GetFloat64TYPE *getReal;
+    fmi3GetInt32TYPE *getInteger;
+    fmi3SetFloat64TYPE *setReal;
+    fmi3DeserializeFMUStateTYPE *deSerialize;
+    fmi3DoStepTYPE *doStep;
+} Api;
+
+static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
+                   fmi3String message) {
+    (void)env;
+    fprintf(stderr, "log - %d %s: %s\n", (int)status, category ? category : "",
+            message ? message : "");
+}
+
+static void resolve(Api *a, void *lib) {
+    RESOLVE(instantiate, "fmi3InstantiateCoSimulation");
+    RESOLVE(freeInstance, "fmi3FreeInstance");
+    RESOLVE(enterInit, "fmi3EnterInitializationMode");
+    RESOLVE(exitInit, "fmi3ExitInitializationMode");
+    RESOLVE(terminate, "fmi3Terminate");
+    RESOLVE(getReal, "fmi3GetFloat64");
+    RESOLVE(getInteger, "fmi3GetInt32");
+    RESOLVE(setReal, "fmi3SetFloat64");
+    RESOLVE(deSerialize, "fmi3DeserializeFMUState");
+    RESOLVE(doStep, "fmi3DoStep");
+}
+
+/* FMI 3.0 names a resource folder by its path (with a trailing separator). */
+static void resources(char *out, size_t size, const char *dir) {
+    snprintf(out, size, "%s/resources/", dir);
+}
+
+static const char *HTTP_RESOURCES = "http://example.com/resources/";
+
+/* Without a logger (NULL_LOGGER) or with ours. */
+#define NULL_LOGGER 1
+static Instance new_instance(const Api *a, const char *name, const char *token,
+                             const char *where, int how) {
+    return a->instantiate(name, token, where, fmi3False, fmi3True, fmi3False, fmi3False, NULL,
+                          0, NULL, how == NULL_LOGGER ? NULL : logger, NULL);
+}
+
+static int enter_init(const Api *a, Instance c, void (*report)(const char *, int)) {
+    int s = a->enterInit(c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
+    report("enterInitializationMode", s);
+    return s;
+}
+
+static int get_integer(const Api *a, Instance c, Vr vr) {
+    fmi3Int32 i;
+    return a->getInteger(c, &vr, 1, &i, 1);
+}
+
+static int get_one(const Api *a, Instance c, Vr vr, double *value) {
+    return a->getReal(c, &vr, 1, value, 1);
+}
+
+static int set_one(const Api *a, Instance c, Vr vr, double value) {
+    return a->setReal(c, &vr, 1, &value, 1);
+}
+
+static int deserialize(const Api *a, Instance c, const char *bytes, size_t size) {
+    fmi3FMUState state = NULL;
+    return a->deSerialize(c, (const fmi3Byte *)bytes, size, &state);
+}
+
+static int do_step(const Api *a, Instance c, double t, double h) {
+    fmi3Boolean event, terminate, early;
+    fmi3Float64 last;
+    return a->doStep(c, t, h, fmi3True, &event, &terminate, &early, &last);
+}
+
+#else /* FMI 2.0 */
+
+typedef void *Instance;
+typedef void *fmi2FMUstate;
+typedef unsigned int Vr;
+typedef int fmi2Boolean;
+typedef const char *fmi2String;
+enum { ERROR = 3, FATAL = 4 };
+#define BINARIES "binaries/linux64"
+
+typedef struct {
+    void (*logger)(void *, fmi2String, int, fmi2String, fmi2String, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(void *, int);
+    void *componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef struct {
+    Instance (*instantiate)(fmi2String, int, fmi2String, fmi2String,
+                            const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+    void (*freeInstance)(Instance);
+    int (*setupExperiment)(Instance, fmi2Boolean, double, double, fmi2Boolean, double);
+    int (*enterInit)(Instance);
+    int (*exitInit)(Instance);
+    int (*terminate)(Instance);
+    int (*getReal)(Instance, const Vr[], size_t, double[]);
+    int (*getInteger)(Instance, const Vr[], size_t, int[]);
+    int (*setReal)(Instance, const Vr[], size_t, const double[]);
+    int (*deSerialize)(Instance, const char[], size_t, fmi2FMUstate *);
+    int (*doStep)(Instance, double, double, fmi2Boolean);
+} Api;
+
+static void logger(void *env, fmi2String name, int status, fmi2String category,
+                   fmi2String message, ...) {
+    (void)env;
+    fprintf(stderr, "log %s %d %s: %s\n", name ? name : "(null)", status,
+            category ? category : "", message ? message : "");
+}
+
+static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
+
+static void resolve(Api *a, void *lib) {
+    RESOLVE(instantiate, "fmi2Instantiate");
+    RESOLVE(freeInstance, "fmi2FreeInstance");
+    RESOLVE(setupExperiment, "fmi2SetupExperiment");
+    RESOLVE(enterInit, "fmi2EnterInitializationMode");
+    RESOLVE(exitInit, "fmi2ExitInitializationMode");
+    RESOLVE(terminate, "fmi2Terminate");
+    RESOLVE(getReal, "fmi2GetReal");
+    RESOLVE(getInteger, "fmi2GetInteger");
+    RESOLVE(setReal, "fmi2SetReal");
+    RESOLVE(deSerialize, "fmi2DeSerializeFMUstate");
+    RESOLVE(doStep, "fmi2DoStep");
+}
+
+/* FMI 2.0 names a resource folder by a file URI. */
+static void resources(char *out, size_t size, const char *dir) {
+    snprintf(out, size, "file://%s/resources", dir);
+}
+
+static const char *HTTP_RESOURCES = "http://example.com/resources";
+
+/* Without callbacks (NO_CALLBACKS), with callbacks but no logger (NULL_LOGGER), or ours. */
+#define NULL_LOGGER 1
+#define NO_CALLBACKS 2
+static Instance new_instance(const Api *a, const char *name, const char *token,
+                             const char *where, int how) {
+    fmi2CallbackFunctions no_logger = CALLBACKS;
+    no_logger.logger = NULL;
+    return a->instantiate(name, 1 /* fmi2CoSimulation */, token, where,
+                          how == NO_CALLBACKS ? NULL : how == NULL_LOGGER ? &no_logger
+                                                                          : &CALLBACKS, 0, 1);
+}
+
+static int enter_init(const Api *a, Instance c, void (*report)(const char *, int)) {
+    report("setupExperiment", a->setupExperiment(c, 0, 0.0, 0.0, 0, 0.0));
+    int s = a->enterInit(c);
+    report("enterInitializationMode", s);
+    return s;
+}
+
+static int get_integer(const Api *a, Instance c, Vr vr) {
+    int i;
+    return a->getInteger(c, &vr, 1, &i);
+}
+
+static int get_one(const Api *a, Instance c, Vr vr, double *value) {
+    return a->getReal(c, &vr, 1, value);
+}
+
+static int set_one(const Api *a, Instance c, Vr vr, double value) {
+    return a->setReal(c, &vr, 1, &value);
+}
+
+static int deserialize(const Api *a, Instance c, const char *bytes, size_t size) {
+    fmi2FMUstate state = NULL;
+    return a->deSerialize(c, bytes, size, &state);
+}
+
+static int do_step(const Api *a, Instance c, double t, double h) {
+    return a->doStep(c, t, h, 1);
+}
+#endif
+
+typedef struct {
+    Api api;
+    char resources[PATH_MAX + 16];
+    const char *token;
+} Fmu;
+
+static Vr OUT_VR, PAR_VR;
+static double BAD, GOOD;
+
+static void load(Fmu *fmu, const char *dir, const char *model, const char *token) {
     char path[PATH_MAX];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
+    snprintf(path, sizeof path, "%s/" BINARIES "/%s.so", dir, model);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (lib == NULL) {
         printf("dlopen %s\n", dlerror());
         exit(3);
     }
-    Api *a = &fmu->api;
-    *(void **)&a->instantiate = symbol(lib, "fmi2Instantiate");
-    *(void **)&a->freeInstance = symbol(lib, "fmi2FreeInstance");
-    *(void **)&a->setupExperiment = symbol(lib, "fmi2SetupExperiment");
-    *(void **)&a->enterInit = symbol(lib, "fmi2EnterInitializationMode");
-    *(void **)&a->exitInit = symbol(lib, "fmi2ExitInitializationMode");
-    *(void **)&a->terminate = symbol(lib, "fmi2Terminate");
-    *(void **)&a->getReal = symbol(lib, "fmi2GetReal");
-    *(void **)&a->getInteger = symbol(lib, "fmi2GetInteger");
-    *(void **)&a->setReal = symbol(lib, "fmi2SetReal");
-    *(void **)&a->deSerialize = symbol(lib, "fmi2DeSerializeFMUstate");
-    *(void **)&a->doStep = symbol(lib, "fmi2DoStep");
-    snprintf(fmu->uri, sizeof fmu->uri, "file://%s/resources", dir);
-    fmu->guid = guid;
+    resolve(&fmu->api, lib);
+    resources(fmu->resources, sizeof fmu->resources, dir);
+    fmu->token = token;
 }
 
-static fmi2Component instantiate(Fmu *f, const char *name, const char *uri,
-                                 const fmi2CallbackFunctions *callbacks) {
-    fmi2Component c = f->api.instantiate(name, fmi2CoSimulation, f->guid, uri, callbacks, 0, 1);
+static Instance instantiate_as(Fmu *f, const char *name, const char *token, const char *where,
+                               int how) {
+    Instance c = new_instance(&f->api, name, token, where, how);
     printf("instantiate %s\n", c == NULL ? "null" : "instance");
     fflush(stdout);
     return c;
 }
 
-static void report(const char *call, fmi2Status status) {
-    printf("%s %d\n", call, (int)status);
+static Instance instantiate(Fmu *f, const char *name, const char *where) {
+    return instantiate_as(f, name, f->token, where, 0);
+}
+
+static void report(const char *call, int status) {
+    printf("%s %d\n", call, status);
     fflush(stdout);
 }
 
 /* An instance in step mode, or exit(4) if the FMU cannot get there. */
-static fmi2Component ready(Fmu *f, const char *name) {
-    fmi2Component c = instantiate(f, name, f->uri, &CALLBACKS);
+static Instance ready(Fmu *f, const char *name) {
+    Instance c = instantiate(f, name, f->resources);
     if (c == NULL) exit(4);
-    report("setupExperiment", f->api.setupExperiment(c, 0, 0.0, 0.0, 0, 0.0));
-    report("enterInitializationMode", f->api.enterInit(c));
+    enter_init(&f->api, c, report);
     report("exitInitializationMode", f->api.exitInit(c));
     return c;
 }
 
-static fmi2Status get_one(Fmu *f, fmi2Component c, fmi2ValueReference vr, double *value) {
-    return f->api.getReal(c, &vr, 1, value);
-}
-
 static void case_invalid_vr_twice(Fmu *f) {
-    fmi2Component c = ready(f, "a");
+    Instance c = ready(f, "a");
     double v;
-    report("getReal", get_one(f, c, 0x7fffffff, &v));
-    report("getReal", get_one(f, c, 0x7fffffff, &v));
-    report("getReal", get_one(f, c, OUT_VR, &v));
+    report("getReal", get_one(&f->api, c, 0x7fffffff, &v));
+    report("getReal", get_one(&f->api, c, 0x7fffffff, &v));
+    report("getReal", get_one(&f->api, c, OUT_VR, &v));
     f->api.freeInstance(c);
 }
 
 static void case_wrong_type(Fmu *f) {
-    fmi2Component c = ready(f, "a");
-    fmi2Integer i;
+    Instance c = ready(f, "a");
     double v;
-    report("getInteger", f->api.getInteger(c, &OUT_VR, 1, &i));
-    report("getReal", get_one(f, c, OUT_VR, &v));
+    report("getInteger", get_integer(&f->api, c, OUT_VR));
+    report("getReal", get_one(&f->api, c, OUT_VR, &v));
     f->api.freeInstance(c);
 }
 
 static void case_set_output(Fmu *f) {
-    fmi2Component c = ready(f, "a");
-    double before, after, value = 1234.5;
-    get_one(f, c, OUT_VR, &before);
-    report("setReal", f->api.setReal(c, &OUT_VR, 1, &value));
-    get_one(f, c, OUT_VR, &after);
+    Instance c = ready(f, "a");
+    double before, after;
+    get_one(&f->api, c, OUT_VR, &before);
+    report("setReal", set_one(&f->api, c, OUT_VR, 1234.5));
+    get_one(&f->api, c, OUT_VR, &after);
     printf("unchanged %d\n", before == after);
     f->api.freeInstance(c);
 }
 
-static void case_uri(Fmu *f, const char *uri) { instantiate(f, "a", uri, &CALLBACKS); }
+static void case_uri(Fmu *f, const char *where) { instantiate(f, "a", where); }
 
-static void case_name(Fmu *f, const char *name) { instantiate(f, name, f->uri, &CALLBACKS); }
+static void case_name(Fmu *f, const char *name) { instantiate(f, name, f->resources); }
+
+static void case_wrong_token(Fmu *f) {
+    instantiate_as(f, "a", "{00000000-0000-0000-0000-000000000000}", f->resources, 0);
+}
 
 static void case_null_callbacks(Fmu *f) {
-    instantiate(f, "a", f->uri, NULL);
-    fmi2CallbackFunctions no_logger = CALLBACKS;
-    no_logger.logger = NULL;
-    instantiate(f, "a", f->uri, &no_logger);
+#ifdef NO_CALLBACKS
+    instantiate_as(f, "a", f->token, f->resources, NO_CALLBACKS);
+#endif
+    instantiate_as(f, "a", f->token, f->resources, NULL_LOGGER);
 }
 
 static void case_freed_instance(Fmu *f) {
-    fmi2Component c = ready(f, "a");
+    Instance c = ready(f, "a");
     double v;
     f->api.freeInstance(c);
-    report("doStep", f->api.doStep(c, 0.0, 1e-3, 1));
-    report("getReal", get_one(f, c, OUT_VR, &v));
+    report("doStep", do_step(&f->api, c, 0.0, 1e-3));
+    report("getReal", get_one(&f->api, c, OUT_VR, &v));
 }
 
 static void case_unknown_instance(Fmu *f) {
     static double not_an_instance[64];
     double v;
-    report("doStep", f->api.doStep(not_an_instance, 0.0, 1e-3, 1));
-    report("getReal", get_one(f, not_an_instance, OUT_VR, &v));
+    report("doStep", do_step(&f->api, not_an_instance, 0.0, 1e-3));
+    report("getReal", get_one(&f->api, not_an_instance, OUT_VR, &v));
 }
 
 static void case_double_free(Fmu *f) {
-    fmi2Component a = ready(f, "a");
+    Instance a = ready(f, "a");
     f->api.freeInstance(a);
     f->api.freeInstance(a);
-    fmi2Component b = ready(f, "b");
-    fmi2Component c = ready(f, "c");
+    Instance b = ready(f, "b");
+    Instance c = ready(f, "c");
     printf("distinct %d\n", b != c);
-    report("doStep", f->api.doStep(b, 0.0, 1e-3, 1));
-    report("doStep", f->api.doStep(c, 0.0, 1e-3, 1));
+    report("doStep", do_step(&f->api, b, 0.0, 1e-3));
+    report("doStep", do_step(&f->api, c, 0.0, 1e-3));
     f->api.freeInstance(b);
     f->api.freeInstance(c);
 }
@@ -208,14 +361,13 @@ static void case_double_free(Fmu *f) {
 typedef struct {
     Fmu *fmu;
     pthread_barrier_t *start;
-    fmi2Component c;
+    Instance c;
 } Job;
 
 static void *first_instantiation(void *arg) {
     Job *job = arg;
     pthread_barrier_wait(job->start);
-    job->c = job->fmu->api.instantiate("t", fmi2CoSimulation, job->fmu->guid, job->fmu->uri,
-                                       &CALLBACKS, 0, 1);
+    job->c = new_instance(&job->fmu->api, "t", job->fmu->token, job->fmu->resources, 0);
     return NULL;
 }
 
@@ -228,46 +380,43 @@ static void case_two_threads(Fmu *f, Fmu *g) {
     for (int k = 0; k < 2; ++k) pthread_join(threads[k], NULL);
     for (int k = 0; k < 2; ++k) {
         Fmu *h = jobs[k].fmu;
-        fmi2Component c = jobs[k].c;
+        Instance c = jobs[k].c;
         printf("instantiate %s\n", c == NULL ? "null" : "instance");
         if (c == NULL) continue;
-        report("setupExperiment", h->api.setupExperiment(c, 0, 0.0, 0.0, 0, 0.0));
-        report("enterInitializationMode", h->api.enterInit(c));
+        enter_init(&h->api, c, report);
         report("exitInitializationMode", h->api.exitInit(c));
-        report("doStep", h->api.doStep(c, 0.0, 1e-3, 1));
+        report("doStep", do_step(&h->api, c, 0.0, 1e-3));
         h->api.freeInstance(c);
     }
 }
 
 static void case_after_fatal(Fmu *f) {
-    fmi2Component c = ready(f, "a");
-    fmi2FMUstate state = NULL;
+    Instance c = ready(f, "a");
     double v;
     /* Bytes that are no serialised state of any FMU: the one call that still ends
-     * in fmi2Fatal (the slave cannot tell garbage from a state it must refuse). */
+     * in a fatal status (the slave cannot tell garbage from a state it must refuse). */
     const char junk[] = "\x01 not a state";
-    fmi2Status s = f->api.deSerialize(c, junk, sizeof junk, &state);
-    printf("deSerializeFMUstate fatal %d\n", s == fmi2Fatal);
-    report("doStep", f->api.doStep(c, 0.0, 1e-3, 1));
-    report("getReal", get_one(f, c, OUT_VR, &v));
+    int s = deserialize(&f->api, c, junk, sizeof junk);
+    printf("deSerializeFMUstate fatal %d\n", s == FATAL);
+    report("doStep", do_step(&f->api, c, 0.0, 1e-3));
+    report("getReal", get_one(&f->api, c, OUT_VR, &v));
     f->api.freeInstance(c);
 }
 
 static void case_bad_parameter(Fmu *f) {
-    fmi2Component c = instantiate(f, "a", f->uri, &CALLBACKS);
+    Instance c = instantiate(f, "a", f->resources);
     if (c == NULL) exit(4);
-    report("setupExperiment", f->api.setupExperiment(c, 0, 0.0, 0.0, 0, 0.0));
-    report("enterInitializationMode", f->api.enterInit(c));
-    report("setReal", f->api.setReal(c, &PAR_VR, 1, &BAD));
-    report("setReal", f->api.setReal(c, &PAR_VR, 1, &GOOD));
+    enter_init(&f->api, c, report);
+    report("setReal", set_one(&f->api, c, PAR_VR, BAD));
+    report("setReal", set_one(&f->api, c, PAR_VR, GOOD));
     report("exitInitializationMode", f->api.exitInit(c));
-    report("doStep", f->api.doStep(c, 0.0, 1e-3, 1));
+    report("doStep", do_step(&f->api, c, 0.0, 1e-3));
     f->api.freeInstance(c);
 }
 
 static void case_exit_after_one(Fmu *f, int free_it) {
-    fmi2Component c = ready(f, "a");
-    report("doStep", f->api.doStep(c, 0.0, 1e-3, 1));
+    Instance c = ready(f, "a");
+    report("doStep", do_step(&f->api, c, 0.0, 1e-3));
     if (free_it) {
         report("terminate", f->api.terminate(c));
         f->api.freeInstance(c);
@@ -276,27 +425,28 @@ static void case_exit_after_one(Fmu *f, int free_it) {
 
 int main(int argc, char **argv) {
     if (argc != 9 && argc != 12) {
-        fprintf(stderr, "usage: %s CASE DIR MODEL GUID OUT_VR PAR_VR BAD GOOD "
-                        "[DIR2 MODEL2 GUID2]\n", argv[0]);
+        fprintf(stderr, "usage: %s CASE DIR MODEL TOKEN OUT_VR PAR_VR BAD GOOD "
+                        "[DIR2 MODEL2 TOKEN2]\n", argv[0]);
         return 2;
     }
     const char *name = argv[1];
     static Fmu f, g;
     load(&f, argv[2], argv[3], argv[4]);
-    OUT_VR = (fmi2ValueReference)strtoul(argv[5], NULL, 10);
-    PAR_VR = (fmi2ValueReference)strtoul(argv[6], NULL, 10);
+    OUT_VR = (Vr)strtoul(argv[5], NULL, 10);
+    PAR_VR = (Vr)strtoul(argv[6], NULL, 10);
     BAD = strtod(argv[7], NULL);
     GOOD = strtod(argv[8], NULL);
     char missing[PATH_MAX + 32];
-    snprintf(missing, sizeof missing, "%s/no-such-folder", f.uri);
+    snprintf(missing, sizeof missing, "%s/no-such-folder/", f.resources);
     if (strcmp(name, "invalid_vr_twice") == 0) case_invalid_vr_twice(&f);
     else if (strcmp(name, "wrong_type") == 0) case_wrong_type(&f);
     else if (strcmp(name, "set_output") == 0) case_set_output(&f);
     else if (strcmp(name, "missing_uri") == 0) case_uri(&f, missing);
     else if (strcmp(name, "null_uri") == 0) case_uri(&f, NULL);
-    else if (strcmp(name, "http_uri") == 0) case_uri(&f, "http://example.com/resources");
+    else if (strcmp(name, "http_uri") == 0) case_uri(&f, HTTP_RESOURCES);
     else if (strcmp(name, "null_name") == 0) case_name(&f, NULL);
     else if (strcmp(name, "empty_name") == 0) case_name(&f, "");
+    else if (strcmp(name, "wrong_token") == 0) case_wrong_token(&f);
     else if (strcmp(name, "null_callbacks") == 0) case_null_callbacks(&f);
     else if (strcmp(name, "freed_instance") == 0) case_freed_instance(&f);
     else if (strcmp(name, "unknown_instance") == 0) case_unknown_instance(&f);

@@ -1,26 +1,36 @@
-"""`mrise check FILE.fmu ...`: the project's contract checks on any FMU file.
+"""`mrise check FILE.fmu ...`: the project's contract checks on any FMU file, FMI 2.0 or 3.0.
 
 One implementation, used by the command (harness/cli/check.py) and by the FMU
 tests (tests/fmus), so that a user can run on the FMU they were given what the
 project tests on the FMUs it builds. Each check takes an ``FmuFile`` and
 raises ``CheckFailedError`` with a short reason; ``run_checks`` makes the table.
 
-- ``description``: fmpy's validate_fmu and the FMI 2.0 XSD that fmpy ships;
+- ``description``: fmpy's validate_fmu and the XSD of the FMU's FMI version that
+  fmpy ships;
 - ``ports``: the port contract of its model (mrise_fmu.interface): names,
-  causality, variability, units, types, min/max, start values, descriptions;
-- ``refusals``: what the FMI 2.0 state machine forbids is refused with
-  fmi2Error and changes nothing (bad steps, fixed parameters, a wrong GUID);
+  causality, variability, units, types, min/max, start values, descriptions
+  (FMI 3.0: in its type names, with the independent variable ``time`` last);
+- ``refusals``: what the FMI state machine forbids is refused with
+  fmi2Error / fmi3Error and changes nothing (bad steps, fixed parameters, a
+  wrong GUID or instantiationToken), and a non-finite input is refused at the
+  step that would use it;
 - ``host-errors``: a host's errors (bad value references, wrong types, a set
-  on an output, a value outside a declared range) give fmi2Error, logged, and
-  the instance goes on;
-- ``state``: fmi2Get/SetFMUstate and its serialisation continue bit for bit;
+  on an output, a value outside a declared range, a parameter the core refuses
+  only at exitInitializationMode) give an error, logged, and the instance goes on;
+- ``state``: Get/SetFMUstate and its serialisation continue bit for bit
+  (skipped where the FMU declares it cannot);
 - ``run``: a short run equals the core objects' run bit for bit;
-- ``c-host``: the cases of harness/fmus/c_host.py, each in a child process
-  (skipped without a C compiler).
+- ``c-host``: the cases of harness/fmus/c_host.py for the FMU's version, each in
+  a child process (skipped without a C compiler).
+
+The FMI calls go through harness.fmus.driver, which names them in the contract's
+terms; a check names a version only where the standard differs (the XSD, FMI 3.0's
+``time`` variable and capability names).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import tempfile
@@ -37,7 +47,7 @@ from fmpy import extract, read_model_description
 from fmpy.validation import validate_fmu
 
 from harness.fmus import c_host, core_runs
-from harness.fmus.driver import FMICallException, Fmu
+from harness.fmus.driver import TYPE_NAMES, FMICallException, Fmu
 from harness.fmus.model_description import (
     CAPABILITIES,
     DEFAULT_EXPERIMENT,
@@ -45,12 +55,15 @@ from harness.fmus.model_description import (
     initial_dependencies,
     initial_of,
 )
+from harness.fmus.model_description3 import CAPABILITY_NAMES, TIME
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS
 
 H = DEFAULT_EXPERIMENT["stepSize"]
-ERROR = 3  # fmi2Error
+ERROR = 3  # fmi2Error, fmi3Error
+DISCARD = 2  # fmi2Discard, fmi3Discard
 CASTS: dict[str, Callable[[Any], Any]] = {"Real": float, "Integer": int, "String": str}
+START_VALUES = "start_values.json"  # in resources/: applied by the slave at instantiation
 
 # Parameters that differ from the defaults and make every output move within a short
 # run, per model. The plant's runs its rotor model (T_max below the largest rotor
@@ -108,6 +121,10 @@ class FmuFile:
     def component(self) -> interface.Component:
         return interface.COMPONENTS[self.name]
 
+    @property
+    def fmi3(self) -> bool:
+        return self.md.fmiVersion == "3.0"
+
     def instance(self, instance_name: str = "instance") -> Fmu:
         return Fmu(self.folder, self.md, instance_name)
 
@@ -130,11 +147,11 @@ def opened(path: Path) -> Iterator[FmuFile]:
     if md.modelName not in interface.COMPONENTS:
         raise NotAnFmuError(f"{path}: model {md.modelName!r} is not one of this project's "
                        f"({', '.join(interface.COMPONENTS)})")
-    if md.fmiVersion != "2.0":
-        # The checks drive FMI 2.0's calls; the FMI 3.0 twins are checked by the tests
-        # (tests/fmus/test_fmi3.py, test_native_shim3.py), not yet by this command.
+    if md.fmiVersion not in TYPE_NAMES:
         raise NotAnFmuError(f"{path}: an FMI {md.fmiVersion} FMU; mrise check checks FMI 2.0 "
-                            "FMUs only so far")
+                            "and 3.0 FMUs")
+    if md.coSimulation is None:
+        raise NotAnFmuError(f"{path}: not a Co-Simulation FMU")
     root = Path(tempfile.mkdtemp(prefix="mrise_check_"))
     try:
         yield FmuFile(path, Path(extract(str(path), str(root / "a"))),
@@ -151,18 +168,34 @@ def _expect(condition: bool, reason: str) -> None:
 # -- the description ----------------------------------------------------------------
 
 def check_description(f: FmuFile) -> None:
-    """fmpy's validate_fmu, and the modelDescription.xml against the FMI 2.0 XSD."""
+    """fmpy's validate_fmu, and the modelDescription.xml against its version's XSD."""
     from fmpy import __file__ as fmpy_init
     from lxml import etree
 
     problems = validate_fmu(str(f.path))
     _expect(not problems, f"validate_fmu: {'; '.join(problems[:3])}")
-    schema = etree.XMLSchema(file=str(Path(fmpy_init).parent / "schema" / "fmi2"
-                                      / "fmi2ModelDescription.xsd"))
+    major = f.md.fmiVersion.split(".")[0]
+    schema = etree.XMLSchema(file=str(Path(fmpy_init).parent / "schema" / f"fmi{major}"
+                                      / f"fmi{major}ModelDescription.xsd"))
     document = etree.parse(str(f.folder / "modelDescription.xml"))
     if not schema.validate(document):
         first = schema.error_log[0]
-        raise CheckFailedError(f"FMI 2.0 XSD, line {first.line}: {first.message}")
+        raise CheckFailedError(f"FMI {f.md.fmiVersion} XSD, line {first.line}: "
+                               f"{first.message}")
+
+
+def _declared(f: FmuFile) -> dict[str, tuple[ET.Element, ET.Element]]:
+    """Variable name -> (the element with ``initial``, the one with min/max/start) as the file
+    writes them: FMI 2.0's ``<ScalarVariable><Real .../>``, FMI 3.0's one ``<Float64 .../>``."""
+    root = ET.parse(f.folder / "modelDescription.xml").getroot()
+    if f.fmi3:
+        return {v.get("name"): (v, v) for v in root.find("ModelVariables")}
+    return {v.get("name"): (v, v[0]) for v in root.iter("ScalarVariable")}
+
+
+def _contract_type(f: FmuFile, fmi_type: str) -> str:
+    names = {name: contract for contract, name in TYPE_NAMES[f.md.fmiVersion].items()}
+    return names.get(fmi_type, fmi_type)
 
 
 def check_ports(f: FmuFile) -> None:
@@ -170,7 +203,9 @@ def check_ports(f: FmuFile) -> None:
     md, component = f.md, f.component
     _expect(md.description.startswith(component.description),
             f"description {md.description[:60]!r}... is not the contract's")
-    names, expected = [v.name for v in md.modelVariables], [p.name for p in component.ports]
+    names = [v.name for v in md.modelVariables]
+    # FMI 3.0 requires the independent variable; the build puts it after the ports.
+    expected = [p.name for p in component.ports] + ([TIME] if f.fmi3 else [])
     if names != expected:
         missing = [n for n in expected if n not in names]
         extra = [n for n in names if n not in expected]
@@ -178,18 +213,17 @@ def check_ports(f: FmuFile) -> None:
                           f"unexpected {extra[:3]}" if missing or extra else
                           "variables are not in the contract's order")
     units = {u.name for u in md.unitDefinitions}
-    raw = {v.get("name"): v for v in ET.parse(f.folder / "modelDescription.xml")
-           .iter("ScalarVariable")}
+    raw = _declared(f)
     for v, port in zip(md.modelVariables, component.ports):
-        got = (v.type, v.causality, v.variability, v.description)
+        got = (_contract_type(f, v.type), v.causality, v.variability, v.description)
         want = (port.type, port.causality, port.variability, port.description)
         _expect(got == want, f"{port.name}: (type, causality, variability, description) "
                              f"{got}, expected {want}")
         # fmpy fills in FMI defaults; the contract is about what the file says.
-        _expect(raw[port.name].get("initial") == initial_of(port),
-                f"{port.name}: initial={raw[port.name].get('initial')!r}, "
+        element, typed = raw[port.name]
+        _expect(element.get("initial") == initial_of(port),
+                f"{port.name}: initial={element.get('initial')!r}, "
                 f"expected {initial_of(port)!r}")
-        typed = raw[port.name].find(port.type)
         declared = {k: typed.get(k) for k in ("min", "max") if typed.get(k) is not None}
         _expect(declared == bounds(port), f"{port.name}: min/max {declared}, "
                                           f"expected {bounds(port)}")
@@ -214,38 +248,42 @@ def check_ports(f: FmuFile) -> None:
                                         experiment.stepSize)
             == tuple(str(DEFAULT_EXPERIMENT[k]) for k in ("startTime", "stopTime", "stepSize")),
             "<DefaultExperiment> is not the letter's")
-    for flag, value in CAPABILITIES.items():
+    # fmpy reads FMI 3.0's capability names into FMI 2.0's attributes.
+    flags = {flag: CAPABILITY_NAMES[flag] for flag in CAPABILITY_NAMES} if f.fmi3 else \
+        {flag: flag for flag in CAPABILITIES}
+    for flag, written in flags.items():
+        value = CAPABILITIES[flag]
         _expect(getattr(md.coSimulation, flag) is (value == "true"),
-                f"{flag} is not {value}")
+                f"{written} is not {value}")
 
 
 # -- the FMI state machine and a host's errors ---------------------------------------
 
 def _refused(call: Callable[[], Any], what: str, fmu: Fmu | None = None,
-             reason: str = "") -> None:
-    """``call`` must fail with fmi2Error and (given ``fmu``) log a message with ``reason``."""
+             reason: str = "", status: int = ERROR) -> None:
+    """``call`` must fail with ``status`` (fmi2Error / fmi3Error) and (given ``fmu``) log a
+    message with ``reason``."""
     logged = len(fmu.log) if fmu is not None else 0
     try:
         call()
     except FMICallException as exc:
-        _expect(exc.status == ERROR, f"{what}: status {exc.status}, expected {ERROR}")
+        _expect(exc.status == status, f"{what}: status {exc.status}, expected {status}")
     else:
-        raise CheckFailedError(f"{what}: accepted (fmi2OK), expected status {ERROR}")
+        raise CheckFailedError(f"{what}: accepted (OK), expected status {status}")
     if fmu is not None:
-        new = [m for s, m in fmu.log[logged:] if s >= ERROR]
+        new = [m for s, m in fmu.log[logged:] if s >= status]
         _expect(any(reason in m for m in new), f"{what}: refused without a logged reason"
                                                + (f" ({reason!r})" if reason else ""))
 
 
 def check_refusals(f: FmuFile) -> None:
-    """What FMI 2.0's state machine forbids: fmi2Error, logged, nothing changed."""
+    """What the FMI state machine forbids: an error, logged, nothing changed."""
     fmu = f.instance()
     try:
-        fmu.fmu.setupExperiment(startTime=0.0)
         _refused(lambda: fmu.step(0.0, H), "doStep before initialisation", fmu,
                  "doStep before initialisation")
-        fmu.fmu.enterInitializationMode()
-        fmu.fmu.exitInitializationMode()
+        fmu.enter_initialization(0.0)
+        fmu.exit_initialization()
         fmu.step(0.0, H)
         before = fmu.outputs()
         for h in (-H, 0.0, math.nan, math.inf):
@@ -256,20 +294,40 @@ def check_refusals(f: FmuFile) -> None:
                      fmu, f"FMU is at t = {H!r}")
         parameter = next(p for p in f.component.parameters if p.type == "Real")
         vr = fmu.vars[parameter.name].valueReference
-        value = fmu.fmu.getReal([vr])
+        value = fmu.get_values("Real", [vr])
         _refused(lambda: fmu.set({parameter.name: float(parameter.start) + 1.0}),
                  f"setting fixed parameter {parameter.name} after initialisation", fmu,
                  f"parameter {parameter.name!r} is fixed after initialisation")
-        _expect(fmu.fmu.getReal([vr]) == value and fmu.outputs() == before,
+        _expect(fmu.get_values("Real", [vr]) == value and fmu.outputs() == before,
                 "a refused call changed the FMU")
+        _check_non_finite_input(f, fmu)
         fmu.step(H + 1e-15, H)  # and it goes on from where it was (round-off is no error)
     finally:
         fmu.free()
-    _check_wrong_guid(f)
+    _check_wrong_token(f)
 
 
-def _check_wrong_guid(f: FmuFile) -> None:
+def _check_non_finite_input(f: FmuFile, fmu: Fmu) -> None:
+    """A NaN or inf input: the step that would use it is refused (Discard), nothing advanced;
+    valid inputs again and the same step goes through."""
+    if not f.component.inputs:
+        return
+    names = [p.name for p in f.component.inputs]
+    good = fmu.get(names)
+    before = fmu.outputs()
+    for bad in (math.nan, math.inf):
+        fmu.set_inputs([bad] + good[1:])
+        _refused(lambda: fmu.step(H, H), f"doStep with input {names[0]} = {bad!r}", fmu,
+                 names[0], status=DISCARD)
+        _expect(fmu.outputs() == before, f"a refused step with {names[0]} = {bad!r} changed "
+                                         "the outputs")
+    fmu.set_inputs(good)
+
+
+def _check_wrong_token(f: FmuFile) -> None:
+    """A wrong GUID (FMI 2.0) or instantiationToken (FMI 3.0): no instance, both named."""
     messages: list[str] = []
+    word = "instantiationToken" if f.fmi3 else "GUID"
 
     class Probe(Fmu):  # keeps the log of an instance that never comes to be
         def _on_log(self, *args) -> None:
@@ -281,44 +339,68 @@ def _check_wrong_guid(f: FmuFile) -> None:
     try:
         Probe(f.folder, md).free()
     except Exception:  # noqa: BLE001, S110 - fmpy raises on a NULL instance, which is right
-        _expect(any(f"GUID {md.guid} is not this FMU's ({f.md.guid})" in m for m in messages),
-                "wrong GUID refused without naming both GUIDs")
+        _expect(any(f"{word} {md.guid} is not this FMU's ({f.md.guid})" in m
+                    for m in messages), f"wrong {word} refused without naming both")
         return
-    raise CheckFailedError("instantiated with a wrong GUID")
+    raise CheckFailedError(f"instantiated with a wrong {word}")
 
 
 def check_host_errors(f: FmuFile) -> None:
-    """A host's errors: fmi2Error with a logged reason, nothing changed, the instance usable."""
+    """A host's errors: an error with a logged reason, nothing changed, the instance usable."""
     fmu = f.instance()
     try:
         component, vars_ = f.component, fmu.vars
-        fmu.fmu.setupExperiment(startTime=0.0)
-        fmu.fmu.enterInitializationMode()
+        fmu.enter_initialization(0.0)
         for port in component.parameters:
             bad = _out_of_range(port)
             if bad is not None:
                 vr = vars_[port.name].valueReference
-                before = _get(fmu, port, vr)
+                before = fmu.get_values(port.type, [vr])
+                # The reason names the call the host made, in its version's name.
                 _refused(lambda port=port, bad=bad: fmu.set({port.name: bad}),
                          f"{port.name} = {bad!r} (declared {_rule(port)})", fmu,
-                         f"{port.name!r}")
-                _expect(_get(fmu, port, vr) == before, f"{port.name}: a refused value was kept")
-        fmu.fmu.exitInitializationMode()
-        n_vars = len(component.ports)
+                         f"{fmu.call('Set', port.type)}: invalid parameter {port.name!r}")
+                _expect(fmu.get_values(port.type, [vr]) == before,
+                        f"{port.name}: a refused value was kept")
+        fmu.exit_initialization()
+        unknown = len(component.ports) + 7  # past every variable (FMI 3.0's time included)
         output = vars_[component.outputs[0].name].valueReference
-        value = fmu.fmu.getReal([output])
+        value = fmu.get_values("Real", [output])
         for attempt in (1, 2):
-            _refused(lambda: fmu.fmu.getReal([n_vars + 7]), f"fmi2GetReal of an unknown "
-                                                            f"value reference ({attempt})")
-            _refused(lambda: fmu.fmu.setReal([n_vars + 7], [1.0]), "fmi2SetReal of an unknown "
-                                                                   f"value reference ({attempt})")
-        _refused(lambda: fmu.fmu.getInteger([output]), "fmi2GetInteger of a Real")
-        _refused(lambda: fmu.fmu.getBoolean([output]), "fmi2GetBoolean of a Real")
-        _refused(lambda: fmu.fmu.setReal([output], [value[0] + 1.0]), "fmi2SetReal on an output")
-        _expect(fmu.fmu.getReal([output]) == value, "a refused set changed an output")
+            _refused(lambda: fmu.get_values("Real", [unknown]),
+                     f"get of Real at an unknown value reference ({attempt})")
+            _refused(lambda: fmu.set_values("Real", [unknown], [1.0]),
+                     f"set of Real at an unknown value reference ({attempt})")
+        for other in ("Integer", "Boolean"):
+            _refused(lambda other=other: fmu.get_values(other, [output]),
+                     f"get of {other} at a Real")
+        _refused(lambda: fmu.set_values("Real", [output], [value[0] + 1.0]), "set on an output")
+        _expect(fmu.get_values("Real", [output]) == value, "a refused set changed an output")
         fmu.step(0.0, H)  # still usable
     finally:
         fmu.free()
+    _check_bad_start(f)
+
+
+def _check_bad_start(f: FmuFile) -> None:
+    """A parameter the core refuses that no set call brought (a start value baked into a
+    copy): exitInitializationMode is an error with the reason, the instance stays in
+    initialisation, a valid value and a second exit succeed, and it steps."""
+    port = next(p for p in f.component.parameters if p.type == "Real" and p.valid.min is not None)
+    bad = _out_of_range(port)
+    with tempfile.TemporaryDirectory(prefix="mrise_check_start_") as scratch:
+        folder = Path(shutil.copytree(f.folder, Path(scratch) / "fmu", symlinks=True))
+        (folder / "resources" / START_VALUES).write_text(json.dumps({port.name: bad}))
+        fmu = Fmu(folder, f.md, "bad_start")
+        try:
+            fmu.enter_initialization(0.0)
+            _refused(fmu.exit_initialization, f"exitInitializationMode with {port.name} = "
+                     f"{bad!r} as its start value", fmu, f"invalid parameter {port.name!r}")
+            fmu.set({port.name: port.start})
+            fmu.exit_initialization()
+            fmu.step(0.0, H)
+        finally:
+            fmu.free()
 
 
 def _out_of_range(port: interface.Port) -> Any:
@@ -335,38 +417,35 @@ def _rule(port: interface.Port) -> str:
     return f"one of {port.allowed}" if port.allowed else str(port.valid)
 
 
-def _get(fmu: Fmu, port: interface.Port, vr: int) -> Any:
-    return {"Real": fmu.fmu.getReal, "Integer": fmu.fmu.getInteger,
-            "String": fmu.fmu.getString}[port.type]([vr])
-
-
 # -- state and the core ---------------------------------------------------------------
 
 def check_state(f: FmuFile, parameters: dict[str, Any] | None = None) -> None:
-    """fmi2GetFMUstate / fmi2SetFMUstate and (de)serialisation continue bit for bit."""
+    """Get/SetFMUstate and (de)serialisation continue bit for bit, where the FMU declares them."""
+    cosim = f.md.coSimulation
+    if not (cosim.canGetAndSetFMUstate and cosim.canSerializeFMUstate):
+        raise CheckSkippedError("the FMU declares no (serialisable) FMU state")
     steps = [H] * 10
     fmu, other = f.instance("saved"), None
     parameters = EXERCISE.get(f.name, {}) if parameters is None else parameters
     try:
         fmu.initialize(parameters)
         core_runs.run(fmu, steps, H)
-        state = fmu.fmu.getFMUstate()
-        serialized = fmu.fmu.serializeFMUstate(state)
+        state = fmu.get_state()
+        serialized = fmu.serialize_state(state)
         t_mid = sum(steps)
         reference = core_runs.run(fmu, steps, H, t0=t_mid, offset=10)
-        fmu.fmu.setFMUstate(state)
+        fmu.set_state(state)
         again = core_runs.run(fmu, steps, H, t0=t_mid, offset=10)
-        _expect(np.array_equal(again, reference), "fmi2SetFMUstate does not continue bit for "
-                                                  "bit")
-        fmu.fmu.freeFMUstate(state)
+        _expect(np.array_equal(again, reference), "SetFMUstate does not continue bit for bit")
+        fmu.free_state(state)
         other = f.instance("restored")
         other.initialize()  # defaults: the deserialised state brings the parameters back
-        restored = other.fmu.deSerializeFMUstate(serialized)
-        other.fmu.setFMUstate(restored)
+        restored = other.deserialize_state(serialized)
+        other.set_state(restored)
         again = core_runs.run(other, steps, H, t0=t_mid, offset=10)
         _expect(np.array_equal(again, reference), "a deserialised state does not continue bit "
                                                   "for bit")
-        other.fmu.freeFMUstate(restored)
+        other.free_state(restored)
     finally:
         fmu.free()
         if other is not None:
@@ -397,7 +476,7 @@ def check_run(f: FmuFile, parameters: dict[str, Any] | None = None,
 
 def check_c_host(f: FmuFile) -> None:
     """Every case of harness.fmus.c_host in its own child process."""
-    if c_host.executable() is None:
+    if c_host.executable(f.md.fmiVersion) is None:
         raise CheckSkippedError("no C compiler (cc, gcc or $CC)")
     failures = []
     for case in c_host.CASES:
@@ -409,7 +488,8 @@ def check_c_host(f: FmuFile) -> None:
 
 
 def c_host_case(f: FmuFile, case: str) -> str | None:
-    target = c_host.Target(f.folder, f.twin, f.md.coSimulation.modelIdentifier, f.md.guid)
+    target = c_host.Target(f.folder, f.twin, f.md.coSimulation.modelIdentifier, f.md.guid,
+                           f.md.fmiVersion)
     return c_host.run_case(target, case)
 
 
@@ -432,21 +512,31 @@ class Result:
     reason: str = ""
 
 
-def check_file(path: Path, names: list[str] | None = None) -> list[Result]:
-    """The checks ``names`` (default all) on one FMU file; NotAnFmuError if it cannot be opened."""
+def check_file(path: Path, names: list[str] | None = None,
+               label: str | None = None) -> list[Result]:
+    """The checks ``names`` (default all) on one FMU file, its rows named ``label`` (default
+    the file name); NotAnFmuError if it cannot be opened."""
     results = []
+    label = label or path.name
     with opened(path) as f:
         for name in names or list(CHECKS):
             try:
                 CHECKS[name](f)
-                results.append(Result(path.name, name, "pass"))
+                results.append(Result(label, name, "pass"))
             except CheckSkippedError as exc:
-                results.append(Result(path.name, name, "skip", str(exc)))
+                results.append(Result(label, name, "skip", str(exc)))
             except CheckFailedError as exc:
-                results.append(Result(path.name, name, "fail", str(exc)))
+                results.append(Result(label, name, "fail", str(exc)))
             except Exception as exc:  # noqa: BLE001 - an FMU that breaks a check fails it
-                results.append(Result(path.name, name, "fail", f"{type(exc).__name__}: {exc}"))
+                results.append(Result(label, name, "fail", f"{type(exc).__name__}: {exc}"))
     return results
+
+
+def labels(paths: list[Path]) -> list[str]:
+    """Each file's row name: its file name, or the path as given where two names are alike
+    (an FMU and its FMI 3.0 twin share the file name)."""
+    names = [p.name for p in paths]
+    return [p.name if names.count(p.name) == 1 else str(p) for p in paths]
 
 
 def table(results: list[Result]) -> str:
