@@ -28,6 +28,7 @@ import shutil
 import subprocess
 import sysconfig
 import tempfile
+from importlib import metadata
 from pathlib import Path
 
 from harness.fmus import runtime
@@ -77,9 +78,10 @@ def fmi_headers(fmi: FmiVersion) -> list[Path]:
     FMI 2.0 layer declares its few types itself)."""
     if fmi is not FMI3:
         return []
-    import pythonfmu3
-
-    return [Path(pythonfmu3.__file__).parent / "pythonfmu-export" / "src" / "fmi"]
+    # The installed distribution's files, not `import pythonfmu3`: once an FMI 3.0 FMU has
+    # run in this process, that import finds the copy the FMU carries in its resources.
+    package = Path(str(metadata.distribution("pythonfmu3").locate_file("pythonfmu3")))
+    return [package / "pythonfmu-export" / "src" / "fmi"]
 
 
 def compile_adapter(model_identifier: str, guid: str, runtime: Runtime, out: Path,

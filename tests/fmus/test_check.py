@@ -1,8 +1,9 @@
-"""`mrise check` (harness.fmus.check) on the FMUs under test, and on broken ones.
+"""`mrise check` (harness.fmus.check) on the FMUs under test, and on broken ones, FMI 2.0 and 3.0.
 
-The description, port, state and core checks run in test_fmu_contract.py
-and test_fmi_strict.py through the same functions; here: the host-error and
-C-host passes, the command itself, and FMUs broken on purpose.
+The description, port, state and core checks run on the FMI 2.0 FMUs in
+test_fmu_contract.py and test_fmi_strict.py through the same functions; here: the
+host-error and C-host passes on both versions, every check on the FMI 3.0 twins, the
+command itself, and FMUs of both versions broken on purpose.
 """
 
 from __future__ import annotations
@@ -20,14 +21,24 @@ import pytest
 from harness.fmus import c_host
 from harness.fmus.build import ROOT
 from harness.fmus.check import CHECKS, check_file, check_host_errors
+from harness.fmus.versions import FMI2, FMI3
 from harness.interop.fmu_copy import with_start_values
-from tests.helpers.fmu_fixtures import NAMES, FMICallException, Fmu, built_fmus, checked, unpacked
+from tests.helpers.fmu_fixtures import (
+    NAMES,
+    FMICallException,
+    Fmu,
+    built_fmus,
+    built_fmus3,
+    checked,
+    unpacked,
+)
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
-__all__ = ["built_fmus", "checked", "unpacked"]
+__all__ = ["built_fmus", "built_fmus3", "checked", "unpacked"]
 
 NO_COMPILER = c_host.executable() is None
+VERSIONS = [pytest.param(FMI2, id="fmi2"), pytest.param(FMI3, id="fmi3")]
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
@@ -35,18 +46,44 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=900)
 
 
+@pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize("name", NAMES)
-def test_host_errors_give_fmi2error_and_the_instance_goes_on(checked, name):
-    check_host_errors(checked(name))
+def test_host_errors_give_an_error_and_the_instance_goes_on(checked, name, fmi):
+    check_host_errors(checked(name, fmi))
+
+
+@pytest.mark.parametrize("check", ["description", "ports", "refusals", "state", "run"])
+@pytest.mark.parametrize("name", NAMES)
+def test_every_check_passes_on_the_fmi3_twins(checked, name, check):
+    CHECKS[check](checked(name, FMI3))
 
 
 @pytest.mark.skipif(NO_COMPILER, reason="no C compiler (cc, gcc or $CC)")
+@pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize(("name", "case"), [(n, c) for n in NAMES for c in c_host.CASES])
-def test_a_c_host_cannot_crash_the_fmu(checked, name, case):
+def test_a_c_host_cannot_crash_the_fmu(checked, name, case, fmi):
     """Each case of harness.fmus.c_host in its own `env -i` process; the exit cases 20 times."""
     from harness.fmus.check import c_host_case
 
-    assert c_host_case(checked(name), case) is None
+    assert c_host_case(checked(name, fmi), case) is None
+
+
+@pytest.mark.skipif(NO_COMPILER, reason="no C compiler (cc, gcc or $CC)")
+def test_the_c_host_prints_each_versions_calls(checked):
+    """The host really drives each version: FMI 3.0's has no setupExperiment and one
+    callback, and the refusal it is logged names the FMI 3.0 call."""
+    import subprocess as sp
+
+    for fmi in (FMI2, FMI3):
+        f = checked("QuadrotorPlant", fmi)
+        target = c_host.Target(f.folder, f.twin, "QuadrotorPlant", f.md.guid, f.md.fmiVersion)
+        done = sp.run([str(c_host.executable(fmi.fmi)), "bad_parameter", str(f.folder),
+                       target.model, target.guid, *target.arguments()], env={},
+                      capture_output=True, text=True, timeout=60)
+        assert done.stdout.splitlines()[:-1] == c_host.expected(fmi)["bad_parameter"]
+        assert ("setupExperiment 0" in done.stdout) is (fmi is FMI2)
+        call = "fmi3SetFloat64" if fmi is FMI3 else "fmi2SetReal"
+        assert f"{call}: invalid parameter 'm'" in done.stderr, done.stderr
 
 
 # -- a bad parameter found only at initialisation ------------------------------------
@@ -115,9 +152,15 @@ def test_mrise_check_passes_the_fmus_on_what_this_branch_delivers(built_fmus):
     assert done.stdout.splitlines()[0].split() == ["FMU", *checks]
 
 
-def test_mrise_check_passes_every_fmu(built_fmus):
-    done = _cli(*map(str, built_fmus.values()))
+def test_mrise_check_passes_every_fmu_of_both_versions(built_fmus, built_fmus3):
+    """Both sets in one command: an FMU and its twin share a file name, so the rows are the
+    paths as given."""
+    paths = [*built_fmus.values(), *built_fmus3.values()]
+    done = _cli(*map(str, paths))
     assert done.returncode == 0, done.stdout
+    rows = [line.split() for line in done.stdout.splitlines()[1:len(paths) + 1]]
+    assert [r[0] for r in rows] == list(map(str, paths))
+    assert all(r[1:] == ["pass"] * len(CHECKS) for r in rows), done.stdout
 
 
 # -- broken on purpose -----------------------------------------------------------------
@@ -137,33 +180,45 @@ def _broken(source: Path, target: Path, edit) -> Path:
     return target
 
 
+def _variable(root: ET.Element, name: str) -> tuple[ET.Element, ET.Element]:
+    """(the named element, the one with min/max): FMI 2.0's ScalarVariable and its type
+    element, FMI 3.0's one typed element."""
+    if root.get("fmiVersion") == "3.0":
+        element = next(v for v in root.find("ModelVariables") if v.get("name") == name)
+        return element, element
+    element = next(v for v in root.iter("ScalarVariable") if v.get("name") == name)
+    return element, element[0]
+
+
 def _rename_port(root: ET.Element) -> None:
-    next(v for v in root.iter("ScalarVariable") if v.get("name") == "U1").set("name", "thrust")
+    _variable(root, "U1")[0].set("name", "thrust")
 
 
-def _wrong_guid(root: ET.Element) -> None:
-    root.set("guid", "{12345678-0000-0000-0000-000000000000}")
+def _wrong_token(root: ET.Element) -> None:
+    attribute = "instantiationToken" if root.get("fmiVersion") == "3.0" else "guid"
+    root.set(attribute, "{12345678-0000-0000-0000-000000000000}")
 
 
 def _widen_range(root: ET.Element) -> None:
-    next(v for v in root.iter("ScalarVariable") if v.get("name") == "unc").find("Real") \
-        .set("max", "2.0")
+    _variable(root, "unc")[1].set("max", "2.0")
 
 
+@pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize(("edit", "failing"), [
     (_rename_port, {"ports": "missing ['U1'], unexpected ['thrust']"}),
-    (_wrong_guid, {"refusals": "Failed to instantiate", "run": "Failed to instantiate",
-                   "state": "Failed to instantiate"}),
+    (_wrong_token, {"refusals": "Failed to instantiate", "run": "Failed to instantiate",
+                    "state": "Failed to instantiate"}),
     (_widen_range, {"ports": "unc: min/max"}),
 ])
-def test_a_broken_fmu_fails_mrise_check(built_fmus, tmp_path, edit, failing):
-    broken = _broken(built_fmus["QuadrotorPlant"], tmp_path / "QuadrotorPlant.fmu", edit)
+def test_a_broken_fmu_fails_mrise_check(request, tmp_path, edit, failing, fmi):
+    built = request.getfixturevalue("built_fmus" if fmi is FMI2 else "built_fmus3")
+    broken = _broken(built["QuadrotorPlant"], tmp_path / "QuadrotorPlant.fmu", edit)
     results = {r.check: r for r in check_file(broken, ["description", "ports", "refusals",
                                                        "state", "run"])}
     for check, reason in failing.items():
         assert results[check].status == "fail" and reason in results[check].reason, \
             results[check]
-    assert results["description"].status == "pass"  # still a valid FMI 2.0 description
+    assert results["description"].status == "pass"  # still a valid description
     done = _cli(str(broken), "--checks", ",".join(failing))
     assert done.returncode == 1 and "fail" in done.stdout, done.stdout
 
@@ -174,13 +229,10 @@ def test_the_checks_are_the_documented_ones():
         assert f"`{name}`" in text, name
 
 
-def test_mrise_check_says_in_one_line_that_it_checks_fmi2_only(tmp_path):
-    from harness.fmus import DEFAULT_DIR
-    from harness.fmus.cache import ensure_fmus
-    from harness.fmus.versions import FMI3
-
-    fmu = ensure_fmus(DEFAULT_DIR, FMI3)["TrajectoryGenerator"]
-    done = _cli(str(fmu))
+def test_mrise_check_refuses_an_fmu_of_another_fmi_version_in_one_line(built_fmus, tmp_path):
+    broken = _broken(built_fmus["TrajectoryGenerator"], tmp_path / "TrajectoryGenerator.fmu",
+                     lambda root: root.set("fmiVersion", "1.0"))
+    done = _cli(str(broken))
     assert done.returncode == 2 and done.stdout == "", done.stdout
-    assert re.fullmatch(r"mrise check: error: .*an FMI 3\.0 FMU; mrise check checks FMI 2\.0 "
-                        r"FMUs only so far\n", done.stderr), done.stderr
+    assert re.fullmatch(r"mrise check: error: .*TrajectoryGenerator\.fmu: .*\n", done.stderr), \
+        done.stderr

@@ -1,8 +1,8 @@
 """The FMUs the contract tests check: built once per session, or the files given.
 
 ``pytest --fmus DIR`` (or ``MRISE_FMUS=DIR``) points the FMU tests at the
-FMUs in DIR (say, the ones a user was given) instead of building them from
-source. Import the fixtures into a test module
+FMUs in DIR (say, the ones a user was given; their FMI 3.0 twins in DIR/fmi3)
+instead of building them from source. Import the fixtures into a test module
 (``from tests.helpers.fmu_fixtures import built_fmus``).
 """
 
@@ -19,13 +19,14 @@ from harness.fmus.build import fmu_names
 from harness.fmus.cache import ensure_fmus
 from harness.fmus.check import FmuFile
 from harness.fmus.driver import FMICallException, Fmu
+from harness.fmus.versions import FMI2, FMI3, FmiVersion
 from mrise_fmu import interface
 
 NAMES = fmu_names()
 WITH_INPUTS = [n for n in NAMES if interface.COMPONENTS[n].inputs]
 
-__all__ = ["NAMES", "WITH_INPUTS", "FMICallException", "Fmu", "built_fmus", "checked",
-           "unpacked"]
+__all__ = ["NAMES", "WITH_INPUTS", "FMICallException", "Fmu", "built_fmus", "built_fmus3",
+           "checked", "unpacked"]
 
 
 def given_fmus(config: pytest.Config) -> Path | None:
@@ -34,19 +35,32 @@ def given_fmus(config: pytest.Config) -> Path | None:
     return Path(folder) if folder else None
 
 
-@pytest.fixture(scope="session")
-def built_fmus(request) -> dict[str, Path]:
-    """Model name -> FMU file: the given ones, else built once (reused across sessions
-    while the sources are unchanged)."""
-    folder = given_fmus(request.config)
-    if folder is None:
-        return ensure_fmus(DEFAULT_DIR)
+def _fmus(config: pytest.Config, fmi: FmiVersion) -> dict[str, Path]:
+    """Model name -> FMU file of version ``fmi``: the given ones, else built once (reused
+    across sessions while the sources are unchanged)."""
+    given = given_fmus(config)
+    if given is None:
+        return ensure_fmus(DEFAULT_DIR, fmi)
+    folder = fmi.folder(given)
     found = {read_model_description(str(p), validate=False).modelName: p
              for p in sorted(folder.glob("*.fmu"))}
     missing = [n for n in NAMES if n not in found]
     if missing:
-        pytest.fail(f"--fmus {folder}: no FMU of {', '.join(missing)} there", pytrace=False)
+        pytest.fail(f"--fmus {given}: no FMI {fmi.fmi} FMU of {', '.join(missing)} in "
+                    f"{folder}", pytrace=False)
     return {n: found[n] for n in NAMES}
+
+
+@pytest.fixture(scope="session")
+def built_fmus(request) -> dict[str, Path]:
+    """Model name -> FMI 2.0 FMU file."""
+    return _fmus(request.config, FMI2)
+
+
+@pytest.fixture(scope="session")
+def built_fmus3(request) -> dict[str, Path]:
+    """Model name -> FMI 3.0 FMU file (the twins)."""
+    return _fmus(request.config, FMI3)
 
 
 @pytest.fixture(scope="session")
@@ -58,16 +72,23 @@ def unpacked(built_fmus, tmp_path_factory) -> dict[str, tuple[Path, object]]:
 
 
 @pytest.fixture(scope="session")
-def checked(built_fmus, unpacked, tmp_path_factory):
-    """name -> the FMU as harness.fmus.check checks it (a second copy unpacked on demand)."""
-    twins = tmp_path_factory.mktemp("twins")
-    files: dict[str, FmuFile] = {}
+def checked(request, unpacked, tmp_path_factory):
+    """(name, fmi=FMI2) -> the FMU as harness.fmus.check checks it (the FMI 2.0 one from
+    ``unpacked``; the FMI 3.0 one and every second copy unpacked on demand)."""
+    root = tmp_path_factory.mktemp("checked")
+    files: dict[tuple[str, str], FmuFile] = {}
 
-    def get(name: str) -> FmuFile:
-        if name not in files:
-            folder, md = unpacked[name]
-            twin = Path(extract(str(built_fmus[name]), str(twins / name)))
-            files[name] = FmuFile(built_fmus[name], folder, twin, md)
-        return files[name]
+    def get(name: str, fmi: FmiVersion = FMI2) -> FmuFile:
+        key = (name, fmi.name)
+        if key not in files:
+            path = request.getfixturevalue("built_fmus" if fmi is FMI2 else "built_fmus3")[name]
+            if fmi is FMI2:
+                folder, md = unpacked[name]
+            else:
+                folder = Path(extract(str(path), str(root / f"fmi{fmi.name}" / name)))
+                md = read_model_description(str(path))
+            twin = Path(extract(str(path), str(root / f"twin{fmi.name}" / name)))
+            files[key] = FmuFile(path, folder, twin, md)
+        return files[key]
 
     return get
