@@ -13,6 +13,7 @@ from harness.cosim.fmi_api import FMI2_API, FMI3_API, api_of, contract_type
 from harness.fmus import DEFAULT_DIR
 from harness.fmus.cache import ensure_fmus
 from harness.fmus.versions import FMI2, FMI3
+from mrise_fmu.scenario import LETTER
 
 # The letter's case (helix, unc 0.2, i = 10, tuned gains, MRISE) over 1.5 s with the
 # disturbance switched on at 0.5 s, so that every FMU's outputs change.
@@ -67,3 +68,23 @@ def test_a_mix_of_fmi2_and_fmi3_fmus_gives_the_same_numbers() -> None:
     assert mix.status == "ok", mix.message
     for name in reference.table.dtype.names:
         np.testing.assert_array_equal(mix.table[name], reference.table[name], err_msg=name)
+
+
+@pytest.mark.slow
+def test_the_letters_full_case_is_bit_for_bit_the_same_on_both_versions() -> None:
+    """What `make demo` runs (`mrise run --compare`: MRISE and RISE, the default 50 s horizon
+    at the default 0.25 ms step), over the FMI 3.0 FMUs and over the FMI 2.0 FMUs."""
+    for controller in ("mrise", "rise"):
+        system = letter_system(LetterCase(controller=controller))
+        assert (system.experiment.stop, system.experiment.step) == (LETTER.horizon, LETTER.step)
+        with ExperimentRunner(system) as runner:
+            fmi2 = runner.run()
+        with ExperimentRunner(system, fmi=FMI3) as runner:
+            fmi3 = runner.run()
+        assert fmi2.status == fmi3.status == "ok", (fmi2.message, fmi3.message)
+        assert fmi2.table["time"][-1] == pytest.approx(LETTER.horizon)
+        assert fmi3.table.dtype.names == fmi2.table.dtype.names
+        for name in fmi2.table.dtype.names:
+            np.testing.assert_array_equal(fmi3.table[name], fmi2.table[name],
+                                          err_msg=f"{controller}: {name}")
+        assert fmi3.metrics == fmi2.metrics
