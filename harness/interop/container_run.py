@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.cosim.fmi_api import contract_type
 from harness.cosim.recorder import column_names
 
 _BINARY = {"linux64": "container.so", "win64": "container.dll", "darwin64": "container.dylib"}
@@ -90,7 +91,7 @@ def build_container(ssp: Path, workdir: Path, step: float, sequential: bool = Fa
         component = Path(fmu).stem  # the SSD's component name: resources/<component>.fmu
         md = read_model_description(str(workdir / system.fmu_path(fmu)), validate=False)
         for v in md.modelVariables:
-            if v.causality == "output" and v.type == "Real":
+            if v.causality == "output" and contract_type(v) == "Real":
                 exposed = f"{component}_{v.name}"
                 system.add_output(fmu, v.name, exposed)
                 outputs[exposed] = (component, v.name)

@@ -41,6 +41,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 from fmpy import read_model_description
 
+from harness.cosim.fmi_api import contract_type
 from harness.cosim.recorder import column_names, result_table
 from harness.interop.ssp import PARAMETER_SET, SSD
 
@@ -128,7 +129,7 @@ def real_outputs(ssp: Path) -> dict[str, list[str]]:
             fmu = z.extract(comp.get("source"), tmp)
             outputs[comp.get("name")] = [
                 v.name for v in read_model_description(fmu).modelVariables
-                if v.causality == "output" and v.type == "Real"]
+                if v.causality == "output" and contract_type(v) == "Real"]
     return outputs
 
 

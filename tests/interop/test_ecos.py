@@ -1,4 +1,6 @@
-"""The C++ host ecos runs the closed loop from `mrise ssp`'s archive like our Jacobi master."""
+"""The C++ host ecos runs the closed loop from `mrise ssp`'s archive like our Jacobi master,
+with the FMI 2.0 FMUs and with their FMI 3.0 twins (`mrise ssp --fmi 3`; ecos 0.7.2 loads
+FMI 3.0 Co-Simulation FMUs through fmi4c)."""
 
 from __future__ import annotations
 
@@ -9,7 +11,8 @@ import numpy as np
 import pytest
 
 from harness.cosim.experiment import LetterCase, letter_system, run_experiment
-from harness.cosim.wiring import resolve
+from harness.cosim.wiring import default_locator, resolve
+from harness.fmus.versions import FMI2, FMI3
 from harness.interop import ecos_run
 from harness.interop.ssp import PARAMETER_SET, write_ssp
 
@@ -24,13 +27,15 @@ CASE = LetterCase(stop_time=0.5, step=STEP, output_interval=STEP, algorithm="jac
 PRINTED = 5e-7
 
 
-@pytest.fixture(scope="module")
-def letter_ssp(tmp_path_factory):
+@pytest.fixture(scope="module", params=[FMI2, FMI3], ids=["fmi2", "fmi3"])
+def letter_ssp(request, tmp_path_factory):
     from harness.cosim.experiment import DEFAULT_FMU_DIR
     from harness.fmus.cache import ensure_fmus
 
-    ensure_fmus(DEFAULT_FMU_DIR)
-    return write_ssp(resolve(letter_system(CASE)), tmp_path_factory.mktemp("ssp") / "letter.ssp")
+    fmi = request.param
+    ensure_fmus(DEFAULT_FMU_DIR, fmi)
+    wiring = resolve(letter_system(CASE), default_locator(fmi.folder(DEFAULT_FMU_DIR)))
+    return write_ssp(wiring, tmp_path_factory.mktemp("ssp") / "letter.ssp")
 
 
 def test_all_parameter_files_form_one_parameter_set(letter_ssp):
@@ -42,6 +47,8 @@ def test_all_parameter_files_form_one_parameter_set(letter_ssp):
 
 
 def test_ecos_runs_the_closed_loop_ssp_like_our_jacobi_master(letter_ssp, tmp_path):
+    """Either archive against our master over the FMI 2.0 FMUs: the FMI 3.0 twins give the
+    same numbers."""
     reason = ecos_run.missing_requirement()
     if reason is not None:
         pytest.skip(reason)
