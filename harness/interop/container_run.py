@@ -74,8 +74,10 @@ class Container:
     outputs: dict[str, tuple[str, str]]
 
 
-def build_container(ssp: Path, workdir: Path, step: float, sequential: bool = False) -> Container:
-    """The container FMU of the archive `ssp`, built in `workdir` (which it fills)."""
+def build_container(ssp: Path, workdir: Path, step: float, sequential: bool = False,
+                    fmi_version: int = 2) -> Container:
+    """The container FMU of the archive `ssp`, built in `workdir` (which it fills), with an
+    FMI ``fmi_version`` (2 or 3) interface; it embeds the archive's FMUs whatever theirs."""
     from fmpy import read_model_description
     from fmu_manipulation_toolbox.assembly import Assembly
 
@@ -95,7 +97,7 @@ def build_container(ssp: Path, workdir: Path, step: float, sequential: bool = Fa
                 exposed = f"{component}_{v.name}"
                 system.add_output(fmu, v.name, exposed)
                 outputs[exposed] = (component, v.name)
-    assembly.make_fmu()
+    assembly.make_fmu(fmi_version=fmi_version)
     return Container(workdir / system.name, outputs)
 
 
