@@ -30,13 +30,14 @@ from tests.helpers.fmu_fixtures import (
     FMICallException,
     Fmu,
     built_fmus,
+    built_fmus3,
     checked,
     unpacked,
 )
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
-__all__ = ["built_fmus", "checked", "unpacked"]  # fixtures used by name below
+__all__ = ["built_fmus", "built_fmus3", "checked", "unpacked"]  # fixtures used by name below
 
 H = DEFAULT_EXPERIMENT["stepSize"]
 
@@ -364,8 +365,11 @@ def test_mrise_env_prints_a_loadable_libpython_and_its_home():
             / "os.py").is_file()
 
 
-def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
-    """The C++ ``ecos`` (PyPI ecospy) runs each FMU with an empty environment (``env -i``)."""
+def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, built_fmus3, tmp_path):
+    """The C++ ``ecos`` (PyPI ecospy) runs each FMU with an empty environment (``env -i``),
+    and its FMI 3.0 twin to the same printed numbers."""
+    import csv
+
     from harness.interop import ecos_run
 
     reason = ecos_run.missing_requirement()
@@ -375,12 +379,27 @@ def test_ecos_a_non_python_host_runs_the_fmus(built_fmus, tmp_path):
     runnable.write_bytes(ecos_run.ecos_binary().read_bytes())
     runnable.chmod(0o755)
     env: dict[str, str] = {}  # the FMU's adapter finds its Python by itself
-    for name, path in built_fmus.items():
+
+    def run(path: Path, folder: Path) -> dict[str, list[str]]:
+        folder.mkdir()
         done = subprocess.run([str(runnable), "simulate", "--path", str(path), "--stepSize",
-                               "0.001", "--stopTime", "0.05"], cwd=tmp_path, env=env,
+                               "0.001", "--stopTime", "0.05"], cwd=folder, env=env,
                               capture_output=True, text=True, timeout=120)
-        assert done.returncode == 0, (name, done.stdout[-2000:], done.stderr[-2000:])
-        rows = (tmp_path / f"{name}.csv").read_text().splitlines()
+        assert done.returncode == 0, (path, done.stdout[-2000:], done.stderr[-2000:])
+        rows = (folder / f"{path.stem}.csv").read_text().splitlines()
         last_time = float(rows[-1].split(",")[1])
-        assert len(rows) > 50 and abs(last_time - 0.05) < 1.5e-3, (name, rows[-1])
-        assert "nan" not in rows[-1].lower(), name
+        assert len(rows) > 50 and abs(last_time - 0.05) < 1.5e-3, (path, rows[-1])
+        assert "nan" not in rows[-1].lower(), path
+        header, *data = list(csv.reader(rows, skipinitialspace=True))
+        return {column: [r[i] for r in data] for i, column in enumerate(header)}
+
+    for name in built_fmus:
+        fmi2 = run(built_fmus[name], tmp_path / f"{name}2")
+        fmi3 = run(built_fmus3[name], tmp_path / f"{name}3")
+        # FMI 3.0 adds its independent variable; every other column prints alike.
+        assert set(fmi3) - set(fmi2) == {"instance::time[REAL]"}, name  # ecos names it
+        numbers = [c for c in fmi2 if not c.endswith("[STR]")]
+        assert {c: fmi3[c] for c in numbers} == {c: fmi2[c] for c in numbers}, name
+        # ecos 0.7.2 prints an FMI 3.0 FMU's Strings empty (fmpy reads them; nothing is
+        # refused or logged): a limitation of that host, stated in docs/HOSTS.md.
+        assert all(set(fmi3[c]) == {""} for c in fmi2 if c.endswith("[STR]")), name
