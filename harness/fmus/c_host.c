@@ -47,8 +47,6 @@ static void *symbol(void *lib, const char *name) {
     return f;
 }
 
-#define RESOLVE(field, name) *(void **)&a->field = symbol(lib, name)
-
 #if MRISE_FMI == 3
 #include "fmi3Functions.h"
 
@@ -75,19 +73,6 @@ static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String ca
     (void)env;
     fprintf(stderr, "log - %d %s: %s\n", (int)status, category ? category : "",
             message ? message : "");
-}
-
-static void resolve(Api *a, void *lib) {
-    RESOLVE(instantiate, "fmi3InstantiateCoSimulation");
-    RESOLVE(freeInstance, "fmi3FreeInstance");
-    RESOLVE(enterInit, "fmi3EnterInitializationMode");
-    RESOLVE(exitInit, "fmi3ExitInitializationMode");
-    RESOLVE(terminate, "fmi3Terminate");
-    RESOLVE(getReal, "fmi3GetFloat64");
-    RESOLVE(getInteger, "fmi3GetInt32");
-    RESOLVE(setReal, "fmi3SetFloat64");
-    RESOLVE(deSerialize, "fmi3DeserializeFMUState");
-    RESOLVE(doStep, "fmi3DoStep");
 }
 
 /* FMI 3.0 names a resource folder by its path (with a trailing separator). */
@@ -177,20 +162,6 @@ static void logger(void *env, fmi2String name, int status, fmi2String category,
 
 static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
 
-static void resolve(Api *a, void *lib) {
-    RESOLVE(instantiate, "fmi2Instantiate");
-    RESOLVE(freeInstance, "fmi2FreeInstance");
-    RESOLVE(setupExperiment, "fmi2SetupExperiment");
-    RESOLVE(enterInit, "fmi2EnterInitializationMode");
-    RESOLVE(exitInit, "fmi2ExitInitializationMode");
-    RESOLVE(terminate, "fmi2Terminate");
-    RESOLVE(getReal, "fmi2GetReal");
-    RESOLVE(getInteger, "fmi2GetInteger");
-    RESOLVE(setReal, "fmi2SetReal");
-    RESOLVE(deSerialize, "fmi2DeSerializeFMUstate");
-    RESOLVE(doStep, "fmi2DoStep");
-}
-
 /* FMI 2.0 names a resource folder by a file URI. */
 static void resources(char *out, size_t size, const char *dir) {
     snprintf(out, size, "file://%s/resources", dir);
@@ -239,6 +210,28 @@ static int do_step(const Api *a, Instance c, double t, double h) {
     return a->doStep(c, t, h, 1);
 }
 #endif
+
+/* Each call the cases make: its field of Api, its FMI 2.0 and its FMI 3.0 name. */
+#define CALLS(X)                                                                             \
+    X(instantiate, "fmi2Instantiate", "fmi3InstantiateCoSimulation")                         \
+    X(freeInstance, "fmi2FreeInstance", "fmi3FreeInstance")                                  \
+    X(enterInit, "fmi2EnterInitializationMode", "fmi3EnterInitializationMode")              \
+    X(exitInit, "fmi2ExitInitializationMode", "fmi3ExitInitializationMode")                 \
+    X(terminate, "fmi2Terminate", "fmi3Terminate")                                           \
+    X(getReal, "fmi2GetReal", "fmi3GetFloat64")                                              \
+    X(getInteger, "fmi2GetInteger", "fmi3GetInt32")                                          \
+    X(setReal, "fmi2SetReal", "fmi3SetFloat64")                                              \
+    X(deSerialize, "fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState")                     \
+    X(doStep, "fmi2DoStep", "fmi3DoStep")
+
+static void resolve(Api *a, void *lib) {
+#define ONE(field, fmi2, fmi3) *(void **)&a->field = symbol(lib, MRISE_FMI == 3 ? fmi3 : fmi2);
+    CALLS(ONE)
+#undef ONE
+#if MRISE_FMI == 2
+    *(void **)&a->setupExperiment = symbol(lib, "fmi2SetupExperiment"); /* FMI 2.0 only */
+#endif
+}
 
 typedef struct {
     Api api;
