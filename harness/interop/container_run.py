@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.cosim.fmi_api import contract_type
 from harness.cosim.recorder import column_names
 
 _BINARY = {"linux64": "container.so", "win64": "container.dll", "darwin64": "container.dylib"}
@@ -73,8 +74,10 @@ class Container:
     outputs: dict[str, tuple[str, str]]
 
 
-def build_container(ssp: Path, workdir: Path, step: float, sequential: bool = False) -> Container:
-    """The container FMU of the archive `ssp`, built in `workdir` (which it fills)."""
+def build_container(ssp: Path, workdir: Path, step: float, sequential: bool = False,
+                    fmi_version: int = 2) -> Container:
+    """The container FMU of the archive `ssp`, built in `workdir` (which it fills), with an
+    FMI ``fmi_version`` (2 or 3) interface; it embeds the archive's FMUs whatever theirs."""
     from fmpy import read_model_description
     from fmu_manipulation_toolbox.assembly import Assembly
 
@@ -90,11 +93,11 @@ def build_container(ssp: Path, workdir: Path, step: float, sequential: bool = Fa
         component = Path(fmu).stem  # the SSD's component name: resources/<component>.fmu
         md = read_model_description(str(workdir / system.fmu_path(fmu)), validate=False)
         for v in md.modelVariables:
-            if v.causality == "output" and v.type == "Real":
+            if v.causality == "output" and contract_type(v) == "Real":
                 exposed = f"{component}_{v.name}"
                 system.add_output(fmu, v.name, exposed)
                 outputs[exposed] = (component, v.name)
-    assembly.make_fmu()
+    assembly.make_fmu(fmi_version=fmi_version)
     return Container(workdir / system.name, outputs)
 
 
