@@ -36,8 +36,9 @@ import numba
 import numpy as np
 from numba.extending import overload, register_jitable
 
-from . import compiled_arguments, metrics, simulate
+from . import compiled_arguments, compiled_module, metrics, simulate
 from .compile_cache import cache_dir, is_compiled, remove_compiled
+from .controllers import controller as controller_entry
 from .kernels import cascade, disturbances, law, loop, plant, references
 from .rows import CHUNK_ROWS, Sink
 
@@ -53,59 +54,44 @@ numba.config.CACHE_DIR = str(CACHE_DIR)
 # compiles after this import (it changes what is inlined, never a result).
 llvmlite.binding.set_option("mrise-fmu", "-inline-threshold=4000")
 
+
+
+def _register(module) -> None:
+    """Make the plain functions defined in ``module`` callable from compiled code."""
+    for fn in list(vars(module).values()):
+        if (isinstance(fn, FunctionType) and fn.__module__ == module.__name__
+                and fn is not loop.record):
+            register_jitable(fn)
+
+
 for _module in KERNEL_MODULES:
-    for _fn in list(vars(_module).values()):
-        if (isinstance(_fn, FunctionType) and _fn.__module__ == _module.__name__
-                and _fn is not loop.record):
-            register_jitable(_fn)
+    _register(_module)
 
 
 # -- the argument layout: one float64 row per run -----------------------------------------
 
-# kernels.loop.run's arguments (but the sink), as (name, width): the layout of a run's row.
-LAYOUT = (("n", 1), ("every", 1), ("h", 1), ("t0", 1), ("bound2", 1), ("state", 12),
-          ("damping", 6), ("input_gains", 8), ("substeps", 1), ("k_outer", 9), ("k_inner", 9),
-          ("nominal", 5), ("omega", 1), ("derivative", 1), ("ref_code", 1), ("ref_p", 7),
-          ("dist_code", 1),
-          ("magnitude", 1), ("t_on", 1))
-ROW_WIDTH = sum(w for _, w in LAYOUT)
 
-
-def pack_arguments(args: tuple) -> np.ndarray:
-    """``compiled_arguments.loop_arguments(...)`` as one float64 row (integers are exact in
-    float64)."""
+def pack_arguments(args: tuple) -> tuple[compiled_module.Layout, np.ndarray]:
+    """``compiled_arguments.loop_arguments(...)`` as its layout and one float64 row
+    (integers are exact in float64)."""
+    layout = compiled_module.Layout.of(args)
     row = []
-    for (name, width), value in zip(LAYOUT, args, strict=True):
-        values = tuple(value) if width > 1 else (value,)
-        if len(values) != width:
-            raise ValueError(f"{name}: {len(values)} values, the layout has {width}")
-        row.extend(float(v) for v in values)
-    return np.array(row)
+    for value in args:
+        row.extend(float(v) for v in (value if isinstance(value, tuple) else (value,)))
+    return layout, np.array(row)
 
 
-@register_jitable
-def _arguments(a):
-    """kernels.loop.run's arguments but the sink, from the row ``a`` (LAYOUT)."""
-    return (int(a[0]), int(a[1]), a[2], a[3], a[4],
-            (a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14], a[15], a[16]),
-            (a[17], a[18], a[19], a[20], a[21], a[22]),
-            (a[23], a[24], a[25], a[26], a[27], a[28], a[29], a[30]),
-            int(a[31]),
-            (a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40]),
-            (a[41], a[42], a[43], a[44], a[45], a[46], a[47], a[48], a[49]),
-            (a[50], a[51], a[52], a[53], a[54]),
-            a[55], a[56], int(a[57]), (a[58], a[59], a[60], a[61], a[62], a[63], a[64]),
-            int(a[65]), a[66], a[67])
+_registered: set[str] = {m.__name__ for m in KERNEL_MODULES}
 
 
-@numba.njit(cache=True)
-def _run(a, sink):
-    """kernels.loop.run on the row ``a`` (LAYOUT)."""
-    (n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
-     derivative, ref_code, ref_p, dist_code, magnitude, t_on) = _arguments(a)
-    return loop.run(n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner,
-                    nominal, omega, derivative, ref_code, ref_p, dist_code, magnitude, t_on,
-                    sink)
+def loop_module(sc: simulate.Scenario, layout: compiled_module.Layout):
+    """The generated module of the entry points for ``sc``'s law and ``layout``
+    (``mrise_fmu.compiled_module``), its law's functions made jitable first."""
+    law = controller_entry(sc.controller).law
+    if law.__name__ not in _registered:
+        _registered.add(law.__name__)
+        _register(law)
+    return compiled_module.load(law, layout, CACHE_DIR)
 
 
 # -- the sinks ------------------------------------------------------------------------------
@@ -184,51 +170,27 @@ def _record(sink, i, t, y, ref, command, d):
     return to_metrics
 
 
-@numba.njit(cache=True)
-def _first(a, rows):
-    """kernels.loop.start on the row ``a`` (LAYOUT), its first row written to rows[0]."""
-    (_, _, _, t0, _, s, damping, input_gains, _, _, _, nominal, _, _, ref_code, ref_p, dist_code,
-     magnitude, t_on) = _arguments(a)
-    state = loop.start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code, magnitude,
-                       t_on)
-    _write(rows[0], 0, t0, state[1], state[2], state[4], state[3])
-    return state
-
-
-@numba.njit(cache=True)
-def _steps(a, k0, k1, state, rows, i):
-    """kernels.loop.advance over steps k0 .. k1 - 1 on the row ``a`` (LAYOUT; its step count
-    is not read: the range is given in integers, exact beyond float64's 2^53)."""
-    (_, every, h, t0, bound2, _, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
-     derivative, ref_code, ref_p, dist_code, magnitude, t_on) = _arguments(a)
-    return loop.advance(k0, k1, every, h, t0, bound2, state, damping, input_gains, substeps,
-                        k_outer, k_inner, nominal, omega, derivative, ref_code, ref_p,
-                        dist_code, magnitude, t_on, rows, i)
-
-
-@numba.njit(cache=True, parallel=True)
-def _run_batch(args, sinks, status, times, states, n_rows):
-    for c in numba.prange(args.shape[0]):
-        n, code, t, s = _run(args[c], sinks[c])
-        n_rows[c], status[c], times[c] = n, code, t
-        for j in range(12):
-            states[c, j] = s[j]
-
-
 # -- compiling, once per machine and version -------------------------------------------------
 
-_announced = False
+_announced: set[str] = set()
+
+
+def _name(dispatcher) -> str:
+    """The compiled function's name as its cache files carry it: module.function."""
+    return f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__name__}"
 
 
 def _announce(dispatcher) -> None:
-    """Say "compiling" when this version has no cache yet (once per process)."""
-    global _announced
-    if _announced or dispatcher.signatures:
+    """Say "compiling" when this version has no cache yet for this law (once per process
+    and law)."""
+    module = dispatcher.py_func.__module__
+    if module in _announced or dispatcher.signatures:
         return
-    _announced = True
-    if not is_compiled(dispatcher.py_func.__name__, CACHE_DIR):
-        print(f"mrise-fmu: compiling the closed loop with numba (once per machine and version; "
-              f"cache in {CACHE_DIR}) ...", file=sys.stderr, flush=True)
+    _announced.add(module)
+    if not is_compiled(_name(dispatcher), CACHE_DIR):
+        print(f"mrise-fmu: compiling the closed loop with numba for "
+              f"{dispatcher.py_func.__module__} (once per machine, version and law; cache "
+              f"in {CACHE_DIR}) ...", file=sys.stderr, flush=True)
 
 
 _loaded: set[str] = set()
@@ -238,7 +200,7 @@ def _call(dispatcher, *args):
     """``dispatcher(*args)``; the first call of a process loads its cache. A cache that
     fails to load (a damaged file) is removed and the function compiled again, once, with
     a message: without this, every compiled run would fail until someone removed it."""
-    name = dispatcher.py_func.__name__
+    name = _name(dispatcher)
     if name in _loaded:
         return dispatcher(*args)
     # Whether there was a cache to load, known before the call: a sweep's workers may find
@@ -268,14 +230,15 @@ def simulate_compiled(scenario: simulate.Scenario | None = None,
     """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result (with a
     `sink`, the rows streamed to it in chunks, as ``simulate`` streams them)."""
     sc = scenario or simulate.Scenario()
-    a = pack_arguments(compiled_arguments.loop_arguments(sc))
-    _announce(_steps)  # compile_cache.LOOP names it
+    layout, a = pack_arguments(compiled_arguments.loop_arguments(sc))
+    entry = loop_module(sc, layout)
+    _announce(entry._steps)  # compile_cache.LOOP names it
 
     def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
-        return _call(_steps, a, k0, k1, state, rows, i)
+        return _call(entry._steps, a, k0, k1, state, rows, i)
 
-    return compiled_arguments.run_in_ranges(sc, lambda rows: _call(_first, a, rows), steps, sink,
-                                     chunk_rows)
+    return compiled_arguments.run_in_ranges(sc, lambda rows: _call(entry._first, a, rows),
+                                            steps, sink, chunk_rows)
 
 
 @dataclass
@@ -310,21 +273,33 @@ def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None =
     if longest > 2 ** 53:  # the step count travels in a float64 row: exact up to 2^53
         raise ValueError(f"a batch run of {longest} steps: the compiled batch counts at most "
                          "2^53 steps per run; run it alone (simulate_compiled)")
-    args = np.array([pack_arguments(a) for a in loops])
+    packed = [pack_arguments(a) for a in loops]
     sinks = np.zeros((len(scenarios), SINK_WIDTH))
     sinks[:, T_ON] = [math.inf if w is None else float(w) for w in windows]
     status = np.zeros(len(scenarios), np.int64)
     times = np.zeros(len(scenarios))
     states = np.zeros((len(scenarios), 12))
     n_rows = np.zeros(len(scenarios), np.int64)
-    _announce(_run_batch)
+    # One batch per compiled loop (the laws that share an update share one).
+    groups: dict[tuple, list[int]] = {}
+    for c, (sc, (layout, _)) in enumerate(zip(scenarios, packed, strict=True)):
+        key = (compiled_module.law_key(controller_entry(sc.controller).law), layout)
+        groups.setdefault(key, []).append(c)
     previous = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(threads)
     chunk = numba.get_parallel_chunksize()
     numba.set_parallel_chunksize(1)  # runs differ in length (divergence): balance per run
     try:
-        _call(_run_batch, args, sinks, status, times, states, n_rows)
+        for members in groups.values():
+            entry = loop_module(scenarios[members[0]], packed[members[0]][0])
+            _announce(entry._run_batch)
+            rows = np.array([packed[c][1] for c in members])
+            out = (sinks[members], status[members], times[members], states[members],
+                   n_rows[members])
+            _call(entry._run_batch, rows, *out)
+            for whole, part in zip((sinks, status, times, states, n_rows), out, strict=True):
+                whole[members] = part
     finally:
         numba.set_parallel_chunksize(chunk)
         numba.set_num_threads(previous)

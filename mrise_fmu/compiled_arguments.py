@@ -15,11 +15,11 @@ import numpy as np
 
 from .controllers import CONTROLLERS, make_controller
 from .controllers import controller as controller_entry
-from .controllers.cascade import nominal_constants
+from .controllers.cascade import law_rate, nominal_constants
 from .disturbances import make_disturbance
 from .dynamics import QuadrotorDynamics, domain_message, plant_coefficients
 from .errors import DomainError, ParameterError
-from .kernels import loop
+from .kernels import disturbances, loop, references
 from .rows import CHUNK_ROWS, RowBuffer, Sink
 from .simulate import COLUMNS, Scenario, SimulationResult, bound_message, n_steps, start_state
 from .starts import reference_for
@@ -28,8 +28,8 @@ from .starts import reference_for
 def unsupported(controller: str, sensor: object = None,
                 rotors: object = None) -> tuple[str, str] | None:
     """(name, reason) of what the kernel loop cannot run, or None: it is the letter's loop,
-    a law whose update is the kernel's (``Controller.compiles``) with ideal actuation and
-    true outputs."""
+    any cascade law of the registry (``Controller.compiles``) with ideal actuation and true
+    outputs."""
     if rotors is not None or sensor is not None:
         return ("rotors" if rotors is not None else "sensor",
                 "the compiled engine runs the letter's ideal actuation and sensing only; "
@@ -37,9 +37,8 @@ def unsupported(controller: str, sensor: object = None,
     entry = controller_entry(controller)
     if not entry.compiles:
         compiled = ", ".join(c.name for c in CONTROLLERS.values() if c.compiles)
-        return ("controller", f"the compiled engine runs the laws whose update is "
-                f"mrise_fmu.kernels.law's ({compiled}), not {controller!r}; use the core or "
-                "FMU engine")
+        return ("controller", f"the compiled engine runs the cascade laws, whose law module "
+                f"it compiles ({compiled}), not {controller!r}; use the core or FMU engine")
     return None
 
 
@@ -62,13 +61,12 @@ def loop_arguments(sc: Scenario) -> tuple:
     damping, input_gains = plant_coefficients(true)
     controller = make_controller(sc.controller, sc.gains, sc.nominal, sc.attitude_derivative)
     ref_code, ref_p = reference.kernel_arguments()
-    dist_code, magnitude, t_on = make_disturbance(sc.disturbance, sc.magnitude,
-                                                  sc.t_on).kernel_arguments()
+    dist_code, dist_p = make_disturbance(sc.disturbance, sc.magnitude, sc.t_on).kernel_arguments()
     return (n, int(sc.output_every), float(sc.step), float(sc.start_time), bound * bound,
             plant.state, damping, input_gains, plant.substeps,
             controller.outer.constants, controller.inner.constants,
             nominal_constants(sc.nominal), float(sc.gains.omega_f), controller.derivative,
-            ref_code, ref_p, dist_code, magnitude, t_on)
+            ref_code, ref_p, dist_code, dist_p)
 
 
 def outcome_of(sc: Scenario, status: int, t: float,
@@ -119,17 +117,19 @@ def run_kernel_loop(scenario: Scenario | None = None, sink: Sink | None = None,
     ``simulate``)."""
     sc = scenario or Scenario()
     (n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
-     derivative, ref_code, ref_p, dist_code, magnitude, t_on) = loop_arguments(sc)
+     derivative, ref_code, ref_p, dist_code, dist_p) = loop_arguments(sc)
+    law = controller_entry(sc.controller).law
+    functions = (law.update, law_rate(law), references.evaluate, disturbances.evaluate)
 
     def first(rows: np.ndarray) -> tuple:
         state = loop.start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code,
-                           magnitude, t_on)
+                           dist_p, law.INITIAL_STATE, *functions[2:])
         loop.record(rows, 0, t0, state[1], state[2], state[4], state[3])
         return state
 
     def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
         return loop.advance(k0, k1, every, h, t0, bound2, state, damping, input_gains, substeps,
                             k_outer, k_inner, nominal, omega, derivative, ref_code, ref_p,
-                            dist_code, magnitude, t_on, rows, i)
+                            dist_code, dist_p, rows, i, *functions)
 
     return run_in_ranges(sc, first, steps, sink, chunk_rows)

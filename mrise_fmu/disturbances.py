@@ -26,9 +26,9 @@ class Sinusoid:
     def evaluate(self, t: float) -> tuple[float, ...]:
         return kernel.sinusoid(t, self.magnitude, self.t_on)
 
-    def kernel_arguments(self) -> tuple[int, float, float]:
-        """(code, magnitude, t_on) of ``kernels.disturbances.evaluate``."""
-        return kernel.SINUSOID, self.magnitude, self.t_on
+    def kernel_arguments(self) -> tuple[int, tuple[float, float]]:
+        """(code, p) of ``kernels.disturbances.evaluate``."""
+        return kernel.SINUSOID, (self.magnitude, self.t_on)
 
 
 @dataclass(frozen=True)
@@ -41,8 +41,8 @@ class Step:
     def evaluate(self, t: float) -> tuple[float, ...]:
         return kernel.step(t, self.magnitude, self.t_on)
 
-    def kernel_arguments(self) -> tuple[int, float, float]:
-        return kernel.STEP, self.magnitude, self.t_on
+    def kernel_arguments(self) -> tuple[int, tuple[float, float]]:
+        return kernel.STEP, (self.magnitude, self.t_on)
 
 
 @dataclass(frozen=True)
@@ -50,8 +50,8 @@ class NoDisturbance:
     def evaluate(self, t: float) -> tuple[float, ...]:
         return ZERO6
 
-    def kernel_arguments(self) -> tuple[int, float, float]:
-        return kernel.NONE, 0.0, 0.0
+    def kernel_arguments(self) -> tuple[int, tuple[float, float]]:
+        return kernel.NONE, (0.0, 0.0)
 
 
 KINDS = ("sinusoid", "step", "none")

@@ -1,6 +1,6 @@
 """docs/ADD-A-CONTROLLER.md stays true: its blocks, run as written, add a controller that the
-CLI offers, the build makes and the core loop runs; and the whole page, followed in a copy of
-the repository, leaves ruff and the fast tests green."""
+CLI offers, the build makes and the core and compiled loops run (bit for bit alike); and the
+whole page, followed in a copy of the repository, leaves ruff and the fast tests green."""
 
 from __future__ import annotations
 
@@ -43,6 +43,7 @@ def pd_registered(monkeypatch):
     module.__package__ = "mrise_fmu.controllers"
     exec(compile(law_source, "mrise_fmu/controllers/pd.py", "exec"), module.__dict__)  # noqa: S102
     monkeypatch.setitem(sys.modules, "mrise_fmu.controllers.pd", module)
+    monkeypatch.setattr(controllers, "pd", module, raising=False)
     namespace = dict(vars(controllers))  # the package's globals, as in its __init__.py
     try:
         exec(compile(import_source + entry_source, "mrise_fmu/controllers/__init__.py", "exec"),  # noqa: S102
@@ -57,7 +58,7 @@ def test_the_doc_has_the_three_blocks():
 
 
 def test_the_new_controller_is_in_the_registry_and_the_fmu_list(pd_registered):
-    assert pd_registered.law.__name__ == "PdLaw"
+    assert pd_registered.law.__name__ == "mrise_fmu.controllers.pd"
     assert "PdController" in fmu_names()
     assert interface.fmus()["PdController"].role == "controller"
     assert interface.COMPONENTS["PdController"].inputs == interface.COMPONENTS[
@@ -78,14 +79,35 @@ def test_the_cli_offers_it(pd_registered):
     assert _colour("PD", 0) == "#E69F00"
 
 
+PD_HOVER = Scenario(controller="pd", trajectory="hover", disturbance="none", unc=0.0,
+                    stop_time=5.0)
+
+
 def test_it_runs_in_process(pd_registered):
-    result = simulate(Scenario(controller="pd", trajectory="hover", disturbance="none",
-                               unc=0.0, stop_time=5.0))
+    result = simulate(PD_HOVER)
     final = result.table[-1]
     assert all(math.isfinite(v) for v in final.tolist())
     # PD without an integral holds the hover target of the reference (1, 1, 1) closely.
     assert math.dist((final["x"], final["y"], final["z"]),
                      (final["xd"], final["yd"], final["zd"])) < 0.05
+
+
+def test_it_runs_compiled_bit_for_bit_as_in_process(pd_registered):
+    from mrise_fmu.compiled import simulate_batch, simulate_compiled
+    from mrise_fmu.metrics import compute_metrics
+
+    core = simulate(PD_HOVER)
+    compiled = simulate_compiled(PD_HOVER)
+    assert compiled.status == core.status == "ok"
+    assert compiled.table.tobytes() == core.table.tobytes()
+    # A batch that mixes laws runs each law's loop and keeps the runs' order.
+    mixed = [PD_HOVER, Scenario(controller="mrise", trajectory="hover", stop_time=1.0), PD_HOVER]
+    batch = simulate_batch(mixed, t_on=None)
+    assert [r.status for r in batch] == ["ok"] * 3
+    assert batch[0].metrics["rms"] == batch[2].metrics["rms"]
+    for run, sc in zip(batch, mixed, strict=True):
+        expected = compute_metrics(simulate(sc).table, None)["rms"]
+        assert run.metrics["rms"] == pytest.approx(expected, rel=1e-12)
 
 
 def test_without_registration_it_is_unknown():
@@ -97,12 +119,12 @@ def test_without_registration_it_is_unknown():
 
 
 @pytest.mark.parametrize("argv", [
-    ["run", "--controller", "pd", "--stop-time", "0.1"],
-    ["run", "--compare", "mrise,pd", "--stop-time", "0.1"],
-    ["sweep", "--controllers", "mrise,pd", "--unc", "0", "--magnitude", "1", "--stop-time",
+    ["run", "--controller", "se3", "--stop-time", "0.1"],
+    ["run", "--compare", "pd,se3", "--stop-time", "0.1"],
+    ["sweep", "--controllers", "pd,se3", "--unc", "0", "--magnitude", "1", "--stop-time",
      "0.1", "--no-progress"],
-    ["convergence", "--controllers", "pd", "--stop-time", "0.1"],
-    ["bench", "--controller", "pd", "--no-libcosim", "--no-sweep"],
+    ["convergence", "--controllers", "se3", "--stop-time", "0.1"],
+    ["bench", "--controller", "se3", "--no-libcosim", "--no-sweep"],
 ])
 def test_the_compiled_engine_refuses_a_law_it_cannot_compile_in_one_line(
         pd_registered, tmp_path, capsys, argv):
@@ -113,15 +135,26 @@ def test_the_compiled_engine_refuses_a_law_it_cannot_compile_in_one_line(
         argv = [*argv, "--engine", "compiled", "--out", str(out)]
     assert main(argv) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert "the compiled engine runs the laws whose update is" in line
-    assert "(mrise, rise), not 'pd'; use the core or FMU engine" in line
+    assert "the compiled engine runs the cascade laws" in line
+    assert "(mrise, rise, pd), not 'se3'; use the core or FMU engine" in line
     assert not out.exists()
 
 
 def test_the_registry_says_which_laws_compile(pd_registered):
     compiles = {c.name: c.compiles for c in controllers.CONTROLLERS.values()}
-    assert compiles["mrise"] and compiles["rise"]  # kernels.law's two
-    assert not compiles["se3"] and not compiles["pd"]  # not a cascade / not the kernel's
+    assert compiles["mrise"] and compiles["rise"] and compiles["pd"]  # every cascade law
+    assert not compiles["se3"]  # not a cascade
+
+
+def test_a_law_module_without_its_functions_is_refused_in_one_line():
+    from mrise_fmu.errors import ParameterError
+
+    module = types.ModuleType("no_update_law")
+    module.INITIAL_STATE, module.constants = (0.0, 0.0, 0.0), lambda *gains: gains
+    with pytest.raises(ParameterError, match="no_update_law has no update"):
+        controllers.register_controller(controllers.Controller(
+            "no_update", module, "NoUpdateController", "X", "#000000", "a law without update"))
+    assert "no_update" not in controllers.CONTROLLERS
 
 
 def _run(args: list[str], cwd: Path, expect: int = 0) -> subprocess.CompletedProcess:
@@ -159,15 +192,14 @@ def test_following_the_page_in_a_copy_of_the_repository(tmp_path):
         ".git", ".venv", "build", "out", "__pycache__", "*.egg-info", ".pytest_cache",
         ".ruff_cache"))
     law, import_line, entry = python_blocks()
-    # Step 1: the law module. Step 2: the import after `from .mrise import MriseLaw`, the
-    # entry at the end of the file.
+    # Step 1: the law module. Step 2: the import line `from . import mrise, rise` as the page
+    # writes it, the entry at the end of the file.
     (repo / "mrise_fmu" / "controllers" / "pd.py").write_text(law)
     registry = repo / "mrise_fmu" / "controllers" / "__init__.py"
     lines = registry.read_text().splitlines(keepends=True)
-    at = 1 + next(k for k, line in enumerate(lines)
-                  if line.startswith("from .mrise import MriseLaw"))
-    registry.write_text("".join(lines[:at]) + import_line + "".join(lines[at:]) + "\n"
-                        + entry)
+    (at,) = [k for k, line in enumerate(lines) if line == "from . import mrise, rise\n"]
+    lines[at] = import_line
+    registry.write_text("".join(lines) + "\n" + entry)
     # Step 3: the ports page.
     (ports,) = [b for b in _fenced("sh") if b.startswith("mrise ports")]
     _run(["-m", "harness.cli", *ports.split()[1:]], repo)
@@ -180,16 +212,22 @@ def test_following_the_page_in_a_copy_of_the_repository(tmp_path):
         if argv[0] == "sweep":
             argv += ["--unc", "0", "--magnitude", "1", "--workers", "1"]
         _run(["-m", "harness.cli", *argv, *short], repo)
-    for out in ("out/pd", "out/pd-core"):
-        metrics = json.loads((repo / out / "metrics.json").read_text())
-        assert metrics["status"] == "ok", (out, metrics)
-    rows = (repo / "out" / "sweep-pd" / "runs.csv").read_text().splitlines()
-    assert len(rows) == 3 and all(",ok," in row for row in rows[1:])
+    runs = {out: json.loads((repo / out / "metrics.json").read_text())
+            for out in ("out/pd", "out/pd-core", "out/pd-compiled")}
+    assert all(m["status"] == "ok" for m in runs.values()), runs
+    # The three engines agree: the core and compiled bit for bit, the FMUs to round-off.
+    assert runs["out/pd-core"]["rms"] == runs["out/pd-compiled"]["rms"]
+    for group, value in runs["out/pd"]["rms"].items():
+        assert value == pytest.approx(runs["out/pd-core"]["rms"][group], rel=1e-9)
+    sweeps = [(repo / "out" / name / "runs.csv").read_text().splitlines()
+              for name in ("sweep-pd", "sweep-pd-compiled")]
+    for rows in sweeps:
+        assert len(rows) == 3 and all(",ok," in row for row in rows[1:])
     assert (repo / "build" / "fmus" / "PdController.fmu").is_file()
-    refused = _run(["-m", "harness.cli", "run", "--controller", "pd", "--engine", "compiled",
-                    "--out", "out/pd-compiled", *short], repo, expect=2)
+    refused = _run(["-m", "harness.cli", "run", "--controller", "se3", "--engine", "compiled",
+                    "--out", "out/se3-compiled", *short], repo, expect=2)
     assert refused.stderr.strip() == refusal.strip()
-    assert not (repo / "out" / "pd-compiled").exists()
+    assert not (repo / "out" / "se3-compiled").exists()
     # make test-fast: ruff and the tests not marked slow, in the copy.
     _run(["-m", "ruff", "check", "."], repo)
     _run(["-m", "pytest", "-q", "-m", "not slow", "-p", "no:cacheprovider"], repo)

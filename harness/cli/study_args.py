@@ -86,7 +86,8 @@ def check_controllers(names: tuple[str, ...]) -> None:
 
 
 def executor_of(args: argparse.Namespace) -> Any:
-    # The runner factory reads the engine only; the controllers are checked against it.
+    # The runner factory reads the engine and the controllers (the compiled engine loads
+    # each one's loop before the workers start); the controllers are checked against it.
     spec = SweepSpec(engine=args.engine,
                      controllers=getattr(args, "controllers", None) or LETTER.compared)
     return make_executor(ExecutorSettings(args.workers, args.scheduler), runner_factory(spec))

@@ -143,7 +143,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 
 
 def runner_factory(spec: SweepSpec) -> Callable[[], object]:
-    return engines.runner_factory(spec.engine)
+    return engines.runner_factory(spec.engine, spec.controllers)
 
 
 def _sigterm_as_interrupt(signum: int, frame: object) -> None:

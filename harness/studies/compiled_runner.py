@@ -7,14 +7,15 @@ a row (the effort relative to the true plant's hover thrust included) is compute
 core and FMU engines compute it. A sweep runs its cases in worker processes, one compiled
 loop each (the executors of :mod:`harness.studies.executors`, Dask included).
 
-The compiled loop is the letter's: a law whose update is ``mrise_fmu.kernels.law``'s (MRISE,
-RISE: ``Controller.compiles``), ideal actuation, true outputs
+The compiled loop is the letter's with any cascade law of the registry (compiled once per
+law: ``Controller.compiles``), ideal actuation, true outputs
 (``mrise_fmu.compiled_arguments.unsupported``; a sweep's spec, ``mrise run`` and the studies refuse
 the rest in one line before anything runs, a case that slips through is an error row).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,37 +24,55 @@ from harness.studies.sweep_runners import case_metrics, core_scenario
 from mrise_fmu.rows import Sink
 
 
+def warm_case(controller: str) -> Case:
+    """A 10 ms run of `controller`: what loads (or compiles) its loop."""
+    return Case(controller, 0.0, 0.0, "tuned", 0.01, 1e-3, output_interval=1e-3)
+
+
 @dataclass(frozen=True)
 class CompiledRunnerFactory:
-    """Builds a :class:`CompiledRunner` (picklable and hashable, as the executors need)."""
+    """Builds a :class:`CompiledRunner` (picklable and hashable, as the executors need) for
+    the laws a study runs (each is compiled once: its own loop)."""
+
+    controllers: tuple[str, ...] = ("mrise",)
 
     @classmethod
-    def prepare(cls) -> CompiledRunnerFactory:
-        """Compile here, once, before any worker starts: N workers must not each compile the
-        loop into the same cache. With this version already compiled on this machine there
-        is nothing to do here (loading the cache would cost this process ~0.5 s that the
-        workers pay again); without numba, the ImportError comes from here."""
+    def prepare(cls, controllers: Sequence[str] = ("mrise",)) -> CompiledRunnerFactory:
+        """Compile here, once, before any worker starts: N workers must not each compile a
+        loop into the same cache. With every law's loop already compiled on this machine
+        there is nothing to do here (loading the cache would cost this process ~0.5 s that
+        the workers pay again); without numba, the ImportError comes from here."""
         import importlib.util
 
+        from mrise_fmu import compiled_module
         from mrise_fmu.compile_cache import LOOP, is_compiled
+        from mrise_fmu.compiled_arguments import loop_arguments
+        from mrise_fmu.controllers import controller
 
-        if importlib.util.find_spec("numba") is None or not is_compiled(LOOP):
-            CompiledRunner()
-        return cls()
+        def compiled(name: str) -> bool:
+            layout = compiled_module.Layout.of(loop_arguments(core_scenario(warm_case(name))))
+            module, _ = compiled_module.module_name(controller(name).law, layout)
+            return is_compiled(f"{module}.{LOOP}")
+
+        controllers = tuple(controllers)
+        if importlib.util.find_spec("numba") is None or not all(map(compiled, controllers)):
+            CompiledRunner(controllers)
+        return cls(controllers)
 
     def __call__(self) -> CompiledRunner:
-        return CompiledRunner()
+        return CompiledRunner(self.controllers)
 
 
 class CompiledRunner:
     """Runs a case in compiled code; nothing to load (the cache is on disk), nothing to reset."""
 
-    def __init__(self) -> None:
+    def __init__(self, controllers: Sequence[str] = ("mrise",)) -> None:
         from mrise_fmu.compiled import simulate_compiled  # imports numba: only here
 
         self._simulate = simulate_compiled
-        # Load (or compile) the loop now: a worker's first case must not pay for it.
-        self.run_table(Case("mrise", 0.0, 0.0, "tuned", 0.01, 1e-3, output_interval=1e-3))
+        # Load (or compile) each law's loop now: a worker's first case must not pay for it.
+        for name in controllers:
+            self.run_table(warm_case(name))
 
     def run_table(self, case: Case, sink: Sink | None = None) -> Any:
         """The ``SimulationResult`` of ``case`` (its table included, or with a `sink` streamed

@@ -64,7 +64,7 @@ from mrise_fmu.uncertainty import independent_factors
 PRESETS = ("tuned", "paper")
 # fmu: the FMU co-simulation (the product); core: the in-process closed loop of mrise_fmu,
 # same sampled-data semantics, no FMI (fast, and a cross-check of the FMU path); compiled:
-# that loop compiled with numba (the letter's ideal hardware and kernels.law's laws only).
+# that loop compiled with numba (the letter's ideal hardware, the registry's cascade laws).
 ENGINES = ("fmu", "core", "compiled")
 # The letter's Section V grid; rounded so that ids and CSV cells read 0.15, not 0.15000000000000002.
 LETTER_UNC = tuple(round(0.05 * k, 2) for k in range(7))

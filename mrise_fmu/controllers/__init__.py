@@ -2,10 +2,11 @@
 registry of control laws.
 
 ``CONTROLLERS`` is the one place a control law is declared: its name, its law
-class, its FMU, its gains class and presets, its label and colour in figures.
-The FMU build, the master's systems, the CLI choices, the sweeps, the plots and
-the tests read it. Adding a controller is one law module and one
-``register_controller`` call (docs/ADD-A-CONTROLLER.md).
+module (the sampled update as plain functions: ``sampled_law.check_law_module``), its
+FMU, its gains class and presets, its label and colour in figures. The FMU build, the
+master's systems, the CLI choices, the sweeps, the plots and the tests read it. Adding a
+controller is one law module and one ``register_controller`` call, on every engine
+(docs/ADD-A-CONTROLLER.md).
 """
 
 from __future__ import annotations
@@ -13,15 +14,15 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import Any
 
 from ..errors import ParameterError, one_of
-from ..kernels import law as law_kernel
 from ..params import QuadrotorParams
-from .cascade import CascadeController, Law, LawFactory
+from . import mrise, rise
+from .cascade import CascadeController
 from .gains import PRESETS, Gains
-from .mrise import MriseLaw
-from .rise import RiseLaw
+from .sampled_law import SampledLaw, check_law_module
 from .se3 import SE3_FROM_CASCADE, SE3Controller, SE3Gains
 
 
@@ -30,7 +31,7 @@ class Controller:
     """A control law as the rest of the project sees it."""
 
     name: str  # lower-case command-line name, e.g. "mrise"
-    law: LawFactory | None  # the position and attitude law of a cascade (MriseLaw's constructor)
+    law: ModuleType | None  # the law module of a cascade (its update runs in both loops)
     fmu: str  # the FMU's model name, e.g. "MriseController"
     label: str  # in figures and tables, e.g. "MRISE"
     colour: str  # matplotlib colour in every figure (colour-blind safe: Okabe-Ito)
@@ -44,10 +45,10 @@ class Controller:
 
     @property
     def compiles(self) -> bool:
-        """Whether the compiled engine runs this law: its sampled update must be the kernel
-        ``kernels.law.update`` (a SampledRiseLaw with a ``kind`` of ``kernels.law.KINDS``).
-        Any other law runs on the core and FMU engines; the compiled one refuses it."""
-        return getattr(self.law, "kind", None) in law_kernel.KINDS
+        """Whether the compiled engine runs this law: every cascade law does (its law
+        module's functions are what numba compiles); a controller that is not a cascade
+        (a ``factory``, as SE(3)) runs on the core and FMU engines only."""
+        return self.law is not None
 
     def make(self, gains: Any, nominal: QuadrotorParams,
              attitude_derivative: str = "filter") -> Any:
@@ -70,6 +71,11 @@ def register_controller(entry: Controller) -> Controller:
     if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", entry.fmu):
         raise ParameterError("controller", f"FMU name must be a CamelCase identifier, "
                              f"got {entry.fmu!r}")
+    if (entry.law is None) == (entry.factory is None):
+        raise ParameterError("controller", f"{entry.name!r} needs a law module or a factory, "
+                             "not both")
+    if entry.law is not None:
+        check_law_module(entry.law)
     taken = [c for c in CONTROLLERS.values() if entry.name == c.name or entry.fmu == c.fmu]
     if taken:
         raise ParameterError("controller", f"{entry.name!r} / {entry.fmu!r} is already "
@@ -84,10 +90,10 @@ def unregister_controller(name: str) -> None:
 
 
 register_controller(Controller(
-    "mrise", MriseLaw, "MriseController", "MRISE", "#D55E00",
+    "mrise", mrise, "MriseController", "MRISE", "#D55E00",
     "Modified RISE position and attitude controller, eq. (16) and (31)"))
 register_controller(Controller(
-    "rise", RiseLaw, "RiseController", "RISE", "#0072B2",
+    "rise", rise, "RiseController", "RISE", "#0072B2",
     "Traditional RISE baseline (Xian et al. 2004) with the same gains as MRISE"))
 
 
@@ -123,6 +129,6 @@ def make_controller(kind: str, gains: Any = None, nominal: QuadrotorParams | Non
                       attitude_derivative)
 
 
-__all__ = ["CONTROLLERS", "CascadeController", "Controller", "Gains", "Law", "MriseLaw",
-           "PRESETS", "RiseLaw", "SE3_FROM_CASCADE", "SE3Controller", "SE3Gains", "controller",
+__all__ = ["CONTROLLERS", "CascadeController", "Controller", "Gains", "PRESETS",
+           "SE3_FROM_CASCADE", "SampledLaw", "SE3Controller", "SE3Gains", "controller",
            "make_controller", "register_controller", "unregister_controller"]

@@ -15,20 +15,22 @@ plant's (produced by the command held over the step that ends at t), the
 reference's (continuous) and the command filter's (``CommandFilter.accel``).
 
 The equations are in ``mrise_fmu.kernels.cascade``; the law and filter objects here hold
-the states (their ``get_state`` layouts make the FMU state).
+the states (their ``get_state`` layouts make the FMU state). The law is a law module
+(``sampled_law.check_law_module``): one sample of the whole cascade is one kernel call with
+its functions, the call the compiled loop makes.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from types import ModuleType
 
 from ..errors import ParameterError, one_of
 from ..kernels import cascade as kernel
 from ..params import QuadrotorParams
 from .command_filter import CommandFilter
 from .gains import Gains
-from .sampled_law import SampledRiseLaw
+from .sampled_law import SampledLaw, check_law_module
 
 # Smallest vertical specific thrust u1z + g, as a fraction of g: keeps U1 > 0
 # and eq. (20) well defined (a quadrotor cannot pull down).
@@ -46,23 +48,14 @@ def thrust_floor(nominal: QuadrotorParams) -> float:
     return (MIN_LIFT_FRACTION - 1.0) * nominal.g
 
 
-class Law(Protocol):
-    """What the cascade needs of a law (docs/ADD-A-CONTROLLER.md)."""
+def law_rate(law: ModuleType):
+    """The law module's ``rate`` (its u_dot), or ``kernels.cascade.no_rate`` for a law
+    without one (which runs with the command filter only)."""
+    return getattr(law, "rate", kernel.no_rate)
 
-    def reset(self) -> None: ...
-
-    def command(self, e: Sequence[float], e_dot: Sequence[float], e_ddot: Sequence[float],
-                h: float) -> list[float]: ...
-
-    def get_state(self) -> list[float]: ...
-
-    def set_state(self, values: Sequence[float]) -> None: ...
-
-
-LawFactory = type  # a class with MriseLaw's constructor; SampledRiseLaw's run in the kernel
 
 # How phi_d, theta_d get their derivatives: the command filter, or analytically from the
-# outer law's own u_dot (kernels.cascade.attitude_rates; RISE-type laws define u_dot).
+# outer law's own u_dot (kernels.cascade.attitude_rates; a law module's ``rate``).
 ATTITUDE_DERIVATIVES = {"filter": kernel.FILTER, "analytic": kernel.ANALYTIC}
 
 
@@ -73,17 +66,20 @@ def derivative_code(name: str) -> float:
 class CascadeController:
     """Position loop, desired attitude extraction and attitude loop, for one law."""
 
-    def __init__(self, law: LawFactory, gains: Gains, nominal: QuadrotorParams,
+    def __init__(self, law: ModuleType, gains: Gains, nominal: QuadrotorParams,
                  attitude_derivative: str = "filter") -> None:
         self.gains, self.nominal = gains, nominal
+        self.law = check_law_module(law)
         self.derivative = derivative_code(attitude_derivative)
-        if self.derivative == kernel.ANALYTIC and not issubclass(law, SampledRiseLaw):
-            raise ParameterError("attitude_derivative", f"analytic needs a RISE-type law's "
-                                 f"u_dot; {law.__name__} runs with the filter only")
+        self._update, self._rate = law.update, law_rate(law)
+        if self.derivative == kernel.ANALYTIC and self._rate is kernel.no_rate:
+            raise ParameterError("attitude_derivative", f"analytic needs the law's own u_dot "
+                                 f"(a rate function); {law.__name__} has none and runs with "
+                                 "the filter only")
         g = gains
-        self.outer = law(g.k_u1, g.k_s1, g.beta1, g.alpha1, g.alpha2, g.eps,
-                         z_floor=thrust_floor(nominal))
-        self.inner = law(g.k_u2, g.k_s2, g.beta2, g.alpha3, g.alpha4, g.eps)
+        self.outer = SampledLaw(law, g.k_u1, g.k_s1, g.beta1, g.alpha1, g.alpha2, g.eps,
+                                z_floor=thrust_floor(nominal))
+        self.inner = SampledLaw(law, g.k_u2, g.k_s2, g.beta2, g.alpha3, g.alpha4, g.eps)
         self.filters = (CommandFilter(g.omega_f), CommandFilter(g.omega_f))
         self._nominal = nominal_constants(nominal)
         self.t_prev = 0.0
@@ -104,27 +100,11 @@ class CascadeController:
         """Commands (U1, U2_phi, U2_theta, U2_psi) and diagnostics (phi_d, theta_d,
         phi_d_dot, theta_d_dot, u1_x, u1_y, u1_z), interface order."""
         outer, inner, (f_phi, f_theta) = self.outer, self.inner, self.filters
-        if isinstance(outer, SampledRiseLaw):  # the whole sample in one kernel call
-            out, outer.state, inner.state, f_phi.state, f_theta.state = kernel.update(
-                outer.state, inner.state, f_phi.state, f_theta.state, self.t_prev, t, h,
-                measurement, reference, outer.constants, inner.constants, self._nominal,
-                f_phi.omega, f_phi.decay(h), self.derivative)
-        else:  # any other law: the same kernel pieces around its command()
-            out = self._update_with(outer, inner, t - self.t_prev, h, measurement, reference)
+        out, outer.state, inner.state, f_phi.state, f_theta.state = kernel.update(
+            outer.state, inner.state, f_phi.state, f_theta.state, self.t_prev, t, h,
+            measurement, reference, outer.constants, inner.constants, self._nominal,
+            f_phi.omega, f_phi.decay(h), self.derivative, self._update, self._rate)
         self.t_prev = t
-        return out
-
-    def _update_with(self, outer: Law, inner: Law, elapsed: float, h: float,
-                     y: Sequence[float], ref: Sequence[float]) -> tuple[float, ...]:
-        f_phi, f_theta = self.filters
-        u1 = outer.command(*kernel.outer_errors(y, ref), elapsed)
-        U1, phi_c, theta_c, f_phi.state, f_theta.state = kernel.attitude_command(
-            u1, ref[3], f_phi.state, f_theta.state, self._nominal)
-        u2 = inner.command(*kernel.inner_errors(y, ref, f_phi.state, f_theta.state,
-                                                f_phi.omega, kernel.FILTER), elapsed)
-        out = kernel.outputs(U1, u1, u2, f_phi.state, f_theta.state, self._nominal)
-        f_phi.advance(phi_c, h)
-        f_theta.advance(theta_c, h)
         return out
 
     def get_state(self) -> list[float]:

@@ -1,4 +1,5 @@
-"""The modified RISE law of the letter, eq. (16) (outer loop) and (31) (inner loop).
+"""The modified RISE law of the letter, eq. (16) (outer loop) and (31) (inner loop): a law
+module (docs/ADD-A-CONTROLLER.md).
 
 With the errors of eq. (10)-(11) (and (18), (22) for the attitude loop),
 
@@ -13,15 +14,29 @@ with sgn(s) replaced by tanh(s / eps) (Section V). The letter's text speaks of
 sgn(r_dot), but every equation uses sgn(r): so does this code. The robust term
 needs the measured acceleration e1_ddot (an ideal accelerometer in our plant);
 the linear term is integrated exactly and needs none (see ``sampled_law``).
+
+The sampled update is ``kernels.law``'s, shared with RISE: rho = (k_u ||u|| + beta)
+tanh(r / eps) is selected by the ``kind`` MRISE in the constants.
 """
 
 from __future__ import annotations
 
+import sys
+from functools import partial
+
 from ..kernels import law as kernel
-from .sampled_law import SampledRiseLaw
+from .sampled_law import SampledLaw
+
+INITIAL_STATE = kernel.INITIAL_STATE
+update = kernel.update
+rate = kernel.rate
 
 
-class MriseLaw(SampledRiseLaw):
-    """Eq. (16)/(31) for one loop: rho = (k_u ||u|| + beta) tanh(r / eps)."""
+def constants(k_u: float, k_s: float, beta: float, alpha_a: float, alpha_b: float,
+              eps: float, z_floor: float) -> tuple:
+    """One loop's constants of eq. (16)/(31) (``kernels.law.constants`` of kind MRISE)."""
+    return kernel.constants(kernel.MRISE, k_u, k_s, beta, alpha_a, alpha_b, eps, z_floor)
 
-    kind = kernel.MRISE
+
+# One loop of the law as an object holding its state (tests, and the cascade's own use).
+MriseLaw = partial(SampledLaw, sys.modules[__name__])

@@ -1,4 +1,5 @@
-"""The traditional RISE baseline (Xian, Dawson, de Queiroz, Chen, IEEE TAC 2004).
+"""The traditional RISE baseline (Xian, Dawson, de Queiroz, Chen, IEEE TAC 2004): a law
+module (docs/ADD-A-CONTROLLER.md).
 
 In the letter's sign convention (e = actual - desired) the law is
 
@@ -7,16 +8,26 @@ In the letter's sign convention (e = actual - desired) the law is
 with sgn replaced by tanh(s / eps). Its robust term needs no acceleration, and
 its linear term is the same as MRISE's and integrated the same exact way (see
 ``sampled_law``), so RISE needs no acceleration at all. The same gains as MRISE
-are used; k_u does not appear.
+are used; k_u does not appear. The sampled update is ``kernels.law``'s, of kind RISE.
 """
 
 from __future__ import annotations
 
+import sys
+from functools import partial
+
 from ..kernels import law as kernel
-from .sampled_law import SampledRiseLaw
+from .sampled_law import SampledLaw
+
+INITIAL_STATE = kernel.INITIAL_STATE
+update = kernel.update
+rate = kernel.rate
 
 
-class RiseLaw(SampledRiseLaw):
-    """The RISE law for one loop: rho = beta tanh(e2 / eps)."""
+def constants(k_u: float, k_s: float, beta: float, alpha_a: float, alpha_b: float,
+              eps: float, z_floor: float) -> tuple:
+    """One loop's constants of the RISE law (``kernels.law.constants`` of kind RISE)."""
+    return kernel.constants(kernel.RISE, k_u, k_s, beta, alpha_a, alpha_b, eps, z_floor)
 
-    kind = kernel.RISE
+
+RiseLaw = partial(SampledLaw, sys.modules[__name__])

@@ -30,51 +30,68 @@ The first call, at t_0, only records the sample: u(t_0) = 0 (hover, as in the
 letter). The third component is kept above ``z_floor`` (the thrust floor) by
 clamping the state itself, so neither law winds up against it.
 
-The update is written once in ``mrise_fmu.kernels.law``; this class holds its state.
+The update is written once in ``mrise_fmu.kernels.law``; the law modules ``mrise`` and
+``rise`` name it with their constants. ``SampledLaw`` holds one loop's state over any law
+module (what a law module provides: docs/ADD-A-CONTROLLER.md, ``check_law_module``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import ClassVar
+from types import ModuleType
 
-from ..kernels import law as kernel
+from ..errors import ParameterError
+
+# What a law module provides: its initial state (a tuple of floats whose first three are
+# the command u), its constants from one loop's gains, and its sampled update.
+LAW_MODULE_NAMES = ("INITIAL_STATE", "constants", "update")
 
 
-class SampledRiseLaw:
-    """u_dot = -(k_s + 1) r - rho for one loop (three axes), sampled as described above.
+def check_law_module(module: ModuleType) -> ModuleType:
+    """`module` if it provides a law's kernel functions (LAW_MODULE_NAMES), else a one-line
+    ParameterError naming what is missing."""
+    missing = [name for name in LAW_MODULE_NAMES if not hasattr(module, name)]
+    if missing:
+        raise ParameterError("controller", f"the law module {module.__name__} has no "
+                             f"{', '.join(missing)} (docs/ADD-A-CONTROLLER.md)")
+    start = module.INITIAL_STATE
+    if not (isinstance(start, tuple) and len(start) >= 3
+            and all(isinstance(v, float) for v in start)):
+        raise ParameterError("controller", f"{module.__name__}.INITIAL_STATE must be a tuple "
+                             f"of at least 3 floats (u first), got {start!r}")
+    return module
 
-    Subclasses set ``kind`` (``kernels.law.MRISE`` or ``RISE``): which robust term rho is.
+
+class SampledLaw:
+    """One loop (three axes) of a law module's sampled update, and its state.
+
+    ``kernel``: the law module; the gains are one loop's (``k_u, k_s, beta, alpha_a,
+    alpha_b, eps``) and ``z_floor`` the thrust floor of the vertical command (None: none).
     """
 
-    kind: ClassVar[float]
-
-    def __init__(self, k_u: float, k_s: float, beta: float, alpha_a: float, alpha_b: float,
-                 eps: float, z_floor: float | None = None) -> None:
+    def __init__(self, kernel: ModuleType, k_u: float, k_s: float, beta: float,
+                 alpha_a: float, alpha_b: float, eps: float,
+                 z_floor: float | None = None) -> None:
+        self.kernel = kernel
         self.k_u, self.k_s, self.beta = k_u, k_s, beta
         self.alpha_a, self.alpha_b = alpha_a, alpha_b
         self.eps, self.z_floor = eps, z_floor
-        self.constants = kernel.constants(self.kind, k_u, k_s, beta, alpha_a, alpha_b, eps,
-                                          -math.inf if z_floor is None else z_floor)
+        self.constants = tuple(kernel.constants(k_u, k_s, beta, alpha_a, alpha_b, eps,
+                                                -math.inf if z_floor is None else z_floor))
         self.reset()
 
     def reset(self) -> None:
-        self.state: tuple[float, ...] = kernel.INITIAL_STATE
+        self.state: tuple[float, ...] = self.kernel.INITIAL_STATE
 
     @property
     def u(self) -> list[float]:
         return list(self.state[0:3])
 
-    def robust(self, e: Sequence[float], e_dot: Sequence[float], e_ddot: Sequence[float],
-               norm_u: float) -> list[float]:
-        """The three components of rho."""
-        return list(kernel.robust(e, e_dot, e_ddot, norm_u, self.constants))
-
     def command(self, e: Sequence[float], e_dot: Sequence[float], e_ddot: Sequence[float],
                 h: float) -> list[float]:
         """u at this sample, h after the previous one (h is ignored on the first call)."""
-        self.state = kernel.update(self.state, e, e_dot, e_ddot, h, self.constants)
+        self.state = self.kernel.update(self.state, e, e_dot, e_ddot, h, self.constants)
         return list(self.state[0:3])
 
     def get_state(self) -> list[float]:
@@ -82,6 +99,7 @@ class SampledRiseLaw:
 
     def set_state(self, values: Sequence[float]) -> None:
         state = tuple(float(x) for x in values)
-        if len(state) != kernel.N_STATE:
-            raise ValueError(f"law state needs {kernel.N_STATE} values, got {len(state)}")
+        width = len(self.kernel.INITIAL_STATE)
+        if len(state) != width:
+            raise ValueError(f"law state needs {width} values, got {len(state)}")
         self.state = state

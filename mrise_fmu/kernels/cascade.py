@@ -8,13 +8,15 @@ A command filter's state is (value, rate, command, started): x, x_dot at the
 current time and the command held over the step that ended then. With the analytic
 attitude derivative (``ANALYTIC``) the same 4-tuple holds (phi_d, phi_d_dot, phi_d_ddot,
 started) of the unfiltered eq. (19)-(20), the rate from the outer law's own u_dot.
+
+The laws are arguments: ``law_update(state, e, e_dot, e_ddot, h, constants)`` and
+``law_rate(state, e, e_dot, e_ddot, constants)`` of a law module (docs/ADD-A-CONTROLLER.md),
+plain functions here, compile-time constants when numba compiles the loop for one law.
 """
 
 from __future__ import annotations
 
 import math
-
-from . import law
 
 FILTER_STATE = (0.0, 0.0, 0.0, 0.0)  # at rest at 0, not started
 # How the inner loop gets phi_d, theta_d's derivatives (the ``derivative`` argument).
@@ -127,23 +129,29 @@ def outputs(U1: float, u1, u2, f_phi, f_theta, nominal) -> tuple:
             f_phi[0], f_theta[0], f_phi[1], f_theta[1], u1[0], u1[1], u1[2])
 
 
+def no_rate(s, e, e_dot, e_ddot, k) -> tuple:
+    """The ``law_rate`` of a law without its own u_dot: never called, since the analytic
+    attitude derivative is refused for such a law before a run; NaN if it were."""
+    return (math.nan, math.nan, math.nan)
+
+
 def update(outer, inner, f_phi, f_theta, t_prev: float, t: float, h: float, y, ref,
-           k_outer, k_inner, nominal, omega: float, decay: float, derivative: float) -> tuple:
-    """One sample of the cascade at t with the sampled-data laws of ``kernels.law``; returns
-    (outputs, outer, inner, f_phi, f_theta).
+           k_outer, k_inner, nominal, omega: float, decay: float, derivative: float,
+           law_update, law_rate) -> tuple:
+    """One sample of the cascade at t with the sampled-data law ``law_update`` (and its
+    ``law_rate``) in both loops; returns (outputs, outer, inner, f_phi, f_theta).
 
     ``y``: plant outputs (interface.PLANT_STATE order), ``ref``: reference (interface.REFERENCE),
     ``nominal`` = (m, g, J1/l, J2/l, J3/c), ``decay`` = filter_decay(omega, h). ``outputs`` are
     (U1, U2_phi, U2_theta, U2_psi) and (phi_d, theta_d, phi_d_dot, theta_d_dot, u1_x, u1_y,
     u1_z), interface order. ``derivative``: FILTER (the command filter) or ANALYTIC (eq.
-    (19)-(20) differentiated along the outer law's u_dot, ``law.rate``).
-    CascadeController runs the same pieces around any other law.
+    (19)-(20) differentiated along the outer law's u_dot, ``law_rate``).
     """
     elapsed = t - t_prev  # since the previous sample; unused on the first call
     e, e_dot, e_ddot = outer_errors(y, ref)
-    outer = law.update(outer, e, e_dot, e_ddot, elapsed, k_outer)
+    outer = law_update(outer, e, e_dot, e_ddot, elapsed, k_outer)
     if derivative == ANALYTIC:
-        du = law.rate(outer, e, e_dot, e_ddot, k_outer)
+        du = law_rate(outer, e, e_dot, e_ddot, k_outer)
         U1, phi_c, theta_c = desired_attitude(outer[0], outer[1], outer[2], ref[3],
                                               nominal[0], nominal[1])
         phi_dot, theta_dot = attitude_rates(outer[0], outer[1], outer[2], du[0], du[1], du[2],
@@ -154,7 +162,7 @@ def update(outer, inner, f_phi, f_theta, t_prev: float, t: float, h: float, y, r
         U1, phi_c, theta_c, f_phi, f_theta = attitude_command(outer, ref[3], f_phi, f_theta,
                                                               nominal)
     e, e_dot, e_ddot = inner_errors(y, ref, f_phi, f_theta, omega, derivative)
-    inner = law.update(inner, e, e_dot, e_ddot, elapsed, k_inner)
+    inner = law_update(inner, e, e_dot, e_ddot, elapsed, k_inner)
     out = outputs(U1, outer, inner, f_phi, f_theta, nominal)
     if derivative != ANALYTIC:
         f_phi = filter_advance(f_phi, phi_c, h, omega, decay)

@@ -24,10 +24,10 @@ def step(t: float, i: float, t_on: float) -> tuple:
     return (i, i, i, i, i, i)
 
 
-def evaluate(code: int, t: float, i: float, t_on: float) -> tuple:
-    """The disturbance ``code`` at t."""
+def evaluate(code: int, t: float, p) -> tuple:
+    """The disturbance ``code`` at t, p = (magnitude i, t_on)."""
     if code == SINUSOID:
-        return sinusoid(t, i, t_on)
+        return sinusoid(t, p[0], p[1])
     if code == STEP:
-        return step(t, i, t_on)
+        return step(t, p[0], p[1])
     return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)

@@ -8,7 +8,8 @@ plus a robust term:
 with rho = (k_u ||u|| + beta) tanh(r/eps) for MRISE and rho = beta tanh(e2/eps),
 e2 = e_dot + alpha_a e, for RISE (see ``mrise_fmu.controllers.sampled_law`` for
 the sampling and the quadratures). A law's constants are one tuple (``constants``),
-its state the 13-tuple (u, e_prev, e_dot_prev, rho_prev, started).
+its state the 13-tuple (u, e_prev, e_dot_prev, rho_prev, started). The law modules
+``mrise_fmu.controllers.mrise`` and ``rise`` are these functions with their ``kind``.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import math
 
 MRISE = 1.0  # the ``kind`` constant: the robust term reads r (and so the acceleration)
 RISE = 0.0  # the robust term reads e2 only
-KINDS = (MRISE, RISE)  # the laws ``update`` computes: the ones the compiled engine runs
 
 N_STATE = 13
 INITIAL_STATE = (0.0,) * N_STATE

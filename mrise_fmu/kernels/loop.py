@@ -12,12 +12,18 @@ POSITION_BOUND). Rows go to ``record(sink, i, t, y, ref, command, d)``: in CPyth
 is the table (one row per output interval); compiled code may pass other sinks. ``run`` is
 ``start`` and ``advance`` over all n steps; a long run calls ``advance`` step range by step
 range with the state it returned, a table of one chunk as its sink (``compiled_arguments``).
+
+The law and the signals are arguments, as the functions ``kernels.cascade.update`` takes:
+``law_start`` (the law module's INITIAL_STATE), ``law_update``, ``law_rate``, and
+``reference(ref_code, t, ref_p)``, ``disturbance(dist_code, t, dist_p)``, the signals'
+dispatchers (``kernels.references.evaluate``, ``kernels.disturbances.evaluate``). In CPython
+they are plain functions; the compiled engine compiles the loop once per law with them as
+compile-time constants.
 """
 
 from __future__ import annotations
 
-from . import cascade, disturbances, plant, references
-from .law import INITIAL_STATE as LAW_START
+from . import cascade, plant
 
 OK = plant.IN_DOMAIN
 POSITION_BOUND = 3  # after plant.NOT_FINITE = 1 and plant.FLIPPED = 2
@@ -30,26 +36,26 @@ def record(sink, i: int, t: float, y, ref, command, d) -> None:
 
 
 def start(t0: float, s, damping, input_gains, nominal, ref_code: int, ref_p, dist_code: int,
-          magnitude: float, t_on: float) -> tuple:
+          dist_p, law_start, reference, disturbance) -> tuple:
     """The loop's state at t0 from plant state s: (s, y, ref, d, command, outer, inner,
     f_phi, f_theta, t_prev, g1), whose y, ref, command and d are the first row (g1, the
     thrust direction at s, is carried to each step's first RK4 stage)."""
-    ref = references.evaluate(ref_code, t0, ref_p)
-    d = disturbances.evaluate(dist_code, t0, magnitude, t_on)
+    ref = reference(ref_code, t0, ref_p)
+    d = disturbance(dist_code, t0, dist_p)
     command = cascade.initial_output(nominal)
     # The accelerations at t0 for the first held command (QuadrotorDynamics.hold).
     g1 = plant.attitude_column(s[6], s[7], s[8])
     a = plant.accelerations(s[3], s[4], s[5], s[9], s[10], s[11], g1,
                             plant.input_terms(command, d, input_gains), damping)
     y = plant.outputs(s, a)
-    return (s, y, ref, d, command, LAW_START, LAW_START, cascade.FILTER_STATE,
+    return (s, y, ref, d, command, law_start, law_start, cascade.FILTER_STATE,
             cascade.FILTER_STATE, 0.0, g1)
 
 
 def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, carry,
             damping, input_gains, substeps: int, k_outer, k_inner, nominal, omega: float,
-            derivative: float, ref_code: int, ref_p, dist_code: int, magnitude: float,
-            t_on: float, sink, i: int) -> tuple:
+            derivative: float, ref_code: int, ref_p, dist_code: int, dist_p, sink, i: int,
+            law_update, law_rate, reference, disturbance) -> tuple:
     """Steps k0 .. k1 - 1 (t_k = t0 + k h) from the loop's state `carry` (see start), each
     recorded row (k + 1 a multiple of every) going to the sink's rows i, i + 1, ...;
     returns (next row, status, time of the last step taken, the state then). A run is
@@ -62,7 +68,7 @@ def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, ca
         t_k = t0 + k * h
         command, outer, inner, f_phi, f_theta = cascade.update(
             outer, inner, f_phi, f_theta, t_prev, t_k, h, y, ref, k_outer, k_inner, nominal,
-            omega, decay, derivative)
+            omega, decay, derivative, law_update, law_rate)
         t_prev = t_k
         t = t0 + (k + 1) * h
         s_next, a, g1_next = plant.rk4_step(s, g1, plant.input_terms(command, d, input_gains),
@@ -75,8 +81,8 @@ def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, ca
         y = plant.outputs(s, a)
         # At t_k + h, not t: the generator FMUs step from t_k by h and evaluate there,
         # and the two differ in the last bit now and then.
-        ref = references.evaluate(ref_code, t_k + h, ref_p)
-        d = disturbances.evaluate(dist_code, t_k + h, magnitude, t_on)
+        ref = reference(ref_code, t_k + h, ref_p)
+        d = disturbance(dist_code, t_k + h, dist_p)
         ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
         if ex * ex + ey * ey + ez * ez > bound2:
             return i, POSITION_BOUND, t, (s, y, ref, d, command, outer, inner, f_phi,
@@ -91,14 +97,16 @@ def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, ca
 
 def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, input_gains,
         substeps: int, k_outer, k_inner, nominal, omega: float, derivative: float,
-        ref_code: int, ref_p, dist_code: int, magnitude: float, t_on: float, sink) -> tuple:
+        ref_code: int, ref_p, dist_code: int, dist_p, sink, law_start, law_update, law_rate,
+        reference, disturbance) -> tuple:
     """n steps of h from t0 and plant state s; returns (rows recorded, status, time of the
     last step taken, plant state then). ``bound2`` is the squared position-error bound;
     ``derivative`` is cascade.FILTER or cascade.ANALYTIC (phi_d, theta_d's derivatives)."""
-    carry = start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code, magnitude, t_on)
+    carry = start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code, dist_p,
+                  law_start, reference, disturbance)
     record(sink, 0, t0, carry[1], carry[2], carry[4], carry[3])
     n_rows, status, t, carry = advance(0, n, every, h, t0, bound2, carry, damping, input_gains,
                                        substeps, k_outer, k_inner, nominal, omega,
-                                       derivative, ref_code, ref_p, dist_code, magnitude,
-                                       t_on, sink, 1)
+                                       derivative, ref_code, ref_p, dist_code, dist_p, sink,
+                                       1, law_update, law_rate, reference, disturbance)
     return n_rows, status, t, carry[0]

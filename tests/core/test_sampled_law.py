@@ -10,6 +10,7 @@ import pytest
 from mrise_fmu.controllers.command_filter import CommandFilter
 from mrise_fmu.controllers.mrise import MriseLaw
 from mrise_fmu.controllers.rise import RiseLaw
+from mrise_fmu.kernels import law as law_kernel
 
 K_S, ALPHA_A, ALPHA_B = 5.0, 5.0, 2.5
 
@@ -79,7 +80,8 @@ def test_robust_term_is_integrated_by_the_trapezoid_rule(law_class):
     for e, e_dot, e_ddot in samples:
         u_beta = with_beta.command(e, e_dot, e_ddot, h)
         u_plain = without.command(e, e_dot, e_ddot, h)
-    rho = [with_beta.robust(e, e_dot, e_ddot, 0.0) for e, e_dot, e_ddot in samples]
+    rho = [law_kernel.robust(e, e_dot, e_ddot, 0.0, with_beta.constants)
+           for e, e_dot, e_ddot in samples]
     for i in range(3):
         assert u_beta[i] - u_plain[i] == pytest.approx(-0.5 * h * (rho[0][i] + rho[1][i]),
                                                       rel=1e-12)

@@ -94,7 +94,7 @@ def test_run_on_the_compiled_engine_equals_the_core_engine(tmp_path):
     (["--mixer", "x"], "rotors"),
     (["--algorithm", "jacobi"], "--algorithm jacobi needs --engine fmu"),
     (["--connections-start", "zero"], "--connections-start zero needs --engine fmu"),
-    (["--controller", "se3"], "controller: the compiled engine runs the laws whose update"),
+    (["--controller", "se3"], "controller: the compiled engine runs the cascade laws"),
 ])
 def test_run_refuses_what_the_compiled_engine_cannot_run(argv, culprit, tmp_path, capsys):
     assert main(["run", "--engine", "compiled", "--stop-time", "0.1", "--out",
@@ -116,9 +116,13 @@ def test_compare_study_on_the_compiled_engine_equals_the_core_engine():
 
 @pytest.mark.slow
 def test_the_cache_marker_names_the_function_every_compiled_run_calls():
-    from mrise_fmu import compile_cache, compiled
+    from mrise_fmu import compile_cache, compiled, compiled_arguments
+    from mrise_fmu.simulate import Scenario as CoreScenario
 
-    assert getattr(compiled, compile_cache.LOOP).py_func.__name__ == compile_cache.LOOP
+    sc = CoreScenario(stop_time=0.01, step=1e-3)
+    layout, _ = compiled.pack_arguments(compiled_arguments.loop_arguments(sc))
+    entry = compiled.loop_module(sc, layout)
+    assert getattr(entry, compile_cache.LOOP).py_func.__name__ == compile_cache.LOOP
 
 
 def test_prepare_compiles_once_then_leaves_the_cache_to_the_workers(tmp_path):
