@@ -86,11 +86,14 @@ _registered: set[str] = {m.__name__ for m in KERNEL_MODULES}
 
 def loop_module(sc: simulate.Scenario, layout: compiled_module.Layout):
     """The generated module of the entry points for ``sc``'s law and ``layout``
-    (``mrise_fmu.compiled_module``), its law's functions made jitable first."""
+    (``mrise_fmu.compiled_module``), the law's and the signals' functions made jitable first
+    (each module once)."""
     law = controller_entry(sc.controller).law
-    if law.__name__ not in _registered:
-        _registered.add(law.__name__)
-        _register(law)
+    for function in compiled_module.kernel_functions(law):
+        module = sys.modules[function.__module__]
+        if module.__name__ not in _registered:
+            _registered.add(module.__name__)
+            _register(module)
     return compiled_module.load(law, layout, CACHE_DIR)
 
 

@@ -19,8 +19,10 @@ from .controllers.cascade import law_rate, nominal_constants
 from .disturbances import make_disturbance
 from .dynamics import QuadrotorDynamics, domain_message, plant_coefficients
 from .errors import DomainError, ParameterError
-from .kernels import disturbances, loop, references
+from .kernels import loop
+from .references import kernel_arguments
 from .rows import CHUNK_ROWS, RowBuffer, Sink
+from .signals import evaluate_by_code
 from .simulate import COLUMNS, Scenario, SimulationResult, bound_message, n_steps, start_state
 from .starts import reference_for
 
@@ -60,13 +62,13 @@ def loop_arguments(sc: Scenario) -> tuple:
     plant = QuadrotorDynamics(true, sc.substeps, **start_state(sc, reference))
     damping, input_gains = plant_coefficients(true)
     controller = make_controller(sc.controller, sc.gains, sc.nominal, sc.attitude_derivative)
-    ref_code, ref_p = reference.kernel_arguments()
+    ref_code, ref_p, ramp = kernel_arguments(reference)
     dist_code, dist_p = make_disturbance(sc.disturbance, sc.magnitude, sc.t_on).kernel_arguments()
     return (n, int(sc.output_every), float(sc.step), float(sc.start_time), bound * bound,
             plant.state, damping, input_gains, plant.substeps,
             controller.outer.constants, controller.inner.constants,
             nominal_constants(sc.nominal), float(sc.gains.omega_f), controller.derivative,
-            ref_code, ref_p, dist_code, dist_p)
+            ref_code, ref_p, ramp, dist_code, dist_p)
 
 
 def outcome_of(sc: Scenario, status: int, t: float,
@@ -117,19 +119,20 @@ def run_kernel_loop(scenario: Scenario | None = None, sink: Sink | None = None,
     ``simulate``)."""
     sc = scenario or Scenario()
     (n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
-     derivative, ref_code, ref_p, dist_code, dist_p) = loop_arguments(sc)
+     derivative, ref_code, ref_p, ramp, dist_code, dist_p) = loop_arguments(sc)
     law = controller_entry(sc.controller).law
-    functions = (law.update, law_rate(law), references.evaluate, disturbances.evaluate)
+    functions = (law.update, law_rate(law), evaluate_by_code("reference"),
+                 evaluate_by_code("disturbance"))
 
     def first(rows: np.ndarray) -> tuple:
-        state = loop.start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code,
-                           dist_p, law.INITIAL_STATE, *functions[2:])
+        state = loop.start(t0, s, damping, input_gains, nominal, ref_code, ref_p, ramp,
+                           dist_code, dist_p, law.INITIAL_STATE, *functions[2:])
         loop.record(rows, 0, t0, state[1], state[2], state[4], state[3])
         return state
 
     def steps(k0: int, k1: int, state: tuple, rows: np.ndarray, i: int) -> tuple:
         return loop.advance(k0, k1, every, h, t0, bound2, state, damping, input_gains, substeps,
                             k_outer, k_inner, nominal, omega, derivative, ref_code, ref_p,
-                            dist_code, dist_p, rows, i, *functions)
+                            ramp, dist_code, dist_p, rows, i, *functions)
 
     return run_in_ranges(sc, first, steps, sink, chunk_rows)

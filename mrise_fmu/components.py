@@ -14,12 +14,11 @@ from typing import Any
 from . import (
     accelerometer,
     actuation,
-    disturbances,
     dynamics,
     interface,
     params,
-    references,
     sensors,
+    signals,
 )
 from .controllers import CONTROLLERS, make_controller
 from .errors import ParameterError
@@ -36,16 +35,20 @@ def build_plant(p: Mapping[str, Any]) -> dynamics.QuadrotorDynamics:
                                       actuation=rotors)
 
 
+def _build_signal(role: signals.Role, p: Mapping[str, Any]) -> signals.Source:
+    """The signal its selector names, from every signal parameter of its role in ``p``."""
+    return signals.make_signal(role, p[signals.SELECTOR[role]],
+                               {q.name: p[q.name] for q in signals.parameters(role)})
+
+
 def build_reference(p: Mapping[str, Any]) -> Any:
     """The reference trajectory (eq. 46 and the others of mrise_fmu.references)."""
-    return references.make_reference(p["trajectory"], speed=p["speed"], radius=p["radius"],
-                                     climb_rate=p["climb_rate"],
-                                     target=(p["x_target"], p["y_target"], p["z_target"]))
+    return _build_signal("reference", p)
 
 
 def build_disturbance(p: Mapping[str, Any]) -> Any:
-    """The external force and torque of Section V."""
-    return disturbances.make_disturbance(p["kind"], magnitude=p["magnitude"], t_on=p["t_on"])
+    """The external force and torque (Section V and the others of mrise_fmu.disturbances)."""
+    return _build_signal("disturbance", p)
 
 
 # The IMU FMU's parameters that only its specific-force model reads (the euler model
@@ -83,8 +86,8 @@ def build_controller(law: str, p: Mapping[str, Any]) -> Any:
 
 BUILDERS: dict[str, Callable[[Mapping[str, Any]], Any]] = {
     interface.QUADROTOR_PLANT.name: build_plant,
-    interface.TRAJECTORY_GENERATOR.name: build_reference,
-    interface.DISTURBANCE_GENERATOR.name: build_disturbance,
+    interface.TRAJECTORY_GENERATOR: build_reference,
+    interface.DISTURBANCE_GENERATOR: build_disturbance,
     interface.IMU_SENSOR.name: build_imu,
 }
 

@@ -1,70 +1,36 @@
-"""External disturbances d_Lambda (N) and d_Gamma (N m) of eq. (1)-(2).
+"""External disturbances d_Lambda (N) and d_Gamma (N m) of eq. (1)-(2): the signals of role
+"disturbance" (``mrise_fmu.signals``).
 
 Section V: d_Lambda = i [s(t), c(t), s(t)c(t)], d_Gamma = i [s(.5t), c(.5t), s(.5t)c(.5t)],
-switched on at t_on = 25 s, magnitude i in 1..10. ``evaluate(t)`` returns the six
-values of interface.DISTURBANCES; the equations are in ``kernels.disturbances``.
+switched on at t_on = 25 s, magnitude i in 1..10 (``sinusoid``); ``step`` is a constant
+force i [1, 1, 1] N and torque i [1, 1, 1] N m from t_on on; ``none`` is no disturbance.
+``evaluate(t)`` returns the six values of interface.DISTURBANCES; the equations are in
+``kernels.disturbances``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from .errors import ParameterError
 from .kernels import disturbances as kernel
-from .scenario import LETTER, check_magnitude, check_t_on
+from .ranges import NONNEGATIVE
+from .scenario import LETTER
+from .signals import DISTURBANCES, Signal, SignalParameter, Source, make_signal, register_signal
 
-ZERO6 = (0.0,) * 6
+MAGNITUDE = SignalParameter("magnitude", LETTER.magnitude, "1",
+                            "Disturbance magnitude i (Section V), N and N.m", NONNEGATIVE)
+T_ON = SignalParameter("t_on", LETTER.t_on, "s",
+                       "Time the disturbance is switched on (Section V: 25 s)", NONNEGATIVE)
 
+register_signal(Signal("sinusoid", "disturbance", kernel.sinusoid, (MAGNITUDE, T_ON),
+                       "the letter's force and torque, Section V"))
+register_signal(Signal("step", "disturbance", kernel.step, (MAGNITUDE, T_ON),
+                       "a constant force and torque i [1, 1, 1] from t_on on"))
+register_signal(Signal("none", "disturbance", kernel.none, (), "no disturbance"))
 
-@dataclass(frozen=True)
-class Sinusoid:
-    """The letter's disturbance (Section V)."""
-
-    magnitude: float = LETTER.magnitude
-    t_on: float = LETTER.t_on
-
-    def evaluate(self, t: float) -> tuple[float, ...]:
-        return kernel.sinusoid(t, self.magnitude, self.t_on)
-
-    def kernel_arguments(self) -> tuple[int, tuple[float, float]]:
-        """(code, p) of ``kernels.disturbances.evaluate``."""
-        return kernel.SINUSOID, (self.magnitude, self.t_on)
-
-
-@dataclass(frozen=True)
-class Step:
-    """A constant force i [1, 1, 1] N and torque i [1, 1, 1] N m from t_on on."""
-
-    magnitude: float = LETTER.magnitude
-    t_on: float = LETTER.t_on
-
-    def evaluate(self, t: float) -> tuple[float, ...]:
-        return kernel.step(t, self.magnitude, self.t_on)
-
-    def kernel_arguments(self) -> tuple[int, tuple[float, float]]:
-        return kernel.STEP, (self.magnitude, self.t_on)
-
-
-@dataclass(frozen=True)
-class NoDisturbance:
-    def evaluate(self, t: float) -> tuple[float, ...]:
-        return ZERO6
-
-    def kernel_arguments(self) -> tuple[int, tuple[float, float]]:
-        return kernel.NONE, (0.0, 0.0)
-
-
-KINDS = ("sinusoid", "step", "none")
+KINDS = DISTURBANCES  # the names, as the CLI offers them (the registry itself: live)
 
 
 def make_disturbance(kind: str = LETTER.disturbance, magnitude: float = LETTER.magnitude,
-                     t_on: float = LETTER.t_on):
-    """Build a disturbance by name (interface.DISTURBANCE_PARAMETERS)."""
-    magnitude, t_on = check_magnitude(magnitude), check_t_on(t_on)
-    if kind == "sinusoid":
-        return Sinusoid(magnitude, t_on)
-    if kind == "step":
-        return Step(magnitude, t_on)
-    if kind == "none":
-        return NoDisturbance()
-    raise ParameterError("kind", f"must be one of {', '.join(KINDS)}, got {kind!r}")
+                     t_on: float = LETTER.t_on, **values: float) -> Source:
+    """The disturbance `kind` of the registry with `magnitude`, `t_on` and any other of the
+    disturbances' parameters by name, each checked."""
+    return make_signal("disturbance", kind, {"magnitude": magnitude, "t_on": t_on, **values})

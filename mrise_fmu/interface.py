@@ -18,52 +18,19 @@ at the step's start). The master's Gauss-Seidel order is derived from it.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Literal
+
+# The ranges live in a module of their own: the signal registry, which this module reads,
+# declares its parameters' ranges without importing this module.
+from .ranges import ANY, AT_LEAST_ONE, FRACTION, NONNEGATIVE, POSITIVE, Range  # noqa: F401
 
 Causality = Literal["input", "output", "parameter"]
 Variability = Literal["continuous", "discrete", "fixed", "tunable"]
 PortType = Literal["Real", "Integer", "String"]
 
 
-@dataclass(frozen=True)
-class Range:
-    """The valid values of a number: finite, between ``min`` and ``max`` (None: unbounded).
-
-    FMI 2.0's ``min``/``max`` are closed bounds; an open end (``> 0``) is written
-    as the closed one and also stated in the port's description.
-    """
-
-    min: float | None = None
-    max: float | None = None
-    min_open: bool = False
-    max_open: bool = False
-
-    def admits(self, value: float) -> bool:
-        if not math.isfinite(value):
-            return False
-        if self.min is not None and (value <= self.min if self.min_open else value < self.min):
-            return False
-        return self.max is None or (value < self.max if self.max_open else value <= self.max)
-
-    def __str__(self) -> str:
-        if self.min is not None and self.max is not None:
-            return (f"in {'(' if self.min_open else '['}{self.min:g}, "
-                    f"{self.max:g}{')' if self.max_open else ']'}")
-        if self.min is not None:
-            return f"{'>' if self.min_open else '>='} {self.min:g}"
-        if self.max is not None:
-            return f"{'<' if self.max_open else '<='} {self.max:g}"
-        return "finite"
-
-
-ANY = Range()
-POSITIVE = Range(0.0, min_open=True)
-NONNEGATIVE = Range(0.0)
-FRACTION = Range(0.0, 1.0, max_open=True)  # unc: a relative change below 100 %
-AT_LEAST_ONE = Range(1.0)
 
 
 @dataclass(frozen=True)
@@ -104,15 +71,7 @@ class Port:
             if self.allowed and value not in self.allowed:
                 return f"must be one of {', '.join(self.allowed)}, got {value!r}"
             return None
-        if isinstance(value, (str, bytes)):
-            return f"takes a number, got {value!r}"
-        if self.type == "Integer" and int(value) != value:
-            return f"must be an integer, got {value!r}"
-        if not self.valid.admits(float(value)):
-            kind = "an integer" if self.type == "Integer" else "a finite number"
-            rule = "" if self.valid is ANY else f" {self.valid}"
-            return f"must be {kind}{rule}, got {value!r}"
-        return None
+        return self.valid.rule_broken(value, integer=self.type == "Integer")
 
 
 @dataclass(frozen=True)
@@ -151,15 +110,18 @@ def _signals(causality: Causality, names_units: list[tuple[str, str, str]],
                  for n, u, d in names_units)
 
 
-def _fixed(name: str, unit: str, description: str, start: float | str,
-           type: PortType = "Real", valid: Range = ANY,
-           allowed: tuple[str, ...] = ()) -> Port:
+def fixed_parameter(name: str, unit: str, description: str, start: float | str,
+                    type: PortType = "Real", valid: Range = ANY,
+                    allowed: tuple[str, ...] = ()) -> Port:
     """A fixed parameter; its valid values are stated at the end of its description."""
     if allowed:
         description += f"; one of: {', '.join(allowed)}"
     elif valid is not ANY:
         description += f"; {valid}"
     return Port(name, "parameter", unit, description, start, "fixed", type, valid, allowed)
+
+
+_fixed = fixed_parameter  # the short name of the tables below
 
 
 # Signals -----------------------------------------------------------------
@@ -358,27 +320,6 @@ SE3_GAIN_PARAMETERS = (
            "(0: none)", 0.0, valid=NONNEGATIVE),
 )
 
-TRAJECTORY_PARAMETERS = (
-    _fixed("trajectory", "", "Reference: helix (eq. 46), figure8 or hover", "helix", "String",
-           allowed=("helix", "figure8", "hover")),
-    _fixed("speed", "1", "Time scaling of the reference (the letter's 'varying speeds')", 1.0,
-           valid=POSITIVE),
-    _fixed("radius", "m", "Helix radius / figure-eight half width", 4.0, valid=POSITIVE),
-    _fixed("climb_rate", "m/s", "Helix climb rate / figure-eight and hover height rate", 1.0),
-    _fixed("x_target", "m", "Hover-to-point target x", 1.0),
-    _fixed("y_target", "m", "Hover-to-point target y", 1.0),
-    _fixed("z_target", "m", "Hover-to-point target z", 1.0),
-)
-
-DISTURBANCE_PARAMETERS = (
-    _fixed("kind", "", "Disturbance: sinusoid (Section V), step or none", "sinusoid", "String",
-           allowed=("sinusoid", "step", "none")),
-    _fixed("magnitude", "1", "Disturbance magnitude i (Section V), N and N.m", 10.0,
-           valid=NONNEGATIVE),
-    _fixed("t_on", "s", "Time the disturbance is switched on (Section V: 25 s)", 25.0,
-           valid=NONNEGATIVE),
-)
-
 CONTROLLER_INPUTS = _signals("input", PLANT_STATE) + _signals("input", REFERENCE)
 CONTROLLER_OUTPUTS = (_signals("output", COMMANDS, "discrete")
                       + _signals("output", CONTROLLER_DIAGNOSTICS, "discrete"))
@@ -391,17 +332,31 @@ QUADROTOR_PLANT = Component(
     + _signals("output", PLANT_STATE) + _signals("output", ACTUATION) + PLANT_PARAMETERS,
 )
 
-TRAJECTORY_GENERATOR = Component(
-    "TrajectoryGenerator",
-    "Reference trajectory X1d, psi_d and derivatives (eq. 46 and others)",
-    _signals("output", REFERENCE) + TRAJECTORY_PARAMETERS,
-)
+TRAJECTORY_GENERATOR = "TrajectoryGenerator"
+DISTURBANCE_GENERATOR = "DisturbanceGenerator"
 
-DISTURBANCE_GENERATOR = Component(
-    "DisturbanceGenerator",
-    "External force and torque d_Lambda, d_Gamma (Section V)",
-    _signals("output", DISTURBANCES) + DISTURBANCE_PARAMETERS,
-)
+
+def generator_component(role: str) -> Component:
+    """The trajectory or the disturbance generator, its parameters from the signal registry
+    (mrise_fmu.signals: the selector, then every parameter of every signal of ``role``; read
+    when called, so a signal registered later is in it)."""
+    from . import disturbances, references  # noqa: F401 - they register the letter's signals
+    from .signals import REGISTRY, SELECTOR, parameters
+
+    names = tuple(REGISTRY[role])
+    what = "Reference trajectory" if role == "reference" else "Disturbance kind"
+    ports = (_fixed(SELECTOR[role], "", what, names[0] if names else "", "String",
+                    allowed=names),
+             *(_fixed(p.name, p.unit, p.description, p.default, valid=p.valid)
+               for p in parameters(role)))
+    if role == "reference":
+        return Component(TRAJECTORY_GENERATOR,
+                         "Reference trajectory X1d, psi_d and derivatives (eq. 46 and others)",
+                         _signals("output", REFERENCE) + ports)
+    return Component(DISTURBANCE_GENERATOR,
+                     "External force and torque d_Lambda, d_Gamma (Section V)",
+                     _signals("output", DISTURBANCES) + ports)
+
 
 # An FMU's variables need unique names: the sensor's outputs carry the plant's
 # names (what the controllers read), its inputs the suffix _true.
@@ -435,8 +390,6 @@ class Fmu:
 
 
 PLANT = Fmu(QUADROTOR_PLANT, "plant", "mrise_quadrotor_plant.py")
-REFERENCE_FMU = Fmu(TRAJECTORY_GENERATOR, "reference", "mrise_trajectory_generator.py")
-DISTURBANCE_FMU = Fmu(DISTURBANCE_GENERATOR, "disturbance", "mrise_disturbance_generator.py")
 SENSOR_FMU = Fmu(IMU_SENSOR, "sensor", "mrise_imu_sensor.py")
 
 # The FMU gain parameters of each gains class (by class name: the laws import nothing from here).
@@ -453,14 +406,18 @@ def controller_component(name: str, description: str, gains: str = "Gains") -> C
 
 def fmus() -> dict[str, Fmu]:
     """Every FMU by name: the plant, one controller per registered law, the reference and
-    the disturbance generator (read when called, so a law registered later is in it)."""
+    the disturbance generator (read when called, so a law or a signal registered later is
+    in it)."""
     from .controllers import CONTROLLERS  # the laws import nothing from here
 
     controllers = [Fmu(controller_component(c.fmu, c.description, c.gains.__name__),
                        "controller", c.script or f"mrise_{c.name}_controller.py", c.name,
                        generated=not c.script) for c in CONTROLLERS.values()]
-    return {f.name: f for f in (PLANT, *controllers, REFERENCE_FMU, DISTURBANCE_FMU,
-                                SENSOR_FMU)}
+    reference = Fmu(generator_component("reference"), "reference",
+                    "mrise_trajectory_generator.py")
+    disturbance = Fmu(generator_component("disturbance"), "disturbance",
+                      "mrise_disturbance_generator.py")
+    return {f.name: f for f in (PLANT, *controllers, reference, disturbance, SENSOR_FMU)}
 
 
 class _Components(Mapping[str, Component]):

@@ -53,6 +53,7 @@ from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import LETTER, onset_after_horizon
+from mrise_fmu.signals import choices_help
 from mrise_fmu.starts import RAMP_TIME, START_MODES
 from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
@@ -123,14 +124,16 @@ def _case_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=argtypes.non_negative_int,
                    help="seed of the independent draw (0)")
     p.add_argument("--disturbance", choices=DISTURBANCES,
-                   help=f"the disturbance's kind ({L.disturbance})")
+                   help=f"the disturbance's kind ({L.disturbance}): "
+                   f"{choices_help('disturbance')}")
     p.add_argument("--magnitude", type=argtypes.magnitude,
                    help=f"disturbance magnitude i ({L.magnitude:g})")
     p.add_argument("--t-on", dest="t_on", type=argtypes.t_on,
                    help=f"disturbance onset [s] ({L.t_on:g})")
     p.add_argument("--speed", type=argtypes.positive_float,
                    help=f"reference time scaling ({L.speed:g})")
-    p.add_argument("--trajectory", choices=TRAJECTORIES, help=f"the reference ({L.trajectory})")
+    p.add_argument("--trajectory", choices=TRAJECTORIES,
+                   help=f"the reference ({L.trajectory}): {choices_help('reference')}")
     p.add_argument("--stop-time", dest="stop_time", type=argtypes.positive_float,
                    help=f"[s] ({L.horizon:g})")
     p.add_argument("--step", type=argtypes.positive_float,

@@ -35,6 +35,7 @@ from harness.studies.sweep import (
     run_sweep,
 )
 from mrise_fmu.scenario import LETTER, onset_after_horizon
+from mrise_fmu.signals import choices_help
 from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
 # The number lists of the study commands (one rule: argtypes.numbers).
@@ -76,10 +77,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--t-on", type=float, default=LETTER.t_on,
                    help="disturbance switch-on time [s]")
     p.add_argument("--trajectory", choices=TRAJECTORIES, default=LETTER.trajectory,
-                   help="the reference")
+                   help=f"the reference: {choices_help('reference')}")
     p.add_argument("--speed", type=float, default=LETTER.speed, help="reference time scaling")
     p.add_argument("--disturbance", choices=DISTURBANCES, default=LETTER.disturbance,
-                   help="the disturbance's kind")
+                   help=f"the disturbance's kind: {choices_help('disturbance')}")
     p.add_argument("--monte-carlo", type=positive_int, default=0, metavar="N",
                    help="N random plants per (controller, unc, i) instead of nominal*(1+unc)")
     p.add_argument("--uncertainty", choices=UNCERTAINTY_MODELS, default="letter",

@@ -1,11 +1,10 @@
 """The external disturbances d_Lambda (N), d_Gamma (N m): the six values of
-interface.DISTURBANCES at t (models described in ``mrise_fmu.disturbances``)."""
+interface.DISTURBANCES at t (models described, and registered as signals, in
+``mrise_fmu.disturbances``)."""
 
 from __future__ import annotations
 
 import math
-
-SINUSOID, STEP, NONE = 0, 1, 2  # codes, in disturbances.KINDS order
 
 
 def sinusoid(t: float, i: float, t_on: float) -> tuple:
@@ -24,10 +23,6 @@ def step(t: float, i: float, t_on: float) -> tuple:
     return (i, i, i, i, i, i)
 
 
-def evaluate(code: int, t: float, p) -> tuple:
-    """The disturbance ``code`` at t, p = (magnitude i, t_on)."""
-    if code == SINUSOID:
-        return sinusoid(t, p[0], p[1])
-    if code == STEP:
-        return step(t, p[0], p[1])
+def none(t: float) -> tuple:
+    """No disturbance."""
     return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)

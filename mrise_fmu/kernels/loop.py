@@ -15,15 +15,15 @@ range with the state it returned, a table of one chunk as its sink (``compiled_a
 
 The law and the signals are arguments, as the functions ``kernels.cascade.update`` takes:
 ``law_start`` (the law module's INITIAL_STATE), ``law_update``, ``law_rate``, and
-``reference(ref_code, t, ref_p)``, ``disturbance(dist_code, t, dist_p)``, the signals'
-dispatchers (``kernels.references.evaluate``, ``kernels.disturbances.evaluate``). In CPython
-they are plain functions; the compiled engine compiles the loop once per law with them as
-compile-time constants.
+``reference(ref_code, t, ref_p)`` and ``disturbance(dist_code, t, dist_p)``, the signal
+registry's dispatchers (``mrise_fmu.signals``: a signal by its code, its values in p); the
+reference is blended in over ``ramp`` s (0: not). In CPython they are plain functions; the
+compiled engine compiles the loop once per law with them as compile-time constants.
 """
 
 from __future__ import annotations
 
-from . import cascade, plant
+from . import cascade, plant, references
 
 OK = plant.IN_DOMAIN
 POSITION_BOUND = 3  # after plant.NOT_FINITE = 1 and plant.FLIPPED = 2
@@ -35,12 +35,12 @@ def record(sink, i: int, t: float, y, ref, command, d) -> None:
     sink[i] = (t, *y, 0.0, 0.0, 0.0, 0.0, 0.0, *ref, *command, *d)
 
 
-def start(t0: float, s, damping, input_gains, nominal, ref_code: int, ref_p, dist_code: int,
-          dist_p, law_start, reference, disturbance) -> tuple:
+def start(t0: float, s, damping, input_gains, nominal, ref_code: int, ref_p, ramp: float,
+          dist_code: int, dist_p, law_start, reference, disturbance) -> tuple:
     """The loop's state at t0 from plant state s: (s, y, ref, d, command, outer, inner,
     f_phi, f_theta, t_prev, g1), whose y, ref, command and d are the first row (g1, the
     thrust direction at s, is carried to each step's first RK4 stage)."""
-    ref = reference(ref_code, t0, ref_p)
+    ref = references.with_ramp(reference(ref_code, t0, ref_p), t0, ramp)
     d = disturbance(dist_code, t0, dist_p)
     command = cascade.initial_output(nominal)
     # The accelerations at t0 for the first held command (QuadrotorDynamics.hold).
@@ -54,8 +54,8 @@ def start(t0: float, s, damping, input_gains, nominal, ref_code: int, ref_p, dis
 
 def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, carry,
             damping, input_gains, substeps: int, k_outer, k_inner, nominal, omega: float,
-            derivative: float, ref_code: int, ref_p, dist_code: int, dist_p, sink, i: int,
-            law_update, law_rate, reference, disturbance) -> tuple:
+            derivative: float, ref_code: int, ref_p, ramp: float, dist_code: int, dist_p, sink,
+            i: int, law_update, law_rate, reference, disturbance) -> tuple:
     """Steps k0 .. k1 - 1 (t_k = t0 + k h) from the loop's state `carry` (see start), each
     recorded row (k + 1 a multiple of every) going to the sink's rows i, i + 1, ...;
     returns (next row, status, time of the last step taken, the state then). A run is
@@ -81,7 +81,7 @@ def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, ca
         y = plant.outputs(s, a)
         # At t_k + h, not t: the generator FMUs step from t_k by h and evaluate there,
         # and the two differ in the last bit now and then.
-        ref = reference(ref_code, t_k + h, ref_p)
+        ref = references.with_ramp(reference(ref_code, t_k + h, ref_p), t_k + h, ramp)
         d = disturbance(dist_code, t_k + h, dist_p)
         ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
         if ex * ex + ey * ey + ez * ez > bound2:
@@ -97,16 +97,16 @@ def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, ca
 
 def run(n: int, every: int, h: float, t0: float, bound2: float, s, damping, input_gains,
         substeps: int, k_outer, k_inner, nominal, omega: float, derivative: float,
-        ref_code: int, ref_p, dist_code: int, dist_p, sink, law_start, law_update, law_rate,
-        reference, disturbance) -> tuple:
+        ref_code: int, ref_p, ramp: float, dist_code: int, dist_p, sink, law_start, law_update,
+        law_rate, reference, disturbance) -> tuple:
     """n steps of h from t0 and plant state s; returns (rows recorded, status, time of the
     last step taken, plant state then). ``bound2`` is the squared position-error bound;
     ``derivative`` is cascade.FILTER or cascade.ANALYTIC (phi_d, theta_d's derivatives)."""
-    carry = start(t0, s, damping, input_gains, nominal, ref_code, ref_p, dist_code, dist_p,
-                  law_start, reference, disturbance)
+    carry = start(t0, s, damping, input_gains, nominal, ref_code, ref_p, ramp, dist_code,
+                  dist_p, law_start, reference, disturbance)
     record(sink, 0, t0, carry[1], carry[2], carry[4], carry[3])
     n_rows, status, t, carry = advance(0, n, every, h, t0, bound2, carry, damping, input_gains,
                                        substeps, k_outer, k_inner, nominal, omega,
-                                       derivative, ref_code, ref_p, dist_code, dist_p, sink,
-                                       1, law_update, law_rate, reference, disturbance)
+                                       derivative, ref_code, ref_p, ramp, dist_code, dist_p,
+                                       sink, 1, law_update, law_rate, reference, disturbance)
     return n_rows, status, t, carry[0]

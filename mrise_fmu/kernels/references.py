@@ -2,14 +2,12 @@
 
 Each returns the 12 values of interface.REFERENCE (xd yd zd psid, their rates, their
 accelerations) at t; ``w`` is the speed factor (f(t) becomes f(w t)). The models are
-described in ``mrise_fmu.references``. ``evaluate`` selects one by its code.
+described, and registered as signals, in ``mrise_fmu.references``.
 """
 
 from __future__ import annotations
 
 import math
-
-HELIX, FIGURE8, HOVER = 0, 1, 2  # codes, in references.TRAJECTORIES order
 
 
 def helix(t: float, w: float, R: float, vz: float) -> tuple:
@@ -74,13 +72,6 @@ def ramp_in(r, t: float, T: float) -> tuple:
             s * r[10] + 2.0 * ds * r[6] + dds * r[2], s * r[11] + 2.0 * ds * r[7] + dds * r[3])
 
 
-def evaluate(code: int, t: float, p) -> tuple:
-    """The reference ``code`` at t, p = (speed, radius, climb_rate, x_t, y_t, z_t, ramp):
-    ramp > 0 blends it in over that many seconds (``ramp_in``), 0 not."""
-    if code == HELIX:
-        r = helix(t, p[0], p[1], p[2])
-    elif code == FIGURE8:
-        r = figure_eight(t, p[0], p[1], p[2])
-    else:
-        r = hover_to_point(t, p[0], p[3], p[4], p[5])
-    return ramp_in(r, t, p[6]) if p[6] > 0.0 else r
+def with_ramp(r, t: float, ramp: float) -> tuple:
+    """The reference r at t blended in over ``ramp`` s (``ramp_in``); ramp 0: r itself."""
+    return ramp_in(r, t, ramp) if ramp > 0.0 else r

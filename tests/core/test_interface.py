@@ -55,7 +55,7 @@ def test_controller_inputs_are_plant_state_and_reference():
     plant_out = [p.name for p in interface.QUADROTOR_PLANT.outputs]
     state = [n for n, _, _ in interface.PLANT_STATE]
     assert plant_out == state + [n for n, _, _ in interface.ACTUATION]
-    ref_out = [p.name for p in interface.TRAJECTORY_GENERATOR.outputs]
+    ref_out = [p.name for p in interface.COMPONENTS[interface.TRAJECTORY_GENERATOR].outputs]
     outputs = [p.name for p in interface.COMPONENTS["MriseController"].outputs]
     for ctrl in (interface.COMPONENTS[c.fmu] for c in CONTROLLERS.values()):
         assert [p.name for p in ctrl.inputs] == state + ref_out

@@ -10,13 +10,13 @@ from mrise_fmu.compiled_arguments import run_kernel_loop
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.kernels.cascade import attitude_rates, desired_attitude
 from mrise_fmu.kernels.law import constants, rate, update
-from mrise_fmu.references import Helix, RampedIn
+from mrise_fmu.references import RampedIn, make_reference
 from mrise_fmu.simulate import Scenario, simulate
 from mrise_fmu.starts import initial_state, reference_for
 
 
 def test_ramp_starts_at_rest_at_the_origin_and_ends_on_the_reference():
-    ramped, helix = RampedIn(Helix(), 2.0), Helix()
+    ramped, helix = RampedIn(make_reference("helix"), 2.0), make_reference("helix")
     assert ramped.evaluate(0.0) == pytest.approx((0.0,) * 12, abs=1e-15)
     assert ramped.evaluate(2.0) == helix.evaluate(2.0)
     assert ramped.evaluate(3.1) == helix.evaluate(3.1)
@@ -24,7 +24,7 @@ def test_ramp_starts_at_rest_at_the_origin_and_ends_on_the_reference():
 
 @pytest.mark.parametrize("t", [0.3, 1.0, 1.7])
 def test_ramp_rates_and_accelerations_are_the_derivatives_of_its_values(t):
-    r, d = RampedIn(Helix(), 2.0), 1e-6
+    r, d = RampedIn(make_reference("helix"), 2.0), 1e-6
     before, now, after = r.evaluate(t - d), r.evaluate(t), r.evaluate(t + d)
     for k in range(4):  # x, y, z, psi
         assert now[4 + k] == pytest.approx((after[k] - before[k]) / (2 * d), rel=1e-6,
@@ -34,7 +34,7 @@ def test_ramp_rates_and_accelerations_are_the_derivatives_of_its_values(t):
 
 
 def test_on_reference_puts_the_vehicle_on_the_reference():
-    helix = Helix()
+    helix = make_reference("helix")
     s = initial_state("on-reference", helix, 0.0)
     r = helix.evaluate(0.0)
     assert s[0:3] == r[0:3] and s[3:6] == r[4:7] and (s[8], s[11]) == (r[3], r[7])

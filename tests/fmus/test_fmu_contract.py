@@ -321,7 +321,7 @@ def test_libcosim_runs_a_plant_controller_reference_loop(built_fmus):
     links = [("QuadrotorPlant", "MriseController", p.name)
              for p in interface.QUADROTOR_PLANT.outputs if p.name in refs["MriseController"]]
     links += [("TrajectoryGenerator", "MriseController", p.name)
-              for p in interface.TRAJECTORY_GENERATOR.outputs]
+              for p in interface.COMPONENTS[interface.TRAJECTORY_GENERATOR].outputs]
     links += [("MriseController", "QuadrotorPlant", p.name)
               for p in interface.COMPONENTS["MriseController"].outputs
               if p.name in refs["QuadrotorPlant"]]
