@@ -39,11 +39,15 @@ class Range:
     def rule_broken(self, value: object, integer: bool = False) -> str | None:
         """Why ``value`` is not a number of this range (an integer if ``integer``), as the
         core's ParameterError states it, or None."""
-        if isinstance(value, (str, bytes)):
+        try:
+            number = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            number = None
+        if number is None or isinstance(value, (str, bytes)):
             return f"takes a number, got {value!r}"
-        if integer and int(value) != value:  # type: ignore[call-overload]
+        if integer and math.isfinite(number) and int(number) != number:
             return f"must be an integer, got {value!r}"
-        if not self.admits(float(value)):  # type: ignore[arg-type]
+        if not self.admits(number):
             kind = "an integer" if integer else "a finite number"
             rule = "" if self == ANY else f" {self}"
             return f"must be {kind}{rule}, got {value!r}"

@@ -4,12 +4,8 @@ whole page, followed in a copy of the repository, leaves ruff and the fast tests
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import re
-import shutil
-import subprocess
 import sys
 import types
 from pathlib import Path
@@ -23,6 +19,13 @@ from harness.results.plots import _colour
 from mrise_fmu import controllers, interface
 from mrise_fmu.scenario import LETTER
 from mrise_fmu.simulate import Scenario, simulate
+from tests.helpers.repo_copy import (
+    copy_repository,
+    fast_checks,
+    load_metrics,
+    run_commands,
+    run_in,
+)
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "ADD-A-CONTROLLER.md"
 
@@ -157,18 +160,6 @@ def test_a_law_module_without_its_functions_is_refused_in_one_line():
     assert "no_update" not in controllers.CONTROLLERS
 
 
-def _run(args: list[str], cwd: Path, expect: int = 0) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(cwd)}  # the copy's packages, not this checkout's
-    done = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=1800)
-    if done.returncode != expect:
-        summary = [line for line in done.stdout.splitlines()
-                   if line.startswith(("FAILED", "ERROR"))]
-        pytest.fail("\n".join([f"{args}: exit {done.returncode}", *summary,
-                               done.stdout[-3000:], done.stderr[-3000:]]), pytrace=False)
-    return done
-
-
 def _fenced(language: str) -> list[str]:
     """The page's fenced blocks of `language` ("" for a plain one), in order."""
     blocks, current, opened = [], [], None
@@ -186,11 +177,7 @@ def _fenced(language: str) -> list[str]:
 
 @pytest.mark.slow  # copies the repository, builds its FMUs, runs its fast tests
 def test_following_the_page_in_a_copy_of_the_repository(tmp_path):
-    root = Path(__file__).resolve().parents[1]
-    repo = tmp_path / "repo"
-    shutil.copytree(root, repo, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "out", "__pycache__", "*.egg-info", ".pytest_cache",
-        ".ruff_cache"))
+    repo = copy_repository(tmp_path / "repo")
     law, import_line, entry = python_blocks()
     # Step 1: the law module. Step 2: the import line `from . import mrise, rise` as the page
     # writes it, the entry at the end of the file.
@@ -202,18 +189,13 @@ def test_following_the_page_in_a_copy_of_the_repository(tmp_path):
     registry.write_text("".join(lines) + "\n" + entry)
     # Step 3: the ports page.
     (ports,) = [b for b in _fenced("sh") if b.startswith("mrise ports")]
-    _run(["-m", "harness.cli", *ports.split()[1:]], repo)
+    run_in(repo, ["-m", "harness.cli", *ports.split()[1:]])
     assert "| PdController |" in (repo / "docs" / "PORTS.md").read_text()
     # Step 4, each command as written, shortened to 0.5 s (and one cell for the sweep).
     short = ["--stop-time", "0.5", "--t-on", "0.25", "--no-progress"]
     (use, refusal) = [b for b in _fenced("sh") if "mrise run" in b][0], _fenced("")[-1]
-    for command in use.splitlines():
-        argv = command.split("#")[0].split()[1:]
-        if argv[0] == "sweep":
-            argv += ["--unc", "0", "--magnitude", "1", "--workers", "1"]
-        _run(["-m", "harness.cli", *argv, *short], repo)
-    runs = {out: json.loads((repo / out / "metrics.json").read_text())
-            for out in ("out/pd", "out/pd-core", "out/pd-compiled")}
+    run_commands(repo, use, short)
+    runs = load_metrics(repo, ("out/pd", "out/pd-core", "out/pd-compiled"))
     assert all(m["status"] == "ok" for m in runs.values()), runs
     # The three engines agree: the core and compiled bit for bit, the FMUs to round-off.
     assert runs["out/pd-core"]["rms"] == runs["out/pd-compiled"]["rms"]
@@ -224,10 +206,8 @@ def test_following_the_page_in_a_copy_of_the_repository(tmp_path):
     for rows in sweeps:
         assert len(rows) == 3 and all(",ok," in row for row in rows[1:])
     assert (repo / "build" / "fmus" / "PdController.fmu").is_file()
-    refused = _run(["-m", "harness.cli", "run", "--controller", "se3", "--engine", "compiled",
-                    "--out", "out/se3-compiled", *short], repo, expect=2)
+    refused = run_in(repo, ["-m", "harness.cli", "run", "--controller", "se3", "--engine",
+                            "compiled", "--out", "out/se3-compiled", *short], expect=2)
     assert refused.stderr.strip() == refusal.strip()
     assert not (repo / "out" / "se3-compiled").exists()
-    # make test-fast: ruff and the tests not marked slow, in the copy.
-    _run(["-m", "ruff", "check", "."], repo)
-    _run(["-m", "pytest", "-q", "-m", "not slow", "-p", "no:cacheprovider"], repo)
+    fast_checks(repo)  # make test-fast, in the copy

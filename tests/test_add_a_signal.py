@@ -5,12 +5,8 @@ compiled engines and in a sweep, and leaves ruff and the fast tests green."""
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import re
-import shutil
-import subprocess
 import sys
 import types
 from pathlib import Path
@@ -21,6 +17,13 @@ from harness.cli import build_parser
 from mrise_fmu import disturbances, interface, references, signals
 from mrise_fmu.errors import ParameterError
 from mrise_fmu.simulate import Scenario, simulate
+from tests.helpers.repo_copy import (
+    copy_repository,
+    fast_checks,
+    load_metrics,
+    run_commands,
+    run_in,
+)
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "ADD-A-SIGNAL.md"
 
@@ -143,18 +146,6 @@ def test_without_registration_they_are_unknown():
         disturbances.make_disturbance("gust")
 
 
-def _run(args: list[str], cwd: Path, expect: int = 0) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(cwd)}  # the copy's packages, not this checkout's
-    done = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=1800)
-    if done.returncode != expect:
-        summary = [line for line in done.stdout.splitlines()
-                   if line.startswith(("FAILED", "ERROR"))]
-        pytest.fail("\n".join([f"{args}: exit {done.returncode}", *summary,
-                               done.stdout[-3000:], done.stderr[-3000:]]), pytrace=False)
-    return done
-
-
 def _replace_once(path: Path, old: str, new: str) -> None:
     text = path.read_text()
     assert text.count(old) == 1, (path, old)
@@ -163,11 +154,7 @@ def _replace_once(path: Path, old: str, new: str) -> None:
 
 @pytest.mark.slow  # copies the repository, builds its FMUs, runs its fast tests
 def test_following_the_page_in_a_copy_of_the_repository(tmp_path):
-    root = Path(__file__).resolve().parents[1]
-    repo = tmp_path / "repo"
-    shutil.copytree(root, repo, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "out", "__pycache__", "*.egg-info", ".pytest_cache",
-        ".ruff_cache"))
+    repo = copy_repository(tmp_path / "repo")
     circle, gust, ref_imports, ref_entry, dist_imports, dist_entry = python_blocks()
     # Step 1: the kernel modules. Step 2: the import lines as the page says, the entries at
     # the end of the registry modules.
@@ -183,25 +170,18 @@ def test_following_the_page_in_a_copy_of_the_repository(tmp_path):
         path.write_text(path.read_text() + "\n" + entry)
     # Step 3: the ports page.
     (ports,) = [b for b in _fenced("sh") if b.startswith("mrise ports")]
-    _run(["-m", "harness.cli", *ports.split()[1:]], repo)
+    run_in(repo, ["-m", "harness.cli", *ports.split()[1:]])
     page = (repo / "docs" / "PORTS.md").read_text()
     assert "`altitude`" in page and "`duration`" in page and "circle" in page
     # Step 4, each command as written, shortened to 1 s (and one cell for the sweep).
     short = ["--stop-time", "1.0", "--t-on", "0.25", "--no-progress"]
     (use,) = [b for b in _fenced("sh") if "mrise run" in b]
-    for command in use.splitlines():
-        argv = command.split("#")[0].split()[1:]
-        if argv[0] == "sweep":
-            argv += ["--unc", "0", "--magnitude", "1", "--workers", "1"]
-        _run(["-m", "harness.cli", *argv, *short], repo)
-    runs = {out: json.loads((repo / out / "metrics.json").read_text())
-            for out in ("out/circle", "out/circle-core", "out/circle-compiled")}
+    run_commands(repo, use, short)
+    runs = load_metrics(repo, ("out/circle", "out/circle-core", "out/circle-compiled"))
     assert all(m["status"] == "ok" for m in runs.values()), runs
     assert runs["out/circle-core"]["rms"] == runs["out/circle-compiled"]["rms"]
     for group, value in runs["out/circle"]["rms"].items():
         assert value == pytest.approx(runs["out/circle-core"]["rms"][group], rel=1e-9)
     rows = (repo / "out" / "sweep-circle" / "runs.csv").read_text().splitlines()
     assert len(rows) == 3 and all(",ok," in row for row in rows[1:])
-    # make test-fast: ruff and the tests not marked slow, in the copy.
-    _run(["-m", "ruff", "check", "."], repo)
-    _run(["-m", "pytest", "-q", "-m", "not slow", "-p", "no:cacheprovider"], repo)
+    fast_checks(repo)  # make test-fast, in the copy

@@ -30,13 +30,8 @@ from .sampled_law import SampledLaw
 INITIAL_STATE = kernel.INITIAL_STATE
 update = kernel.update
 rate = kernel.rate
+# constants(k_u, k_s, beta, alpha_a, alpha_b, eps, z_floor): kernels.law's, of kind MRISE.
+constants = partial(kernel.constants, kernel.MRISE)
 
-
-def constants(k_u: float, k_s: float, beta: float, alpha_a: float, alpha_b: float,
-              eps: float, z_floor: float) -> tuple:
-    """One loop's constants of eq. (16)/(31) (``kernels.law.constants`` of kind MRISE)."""
-    return kernel.constants(kernel.MRISE, k_u, k_s, beta, alpha_a, alpha_b, eps, z_floor)
-
-
-# One loop of the law as an object holding its state (tests, and the cascade's own use).
+# One loop of the law as an object holding its state.
 MriseLaw = partial(SampledLaw, sys.modules[__name__])

@@ -22,12 +22,8 @@ from .sampled_law import SampledLaw
 INITIAL_STATE = kernel.INITIAL_STATE
 update = kernel.update
 rate = kernel.rate
+# constants(k_u, k_s, beta, alpha_a, alpha_b, eps, z_floor): kernels.law's, of kind RISE.
+constants = partial(kernel.constants, kernel.RISE)
 
-
-def constants(k_u: float, k_s: float, beta: float, alpha_a: float, alpha_b: float,
-              eps: float, z_floor: float) -> tuple:
-    """One loop's constants of the RISE law (``kernels.law.constants`` of kind RISE)."""
-    return kernel.constants(kernel.RISE, k_u, k_s, beta, alpha_a, alpha_b, eps, z_floor)
-
-
+# One loop of the law as an object holding its state.
 RiseLaw = partial(SampledLaw, sys.modules[__name__])
