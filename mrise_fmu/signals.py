@@ -50,7 +50,8 @@ class SignalParameter:
     def check(self, value: object) -> float:
         """``value`` as a float, or a ParameterError naming this parameter and its range
         (the text the FMU's port gives: the same Range)."""
-        reason = self.valid.rule_broken(value)
+        reason = (f"must be a number, got the boolean {value!r}" if isinstance(value, bool)
+                  else self.valid.rule_broken(value))  # TOML's true is not 1
         if reason is not None:
             raise ParameterError(self.name, reason)
         return float(value)  # type: ignore[arg-type]
