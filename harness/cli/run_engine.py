@@ -92,7 +92,7 @@ def run_in_process(args: argparse.Namespace, controller: str | None,
         from harness.studies.compiled_runner import CompiledRunner
 
         try:
-            result = CompiledRunner().run_table(case, sink=stream)
+            result = CompiledRunner((case.controller,)).run_table(case, sink=stream)
         except ValueError as exc:
             raise SystemDescriptionError([str(exc)]) from None
     else:

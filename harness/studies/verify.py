@@ -95,7 +95,7 @@ def verify(spec: SweepSpec, n: int,
     from harness.studies.compiled_runner import CompiledRunner
     from harness.studies.sweep_runners import FmuRunnerFactory
 
-    compiled, fmu = CompiledRunner(), FmuRunnerFactory.prepare()()
+    compiled, fmu = CompiledRunner(spec.controllers), FmuRunnerFactory.prepare()()
     checks = []
     try:
         for case in pick(spec, n):
