@@ -55,7 +55,10 @@ SOURCES += [ROOT / "README.md", ROOT / "pyproject.toml", ROOT / "Makefile"]
 REPO_PATH = re.compile(r"(?<![\w/.-])((?:harness|mrise_fmu|fmu_src|tests|scripts|docs)/[\w/.-]*\w)")
 DOTTED = re.compile(r"(?<![\w./])((?:harness|mrise_fmu)(?:\.[A-Za-z_]\w*)+)")
 # What docs/ADD-A-*.md tell a contributor to create: named before they exist.
-TO_BE_CREATED = {"mrise_fmu/controllers/pd.py", "mrise_fmu.controllers.pd"}
+# What the pages ADD-A-CONTROLLER.md and ADD-A-SIGNAL.md have a contributor create.
+TO_BE_CREATED = {"mrise_fmu/controllers/pd.py", "mrise_fmu.controllers.pd",
+                 "mrise_fmu/kernels/circle.py", "mrise_fmu.kernels.circle",
+                 "mrise_fmu/kernels/gust.py", "mrise_fmu.kernels.gust"}
 NUMBERS = {w: n for n, w in enumerate(("one", "two", "three", "four", "five", "six", "seven",
                                        "eight", "nine", "ten", "eleven", "twelve"), start=1)}
 FMU_COUNT = re.compile(r"\b(" + "|".join(NUMBERS) + r")\b(?: FMI 2\.0 Co-Simulation)? FMUs\b")
