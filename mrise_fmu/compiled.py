@@ -38,6 +38,7 @@ from numba.extending import overload, register_jitable
 
 from . import compiled_arguments, metrics, simulate
 from .compile_cache import cache_dir, is_compiled, remove_compiled
+from .experiment import Experiment
 from .kernels import cascade, disturbances, law, loop, plant, references
 from .rows import CHUNK_ROWS, Sink
 
@@ -262,12 +263,12 @@ def _call(dispatcher, *args):
 # -- public API ------------------------------------------------------------------------------
 
 
-def simulate_compiled(scenario: simulate.Scenario | None = None,
+def simulate_compiled(scenario: Experiment | None = None,
                       sink: Sink | None = None,
                       chunk_rows: int = CHUNK_ROWS) -> simulate.SimulationResult:
     """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result (with a
     `sink`, the rows streamed to it in chunks, as ``simulate`` streams them)."""
-    sc = scenario or simulate.Scenario()
+    sc = scenario or Experiment()
     a = pack_arguments(compiled_arguments.loop_arguments(sc))
     _announce(_steps)  # compile_cache.LOOP names it
 
@@ -289,7 +290,7 @@ class BatchResult:
     metrics: dict  # as mrise_fmu.metrics.compute_metrics(table, t_on)
 
 
-def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None = None,
+def simulate_batch(scenarios: Sequence[Experiment], threads: int | None = None,
                    t_on: Sequence[float | None] | float | None = None) -> list[BatchResult]:
     """Run every scenario in compiled code, in parallel threads (all cores by default).
 

@@ -1,4 +1,4 @@
-"""A ``simulate.Scenario`` as the arguments of ``kernels.loop.run``, and its result back.
+"""An ``Experiment`` as the arguments of ``kernels.loop.run``, and its result back.
 
 ``kernels.loop.run`` is the closed loop over the kernels' tuples, the form numba compiles
 (``mrise_fmu.compiled``); ``mrise_fmu.simulate`` runs the same schedule over the objects the
@@ -19,9 +19,10 @@ from .controllers.cascade import nominal_constants
 from .disturbances import make_disturbance
 from .dynamics import QuadrotorDynamics, domain_message, plant_coefficients
 from .errors import DomainError, ParameterError
+from .experiment import Experiment
 from .kernels import loop
 from .rows import CHUNK_ROWS, RowBuffer, Sink
-from .simulate import COLUMNS, Scenario, SimulationResult, bound_message, n_steps, start_state
+from .simulate import COLUMNS, SimulationResult, bound_message, n_steps, start_state
 from .starts import reference_for
 
 
@@ -43,7 +44,7 @@ def unsupported(controller: str, sensor: object = None,
     return None
 
 
-def loop_arguments(sc: Scenario) -> tuple:
+def loop_arguments(sc: Experiment) -> tuple:
     """The arguments of ``kernels.loop.run`` for ``sc`` (all but the sink), validated as
     ``simulate`` validates them."""
     n = n_steps(sc.start_time, sc.stop_time, sc.step)
@@ -71,7 +72,7 @@ def loop_arguments(sc: Scenario) -> tuple:
             ref_code, ref_p, dist_code, magnitude, t_on)
 
 
-def outcome_of(sc: Scenario, status: int, t: float,
+def outcome_of(sc: Experiment, status: int, t: float,
                state: tuple[float, ...]) -> tuple[str, float | None, str]:
     """(status, diverged_at, message), as ``simulate`` reports them, of a run that ended
     with the kernel status ``status`` at t in the plant state ``state``."""
@@ -86,7 +87,7 @@ First = Callable[[np.ndarray], tuple]
 Steps = Callable[[int, int, tuple, np.ndarray, int], tuple]
 
 
-def run_in_ranges(sc: Scenario, first: First, steps: Steps, sink: Sink | None = None,
+def run_in_ranges(sc: Experiment, first: First, steps: Steps, sink: Sink | None = None,
                   chunk_rows: int = CHUNK_ROWS) -> SimulationResult:
     """A run of ``sc`` by ``kernels.loop``'s pieces, its rows in a RowBuffer (mrise_fmu.rows):
     ``first(rows)`` is ``loop.start`` with the first row written to rows[0], returning the
@@ -113,11 +114,11 @@ def run_in_ranges(sc: Scenario, first: First, steps: Steps, sink: Sink | None = 
     return SimulationResult(*outcome_of(sc, status, t, state[0]), buffer.table(), wall)
 
 
-def run_kernel_loop(scenario: Scenario | None = None, sink: Sink | None = None,
+def run_kernel_loop(scenario: Experiment | None = None, sink: Sink | None = None,
                     chunk_rows: int = CHUNK_ROWS) -> SimulationResult:
     """``kernels.loop`` for ``scenario`` in plain Python (with a sink: streamed, as
     ``simulate``)."""
-    sc = scenario or Scenario()
+    sc = scenario or Experiment()
     (n, every, h, t0, bound2, s, damping, input_gains, substeps, k_outer, k_inner, nominal, omega,
      derivative, ref_code, ref_p, dist_code, magnitude, t_on) = loop_arguments(sc)
 

@@ -10,8 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .errors import ParameterError
+from .interface import DISTURBANCE_PARAMETERS
 from .kernels import disturbances as kernel
-from .scenario import LETTER, check_magnitude, check_t_on
+from .scenario import check_magnitude, check_t_on
+
+# The generator FMU's defaults (the contract's starts: Section V's sinusoid, i = 10 at 25 s).
+_DEFAULT = {p.name: p.start for p in DISTURBANCE_PARAMETERS}
 
 ZERO6 = (0.0,) * 6
 
@@ -20,8 +24,8 @@ ZERO6 = (0.0,) * 6
 class Sinusoid:
     """The letter's disturbance (Section V)."""
 
-    magnitude: float = LETTER.magnitude
-    t_on: float = LETTER.t_on
+    magnitude: float = _DEFAULT["magnitude"]
+    t_on: float = _DEFAULT["t_on"]
 
     def evaluate(self, t: float) -> tuple[float, ...]:
         return kernel.sinusoid(t, self.magnitude, self.t_on)
@@ -35,8 +39,8 @@ class Sinusoid:
 class Step:
     """A constant force i [1, 1, 1] N and torque i [1, 1, 1] N m from t_on on."""
 
-    magnitude: float = LETTER.magnitude
-    t_on: float = LETTER.t_on
+    magnitude: float = _DEFAULT["magnitude"]
+    t_on: float = _DEFAULT["t_on"]
 
     def evaluate(self, t: float) -> tuple[float, ...]:
         return kernel.step(t, self.magnitude, self.t_on)
@@ -57,8 +61,8 @@ class NoDisturbance:
 KINDS = ("sinusoid", "step", "none")
 
 
-def make_disturbance(kind: str = LETTER.disturbance, magnitude: float = LETTER.magnitude,
-                     t_on: float = LETTER.t_on):
+def make_disturbance(kind: str = _DEFAULT["kind"], magnitude: float = _DEFAULT["magnitude"],
+                     t_on: float = _DEFAULT["t_on"]):
     """Build a disturbance by name (interface.DISTURBANCE_PARAMETERS)."""
     magnitude, t_on = check_magnitude(magnitude), check_t_on(t_on)
     if kind == "sinusoid":

@@ -1,10 +1,7 @@
-"""The letter's scenario (Section V) and the rules its values obey: each stated once.
+"""The rules an experiment's values obey (Section V's ranges, time grids): each stated once.
 
-``LETTER`` holds the defaults of Fig. 1-3: the helix of eq. (46), 20 %
-parametric uncertainty, a sinusoidal disturbance of magnitude i = 10 switched
-on at 25 s, 50 s at a 0.25 ms communication step, recorded every 10 ms. The core
-loop, the FMUs' system file, ``mrise run``, ``mrise sweep``, ``mrise ssp`` and
-``mrise gains`` start from it.
+The letter's case itself is ``mrise_fmu.experiment.LETTER``; this module is plain Python
+(the FMUs check their parameters with it) and knows no experiment.
 
 The ``check_*`` rules return the value as a float or raise
 :class:`~mrise_fmu.errors.ParameterError` whose ``reason`` is the same text
@@ -16,7 +13,6 @@ relative tolerance, ``GRID_RTOL``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from .errors import ParameterError
 
@@ -25,30 +21,6 @@ from .errors import ParameterError
 GRID_RTOL = 1e-9
 # The largest step count of a run: a counter of communication steps is a 64-bit integer.
 MAX_STEPS = 2**63 - 1
-
-
-@dataclass(frozen=True)
-class LetterScenario:
-    """The letter's Section V case (Fig. 1-3)."""
-
-    controller: str = "mrise"
-    compared: tuple[str, ...] = ("mrise", "rise")  # the letter's comparison (Fig. 1-4)
-    preset: str = "tuned"
-    trajectory: str = "helix"
-    speed: float = 1.0
-    unc: float = 0.2  # parametric uncertainty: true m, J, l, c, K1, K2 = nominal (1 + unc)
-    disturbance: str = "sinusoid"
-    magnitude: float = 10.0  # i of Section V
-    t_on: float = 25.0  # s, the disturbance switches on
-    horizon: float = 50.0  # s
-    # s, communication step: 0.25 ms, where every RMS figure of the letter's case is within
-    # 1 % of its h -> 0 limit (`mrise convergence`, docs/RESULTS.md); a 1 kHz controller
-    # (1 ms) is not converged in the whole run's body rates (2.4 % off).
-    step: float = 2.5e-4
-    output_interval: float = 0.01  # s, recording interval
-
-
-LETTER = LetterScenario()
 
 
 # The range of an FMI 2.0 Integer (a 32-bit int): every whole-number setting (a seed, a
@@ -126,8 +98,8 @@ def check_t_on(value: object, name: str = "t_on") -> float:
     return t_on
 
 
-def onset_after_horizon(t_on: float, horizon: float, kind: str = LETTER.disturbance,
-                        magnitudes: tuple[float, ...] = (LETTER.magnitude,)) -> str | None:
+def onset_after_horizon(t_on: float, horizon: float, kind: str,
+                        magnitudes: tuple[float, ...]) -> str | None:
     """Why a disturbance that is asked for never acts, or None when it does: with t_on at or
     after the horizon the run never reaches the switch-on of Section V, so the magnitude
     changes nothing and there is no "after the disturbance" window. A disturbance of kind

@@ -21,23 +21,22 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import interface
 from .accelerometer import SpecificForceImu, SpecificForceParams
-from .actuation import RotorActuation, RotorParams
-from .controllers import Gains, SE3Gains, make_controller
+from .actuation import RotorActuation
+from .controllers import make_controller
 from .disturbances import make_disturbance
 from .dynamics import QuadrotorDynamics
 from .errors import DomainError, ParameterError
-from .params import QuadrotorParams
+from .experiment import Experiment
 from .rows import CHUNK_ROWS, RowBuffer, Sink
-from .scenario import LETTER, check_grid, check_positive
+from .scenario import check_grid, check_positive
 from .sensors import ImuParams, ImuSensor
-from .starts import RAMP_TIME, initial_state, reference_for
-from .uncertainty import true_plant
+from .starts import initial_state, reference_for
 
 COLUMNS: tuple[str, ...] = (
     ("time",)
@@ -49,41 +48,6 @@ COLUMNS: tuple[str, ...] = (
     + tuple(n for n, _, _ in interface.DISTURBANCES)
 )
 TABLE_DTYPE = np.dtype([(name, "f8") for name in COLUMNS])
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """One closed-loop experiment; the defaults are the letter's Fig. 1-3 case."""
-
-    controller: str = LETTER.controller  # a name of mrise_fmu.controllers.CONTROLLERS
-    gains: Gains | SE3Gains = field(default_factory=lambda: Gains.preset(LETTER.preset))
-    unc: float = LETTER.unc
-    uncertainty: str = "letter"  # how unc perturbs the plant: mrise_fmu.uncertainty.MODELS
-    seed: int = 0  # the draw of the "independent" model
-    nominal: QuadrotorParams = field(default_factory=QuadrotorParams)
-    plant: QuadrotorParams | None = None  # true parameters; default from unc and uncertainty
-    trajectory: str = LETTER.trajectory
-    speed: float = LETTER.speed
-    disturbance: str = LETTER.disturbance
-    magnitude: float = LETTER.magnitude
-    t_on: float = LETTER.t_on
-    start_time: float = 0.0
-    stop_time: float = LETTER.horizon
-    step: float = LETTER.step
-    substeps: int = 1
-    output_every: int = 1  # record every n-th communication point
-    error_bound: float = 100.0  # position error [m] beyond which the run counts as diverged
-    rotors: RotorParams | None = None  # rotor limits and lag; None: the letter's ideal actuation
-    # IMU between plant and controller (Euler-signal or specific-force); None: the true outputs
-    sensor: ImuParams | SpecificForceParams | None = None
-    start: str = "letter"  # mrise_fmu.starts.START_MODES: letter | on-reference | ramp
-    ramp_time: float = RAMP_TIME  # s, the ramp start's blend-in time
-    attitude_derivative: str = "filter"  # phi_d, theta_d derivatives: filter | analytic
-
-    def true_plant(self) -> QuadrotorParams:
-        if self.plant is not None:
-            return self.plant
-        return true_plant(self.nominal, self.unc, self.uncertainty, self.seed)
 
 
 @dataclass
@@ -110,7 +74,7 @@ def bound_message(t: float, error_bound: float) -> str:
 
 
 def make_sensor(params: ImuParams | SpecificForceParams | None):
-    """The sensor object of a scenario's ``sensor`` (None: the plant's true outputs)."""
+    """The sensor object of an experiment's ``sensor`` (None: the plant's true outputs)."""
     if params is None:
         return None
     if isinstance(params, SpecificForceParams):
@@ -118,20 +82,20 @@ def make_sensor(params: ImuParams | SpecificForceParams | None):
     return ImuSensor(params)
 
 
-def start_state(sc: Scenario, reference) -> dict:
-    """The plant's ``initial`` keyword for the scenario's start (none: the letter's)."""
+def start_state(sc: Experiment, reference) -> dict:
+    """The plant's ``initial`` keyword for the experiment's start (none: the letter's)."""
     initial = initial_state(sc.start, reference, sc.start_time)
     return {} if initial is None else {"initial": initial}
 
 
-def simulate(scenario: Scenario | None = None, sink: Sink | None = None,
+def simulate(experiment: Experiment | None = None, sink: Sink | None = None,
              chunk_rows: int = CHUNK_ROWS) -> SimulationResult:
     """Run one closed loop in-process (see the module docstring for the semantics).
 
     With a `sink`, the rows go to it in chunks of `chunk_rows` (mrise_fmu.rows) and the
     result's table is empty, so a long horizon needs no memory for its rows.
     """
-    sc = scenario or Scenario()
+    sc = experiment or Experiment()
     n = n_steps(sc.start_time, sc.stop_time, sc.step)
     if sc.output_every < 1:
         raise ParameterError("output_every", f"must be >= 1, got {sc.output_every!r}")

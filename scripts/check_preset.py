@@ -16,13 +16,14 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 from mrise_fmu.controllers import Gains
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.metrics import compute_metrics
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 
 def run(case: tuple[Gains, str, float, float]) -> tuple:
     gains, controller, unc, magnitude = case
-    r = simulate(Scenario(controller=controller, gains=gains, unc=unc, magnitude=magnitude))
+    r = simulate(Experiment(controller=controller, gains=gains, unc=unc, magnitude=magnitude))
     m = compute_metrics(r.table, 25.0)
     after = m["rms_after_disturbance"] or {}
     return (controller, unc, magnitude, r.status, r.diverged_at, after.get("X1"), after.get("X3"))

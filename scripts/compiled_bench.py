@@ -19,8 +19,8 @@ import time
 
 from mrise_fmu.compiled import simulate_batch, simulate_compiled
 from mrise_fmu.controllers import Gains
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.params import QuadrotorParams
-from mrise_fmu.simulate import Scenario
 from mrise_fmu.uncertainty import true_plant
 
 LETTER_UNC = tuple(round(0.05 * k, 2) for k in range(7))
@@ -42,13 +42,13 @@ def main() -> None:
     T, tuned = args.stop_time, Gains.preset("tuned")
     steps = round(T / 1e-3)
 
-    simulate_batch([Scenario(stop_time=0.01)] * 2, threads=args.threads)  # warm the cache
-    simulate_compiled(Scenario(stop_time=0.01))
-    single = min(timed(lambda: simulate_compiled(Scenario(stop_time=T)))[1] for _ in range(3))
+    simulate_batch([Experiment(stop_time=0.01)] * 2, threads=args.threads)  # warm the cache
+    simulate_compiled(Experiment(stop_time=0.01))
+    single = min(timed(lambda: simulate_compiled(Experiment(stop_time=T)))[1] for _ in range(3))
     print(f"single run (table recorded): {single / steps * 1e6:.3f} us/step, "
           f"x{T / single:.0f} real time")
 
-    grid = [Scenario(controller=c, gains=tuned, unc=u, magnitude=i, stop_time=T)
+    grid = [Experiment(controller=c, gains=tuned, unc=u, magnitude=i, stop_time=T)
             for c in ("mrise", "rise") for u in LETTER_UNC for i in MAGNITUDES]
     results, wall, cpu = timed(lambda: simulate_batch(grid, threads=args.threads))
     ok = sum(r.status == "ok" for r in results)
@@ -57,7 +57,7 @@ def main() -> None:
           f"us CPU per step); {ok} ok")
 
     nominal = QuadrotorParams()
-    draws = [Scenario(gains=tuned, plant=true_plant(nominal, 0.2, "independent", 0, k),
+    draws = [Experiment(gains=tuned, plant=true_plant(nominal, 0.2, "independent", 0, k),
                       magnitude=10.0, stop_time=T) for k in range(args.draws)]
     results, wall, cpu = timed(lambda: simulate_batch(draws, threads=args.threads))
     ok = sum(r.status == "ok" for r in results)

@@ -28,8 +28,9 @@ import numba
 import numpy as np
 
 from mrise_fmu import compiled, compiled_arguments
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.kernels import cascade, disturbances, law, loop, plant, references
-from mrise_fmu.simulate import COLUMNS, Scenario
+from mrise_fmu.simulate import COLUMNS
 
 _C = {name: k for k, name in enumerate(COLUMNS)}
 Y = np.array([_C[n] for n in COLUMNS[1:19]])
@@ -193,7 +194,7 @@ def bench_empty(rows):
 
 
 def kernel_profile(h: float, repeats: int) -> None:
-    sc = Scenario(stop_time=50.0, step=h, output_every=1)
+    sc = Experiment(stop_time=50.0, step=h, output_every=1)
     args = compiled_arguments.loop_arguments(sc)
     (n, every, h, t0, bound2, s, damping, gains, substeps, k_outer, k_inner, nominal, omega,
      _, ref_code, ref_p, dist_code, magnitude, t_on) = args

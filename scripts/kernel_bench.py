@@ -62,6 +62,8 @@ def workloads(pkg_name: str) -> dict:
     refs = importlib.import_module(f"{pkg_name}.references")
     dist = importlib.import_module(f"{pkg_name}.disturbances")
     sim = importlib.import_module(f"{pkg_name}.simulate")
+    # A snapshot from before the one experiment type (issue 21) names it Scenario.
+    experiment = getattr(sim, "Experiment", None) or sim.Scenario
     params = importlib.import_module(f"{pkg_name}.params")
     P = params.QuadrotorParams().with_uncertainty(0.2)
     U, d = [23.5, 0.0, 0.0, 0.001], [1.0, -0.5, 0.2, 0.0, 0.0, 0.0]
@@ -92,7 +94,7 @@ def workloads(pkg_name: str) -> dict:
 
     def closed_loop(kind):
         def run(n):
-            sim.simulate(sim.Scenario(controller=kind, stop_time=n * 1e-3, step=1e-3))
+            sim.simulate(experiment(controller=kind, stop_time=n * 1e-3, step=1e-3))
         return run
 
     return {"plant step": (plant, 20000), "mrise update": (controller("mrise"), 20000),
@@ -107,13 +109,13 @@ def compiled_per_step(repeats: int) -> float | None:
         from mrise_fmu.compiled import simulate_compiled
     except ImportError:
         return None
-    from mrise_fmu.simulate import Scenario
+    from mrise_fmu.experiment import Experiment
 
-    simulate_compiled(Scenario(stop_time=0.01, step=1e-3))  # compile or load the cache
+    simulate_compiled(Experiment(stop_time=0.01, step=1e-3))  # compile or load the cache
     samples = []
     for _ in range(repeats):
         start = time.process_time()
-        simulate_compiled(Scenario(stop_time=50.0, step=1e-3, output_every=10))
+        simulate_compiled(Experiment(stop_time=50.0, step=1e-3, output_every=10))
         samples.append((time.process_time() - start) / 50000 * 1e6)
     return min(samples)
 
@@ -124,11 +126,12 @@ def fmu_worker(fmu_dir: Path, repeats: int) -> float:
     One FMU set per process: FMUs built from different trees bundle modules of the same
     names, and a process imports each name once.
     """
-    from harness.cosim.experiment import LetterCase, letter_system
+    from harness.cosim.experiment import letter_system
     from harness.cosim.master import Master
     from harness.cosim.wiring import default_locator, resolve
+    from mrise_fmu.experiment import LETTER
 
-    system = letter_system(LetterCase(stop_time=5.0, step=1e-3, output_interval=1e-3,
+    system = letter_system(LETTER.with_changes(stop_time=5.0, step=1e-3, output_interval=1e-3,
                                       algorithm="gauss-seidel"))
     master = Master(resolve(system, default_locator(fmu_dir)))
     samples = []

@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 
 from mrise_fmu.controllers import CONTROLLERS
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.metrics import compute_metrics
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 RUNS = (("se3", "tuned"), ("se3", "tuned-pid"), ("mrise", "tuned"))
 
@@ -27,7 +27,7 @@ def main() -> int:
     for step in (float(s) for s in args.steps.split(",")):
         for trajectory in ("helix", "hover"):
             for law, preset in RUNS:
-                sc = Scenario(controller=law, gains=CONTROLLERS[law].presets[preset],
+                sc = Experiment(controller=law, gains=CONTROLLERS[law].presets[preset],
                               trajectory=trajectory, step=step,
                               output_every=round(LETTER.output_interval / step))
                 r = simulate(sc)

@@ -49,7 +49,8 @@ def soak(kind: str, n: int, stop_time: float, cases: tuple[str, ...] = ("ok", "e
     """Run the soak in this process and return its RSS samples and status counts; the
     reused runner cycles through `cases` (names of CASES)."""
     cycle = [c for c in CASES if c[0] in cases]
-    from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system, run_experiment
+    from harness.cosim.experiment import ExperimentRunner, letter_system, run_experiment
+    from mrise_fmu.experiment import LETTER
 
     samples: list[tuple[int, int]] = []
     counts: dict[str, int] = {}
@@ -57,7 +58,7 @@ def soak(kind: str, n: int, stop_time: float, cases: tuple[str, ...] = ("ok", "e
     every = max(1, n // 10)
     t0 = time.perf_counter()
     if kind == "reused":
-        with ExperimentRunner(letter_system(LetterCase())) as runner:
+        with ExperimentRunner(letter_system(LETTER)) as runner:
             for k in range(n):
                 expected, overrides = cycle[k % len(cycle)]
                 result = runner.run(overrides=overrides, stop_time=stop_time)
@@ -68,7 +69,7 @@ def soak(kind: str, n: int, stop_time: float, cases: tuple[str, ...] = ("ok", "e
                 if k % every == 0 or k == n - 1:
                     samples.append((k + 1, rss_kb()))
     else:
-        case = LetterCase(stop_time=stop_time)
+        case = LETTER.with_changes(stop_time=stop_time)
         for k in range(n):
             result = run_experiment(case)
             counts[result.status] = counts.get(result.status, 0) + 1

@@ -21,8 +21,8 @@ from harness.cli.sweep import spec_from_args
 from harness.fmus.build import fmu_names, script_source
 from harness.results.plots import _colour
 from mrise_fmu import controllers, interface
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import LETTER_COMPARED, Experiment
+from mrise_fmu.simulate import simulate
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "ADD-A-CONTROLLER.md"
 
@@ -74,12 +74,12 @@ def test_the_cli_offers_it(pd_registered):
     args = parser.parse_args(["sweep", "--controllers", "mrise,pd", "--out", "unused"])
     assert spec_from_args(args).controllers == ("mrise", "pd")
     # The letter's comparison stays the default; a new law is a choice, not a default.
-    assert parser.parse_args(["sweep", "--out", "unused"]).controllers == LETTER.compared
+    assert parser.parse_args(["sweep", "--out", "unused"]).controllers == LETTER_COMPARED
     assert _colour("PD", 0) == "#E69F00"
 
 
 def test_it_runs_in_process(pd_registered):
-    result = simulate(Scenario(controller="pd", trajectory="hover", disturbance="none",
+    result = simulate(Experiment(controller="pd", trajectory="hover", disturbance="none",
                                unc=0.0, stop_time=5.0))
     final = result.table[-1]
     assert all(math.isfinite(v) for v in final.tolist())

@@ -6,15 +6,16 @@ from __future__ import annotations
 import pytest
 
 from harness.cli import main
-from harness.cosim.experiment import LETTER_SYSTEM, LetterCase
-from harness.cosim.system import Experiment, load_system
+from harness.cosim.experiment import LETTER_SYSTEM
+from harness.cosim.system import Schedule, load_system
 from harness.studies.sweep import Scenario as SweepScenario
 from harness.studies.sweep import SpecError, SweepSpec
 from mrise_fmu import interface
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.params import QuadrotorParams
-from mrise_fmu.scenario import LETTER, check_grid, check_unc, whole_steps
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.scenario import check_grid, check_unc, whole_steps
+from mrise_fmu.simulate import simulate
 
 UNC_REASON = "must be a finite number in [0, 1), got 1.5"
 GRID_REASON = "0.0003 s does not divide the horizon 0.5 s into whole steps"
@@ -42,16 +43,18 @@ def test_the_defaults_everywhere_are_the_letters():
     system = load_system(LETTER_SYSTEM)
     e = system.experiment
     assert (e.stop - e.start, e.step, e.output_interval) == (
-        LETTER.horizon, LETTER.step, LETTER.output_interval)
+        LETTER.stop_time, LETTER.step, LETTER.output_interval)
     parameters = {f.name: f.parameters for f in system.fmus}
     assert parameters["plant"]["unc"] == LETTER.unc
     assert parameters["disturbance"]["t_on"] == LETTER.t_on
     assert parameters["disturbance"]["magnitude"] == LETTER.magnitude
-    core, case, sweep = Scenario(), LetterCase(), SweepSpec()
-    for field in ("unc", "magnitude", "t_on", "trajectory", "speed", "controller"):
-        assert getattr(core, field) == getattr(case, field) == getattr(LETTER, field), field
+    core, sweep = Experiment(), SweepSpec()
+    for field in ("unc", "magnitude", "t_on", "trajectory", "speed", "controller", "preset",
+                  "stop_time", "step"):
+        assert getattr(core, field) == getattr(LETTER, field), field
+    assert LETTER.output_interval == system.experiment.output_interval
     assert (core.stop_time, core.step) == (sweep.stop_time, sweep.step) == (
-        LETTER.horizon, LETTER.step)
+        LETTER.stop_time, LETTER.step)
     assert sweep.scenario == SweepScenario()
     assert sweep.scenario.t_on == LETTER.t_on
 
@@ -65,7 +68,7 @@ def test_one_grid_tolerance():
 def test_a_bad_uncertainty_reads_the_same_everywhere(tmp_path, capsys):
     assert reason(lambda: check_unc(1.5)) == UNC_REASON
     assert reason(lambda: QuadrotorParams().with_uncertainty(1.5)) == UNC_REASON
-    assert reason(lambda: simulate(Scenario(unc=1.5, stop_time=0.01))) == UNC_REASON
+    assert reason(lambda: simulate(Experiment(unc=1.5, stop_time=0.01))) == UNC_REASON
     with pytest.raises(SpecError, match=UNC_REASON.replace("[", r"\[").replace(")", r"\)")):
         SweepSpec(unc=(1.5,))
     for argv in (["run", "--unc", "1.5", "--out", str(tmp_path / "run")],
@@ -79,8 +82,8 @@ def test_a_bad_uncertainty_reads_the_same_everywhere(tmp_path, capsys):
 
 def test_a_step_that_does_not_divide_the_horizon_reads_the_same_everywhere(tmp_path, capsys):
     assert reason(lambda: check_grid(0.5, 0.0003)) == GRID_REASON
-    assert reason(lambda: simulate(Scenario(stop_time=0.5, step=0.0003))) == GRID_REASON
-    assert Experiment(stop=0.5, step=0.0003).problems() == [f"experiment.step: {GRID_REASON}"]
+    assert reason(lambda: simulate(Experiment(stop_time=0.5, step=0.0003))) == GRID_REASON
+    assert Schedule(stop=0.5, step=0.0003).problems() == [f"experiment.step: {GRID_REASON}"]
     with pytest.raises(SpecError, match=f"step: {GRID_REASON}"):
         SweepSpec(stop_time=0.5, step=0.0003)
     assert exit_code(["run", "--stop-time", "0.5", "--step", "0.0003", "--no-progress",

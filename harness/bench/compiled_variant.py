@@ -35,10 +35,10 @@ def compiled_variant(s: BenchSettings, interval: float,
     """The benchmark's scenario on the compiled loop at ``step`` (default: the benchmark's),
     recorded every ``interval`` s, loaded (or compiled) before timing."""
     from mrise_fmu.compiled import simulate_compiled
-    from mrise_fmu.simulate import Scenario
+    from mrise_fmu.experiment import Experiment
 
     h = s.step if step is None else step
-    scenario = Scenario(controller=s.controller, stop_time=s.stop_time, step=h,
+    scenario = Experiment(controller=s.controller, stop_time=s.stop_time, step=h,
                         output_every=max(1, round(interval / h)) if interval else 1)
     simulate_compiled(replace(scenario, stop_time=min(s.stop_time, 100 * h)))
 

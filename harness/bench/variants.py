@@ -54,10 +54,11 @@ Outcome = tuple[str, tuple[float, float, float] | None]  # status, final (x, y, 
 
 
 def _in_process(s: BenchSettings, every: int) -> Callable[[], Outcome]:
-    from mrise_fmu.simulate import Scenario, simulate
+    from mrise_fmu.experiment import Experiment
+    from mrise_fmu.simulate import simulate
 
     # Recorded every `every` steps, as the letter's system file records the co-simulation.
-    scenario = Scenario(controller=s.controller, stop_time=s.stop_time, step=s.step,
+    scenario = Experiment(controller=s.controller, stop_time=s.stop_time, step=s.step,
                         output_every=every)
 
     def run() -> Outcome:
@@ -134,11 +135,12 @@ def _measure(run: Callable[[], Outcome], timing: Timing) -> None:
 def run_bench(settings: BenchSettings | None = None,
               log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
     """Run the benchmark; return the report (what ``--json`` prints)."""
-    from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+    from harness.cosim.experiment import ExperimentRunner, letter_system
     from harness.fmus.versions import FMI3
+    from mrise_fmu.experiment import LETTER
 
     s = settings or BenchSettings()
-    system = letter_system(LetterCase(controller=s.controller, stop_time=s.stop_time,
+    system = letter_system(LETTER.with_changes(controller=s.controller, stop_time=s.stop_time,
                                       step=s.step))
     n_steps = round(s.stop_time / s.step)
     interval = system.experiment.output_interval

@@ -19,7 +19,8 @@ from harness.cli.args import (
 )
 from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.scenario import LETTER, check_grid
+from mrise_fmu.experiment import LETTER
+from mrise_fmu.scenario import check_grid
 
 # A benchmark is repeats x (every variant): more than these is hours, never a measurement.
 MAX_REPEATS = 1000

@@ -22,7 +22,7 @@ from harness.studies.convergence import DEFAULT_STEPS, check_steps, format_repor
 from harness.studies.executors import ExecutorError
 from harness.studies.sweep import SpecError
 from mrise_fmu.controllers import CONTROLLERS
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -32,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=parse_floats, default=DEFAULT_STEPS,
                    help="communication steps [s], comma-separated (default 2, 1, 0.5, "
                         "0.25 ms); each must divide the recording interval (10 ms)")
-    p.add_argument("--controllers", type=parse_names, default=LETTER.compared,
+    p.add_argument("--controllers", type=parse_names, default=LETTER_COMPARED,
                    help=f"comma-separated, from {', '.join(CONTROLLERS)}")
     study_args.add_case_options(p)
     study_args.add_executor_options(p)

@@ -7,7 +7,7 @@ import argparse
 from harness.cli import args as argtypes
 from harness.studies.gains_report import report
 from mrise_fmu.controllers import PRESETS, Gains
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER
 
 
 def cmd_gains(args: argparse.Namespace) -> int:

@@ -29,7 +29,6 @@ from harness.cli.run_engine import fmu_refusals
 from harness.cosim.experiment import (
     LETTER_SYSTEM,
     ExperimentRunner,
-    LetterCase,
     RunResult,
     adjust_system,
 )
@@ -51,8 +50,9 @@ from mrise_fmu.controllers import CONTROLLERS, PRESETS
 from mrise_fmu.controllers.cascade import ATTITUDE_DERIVATIVES
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED
 from mrise_fmu.references import TRAJECTORIES
-from mrise_fmu.scenario import LETTER, onset_after_horizon
+from mrise_fmu.scenario import onset_after_horizon
 from mrise_fmu.starts import RAMP_TIME, START_MODES
 from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
@@ -69,11 +69,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     _case_options(run)
-    run.add_argument("--compare", nargs="?", const=LETTER.compared, type=argtypes.controllers,
+    run.add_argument("--compare", nargs="?", const=LETTER_COMPARED, type=argtypes.controllers,
                      metavar="LIST",
                      help="run several controllers under the same conditions: a comma-separated "
                           f"list of {', '.join(CONTROLLERS)} (default: the letter's "
-                          f"{','.join(LETTER.compared)})")
+                          f"{','.join(LETTER_COMPARED)})")
     run.add_argument("--engine", choices=ENGINES, default="fmu",
                      help="fmu: the FMU co-simulation; core: the in-process closed loop (no "
                           "FMI); compiled: that loop compiled with numba (letter's system only)")
@@ -103,7 +103,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demo.add_argument("--out", type=argtypes.path,
                       default=Path("out/letter"), help="output directory")
     # `mrise run --compare` with the letter's case: the same command, preset by the parser.
-    demo.set_defaults(func=cmd_demo, compare=LETTER.compared, system=None, no_progress=False,
+    demo.set_defaults(func=cmd_demo, compare=LETTER_COMPARED, system=None, no_progress=False,
                       engine="fmu",
                       **dict.fromkeys(_CASE_OPTIONS))
 
@@ -154,8 +154,7 @@ def _system(args: argparse.Namespace, controller: str | None = None):
     if controller is not None:
         given["controller"] = controller
     if args.system is None:
-        letter = LetterCase()
-        given = {k: (v if v is not None else getattr(letter, k)) for k, v in given.items()}
+        given = {k: (v if v is not None else getattr(LETTER, k)) for k, v in given.items()}
     base = load_system(args.system or LETTER_SYSTEM)
     try:
         system = hardware_options.apply(adjust_system(base, **given), args)
@@ -177,7 +176,7 @@ def _run_one(args: argparse.Namespace, controller: str | None, out: Path,
         if args.engine != "fmu":
             from harness.cli.run_engine import run_in_process
 
-            result = run_in_process(args, controller, sink=files)
+            result = run_in_process(args, system, sink=files)
         else:
             t_on = given.get("t_on") if given.get("disturbance_csv") else None
             with ExperimentRunner(system, progress=progress, t_on=t_on) as runner:
@@ -240,9 +239,9 @@ def check_run(args: argparse.Namespace) -> None:
         if args.engine == "fmu" and (refused := fmu_refusals(args)):
             raise SystemDescriptionError(refused)
         if args.engine != "fmu":
-            from harness.cli.run_engine import letter_case
+            from harness.cli.run_engine import run_experiment_of
 
-            letter_case(args, controller)  # what the in-process engines cannot run
+            run_experiment_of(args, system)  # what the in-process engines cannot run
     for warning in sorted(w for w in warnings if w):
         print(f"mrise run: warning: {warning}", file=sys.stderr)
 

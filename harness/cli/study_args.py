@@ -18,8 +18,8 @@ from harness.studies.executors import ExecutorSettings, make_executor
 from harness.studies.sweep import ENGINES, Case, Row, Scenario, SweepSpec, draw_plant
 from mrise_fmu.controllers import CONTROLLERS, PRESETS
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED
 from mrise_fmu.references import TRAJECTORIES
-from mrise_fmu.scenario import LETTER
 from mrise_fmu.uncertainty import MODELS
 
 
@@ -88,7 +88,7 @@ def check_controllers(names: tuple[str, ...]) -> None:
 def executor_of(args: argparse.Namespace) -> Any:
     # The runner factory reads the engine only; the controllers are checked against it.
     spec = SweepSpec(engine=args.engine,
-                     controllers=getattr(args, "controllers", None) or LETTER.compared)
+                     controllers=getattr(args, "controllers", None) or LETTER_COMPARED)
     return make_executor(ExecutorSettings(args.workers, args.scheduler), runner_factory(spec))
 
 

@@ -34,7 +34,8 @@ from harness.studies.sweep import (
     SweepSpec,
     run_sweep,
 )
-from mrise_fmu.scenario import LETTER, onset_after_horizon
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED
+from mrise_fmu.scenario import onset_after_horizon
 from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
 # The number lists of the study commands (one rule: argtypes.numbers).
@@ -58,7 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "finish. Interrupt at any time; the same command resumes. Lists are comma-separated "
         "or start:stop:step; an omitted list is the letter's (Section V).",
         formatter_class=DefaultsHelpFormatter)
-    p.add_argument("--controllers", type=parse_names, default=LETTER.compared,
+    p.add_argument("--controllers", type=parse_names, default=LETTER_COMPARED,
                    help=f"comma-separated, from {', '.join(CONTROLLERS)}")
     p.add_argument("--unc", type=parse_floats, default=None,
                    help=f"parametric uncertainty levels (default {_listing(LETTER_UNC)}; "
@@ -67,7 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--magnitude", type=parse_floats, default=LETTER_MAGNITUDES,
                    help="disturbance magnitudes i")
     # Checked by SweepSpec with mrise_fmu.scenario's rules (the same reasons as mrise run).
-    p.add_argument("--stop-time", type=float, default=LETTER.horizon, help="horizon [s]")
+    p.add_argument("--stop-time", type=float, default=LETTER.stop_time, help="horizon [s]")
     p.add_argument("--step", type=float, default=LETTER.step, help="communication step [s]")
     p.add_argument("--output-interval", type=float, default=None, metavar="SECONDS",
                    help="recording interval the metrics are computed on, a multiple of "

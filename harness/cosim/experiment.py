@@ -2,15 +2,16 @@
 
 Python API
 ----------
-``run_experiment(case=LetterCase(), system=None) -> RunResult``
-    One run: builds the system (the letter's by default, adjusted by `case`),
+``run_experiment(experiment=LETTER, system=None) -> RunResult``
+    One run: builds the system of `experiment` (``letter_system``, the letter's case by
+    default; ``harness.cosim.standard_loop.to_experiment`` is its inverse),
     makes sure the FMUs are built, runs the master, computes the metrics.
 
 ``ExperimentRunner(system, fmu_dir=None, progress=False, t_on=None)``
     Instantiates the system's FMUs once; ``run()`` then reuses them for many
     cases, resetting them in between (what a sweep worker does)::
 
-        with ExperimentRunner(letter_system(LetterCase(controller="rise"))) as runner:
+        with ExperimentRunner(letter_system(LETTER.with_changes(controller="rise"))) as runner:
             for unc in (0.0, 0.1, 0.2, 0.3):
                 result = runner.run(overrides={"plant": {"unc": unc}},
                                     stop_time=50.0, step=0.001)
@@ -47,7 +48,7 @@ stops the run as diverged.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -57,16 +58,17 @@ from numpy.lib.recfunctions import rename_fields, repack_fields
 
 from harness.cosim.master import Master
 from harness.cosim.measured import MeasuredRows
+from harness.cosim.sensor_and_rotors import has_sensor, rotors_of, with_rotors, with_sensor
 from harness.cosim.system import InputSpec, Scalar, System, SystemDescriptionError, load_system
 from harness.cosim.wiring import DEFAULT_FMU_DIR, default_locator, resolve, value_problems
 from harness.fmus.versions import DEFAULT as DEFAULT_FMI
 from harness.fmus.versions import FmiVersion
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS, Gains
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.metrics import ERROR_GROUPS, with_errors
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.rows import CHUNK_ROWS, Sink
-from mrise_fmu.scenario import LETTER
 from mrise_fmu.uncertainty import true_plant
 
 # Package data, so that an installed package runs the letter's case from any directory.
@@ -79,46 +81,53 @@ _SIGNAL_ORDER = tuple(n for group in (interface.PLANT_STATE, interface.REFERENCE
                                       interface.DISTURBANCES) for n, _, _ in group)
 
 
-@dataclass(frozen=True)
-class LetterCase:
-    """The knobs of the letter's experiment; the defaults are its Fig. 1-3 case."""
-
-    controller: str = LETTER.controller  # a name in mrise_fmu.controllers.CONTROLLERS
-    preset: str = LETTER.preset  # "paper" | "tuned" (mrise_fmu.controllers.Gains.preset)
-    unc: float = LETTER.unc
-    uncertainty: str = "letter"  # how unc perturbs the plant (mrise_fmu.uncertainty.MODELS)
-    seed: int = 0  # the draw of the "independent" model
-    disturbance: str = LETTER.disturbance  # its kind: a name of mrise_fmu.disturbances.KINDS
-    magnitude: float = LETTER.magnitude
-    t_on: float = LETTER.t_on
-    speed: float = LETTER.speed
-    trajectory: str = LETTER.trajectory
-    stop_time: float | None = None  # None: the system file's
-    step: float | None = None
-    output_interval: float | None = None
-    algorithm: str | None = None
-    connections_start: str | None = None  # "start-outputs" | "zero" (system.Experiment)
-    disturbance_csv: Path | None = None  # feed d_* from a file instead of the FMU
-
-
-def letter_system(case: LetterCase | None = None, base: System | None = None) -> System:
-    """The letter's system (harness/cosim/systems/letter.toml, or `base`) adjusted by `case`."""
-    case = LetterCase() if case is None else case
+def letter_system(experiment: Experiment | None = None, base: System | None = None) -> System:
+    """The system that runs `experiment` (the letter's case by default) on the FMUs: the
+    letter's system (harness/cosim/systems/letter.toml, or `base` with its roles) with every
+    field of the experiment set; harness.cosim.standard_loop.to_experiment reads it back."""
+    experiment = LETTER if experiment is None else experiment
+    refused = [f"{name.replace('_', '-')} {getattr(experiment, name)} needs --engine core or "
+               "compiled (the FMUs run the letter's start and the command filter)"
+               for name in IN_PROCESS_ONLY if getattr(experiment, name) != getattr(LETTER, name)]
+    if refused:
+        raise SystemDescriptionError(refused)
     system = load_system(LETTER_SYSTEM) if base is None else base
-    return adjust_system(system, **asdict(case))
+    changes = {name: getattr(experiment, name) for name in SYSTEM_FIELDS}
+    changes.update(output_interval=experiment.output_interval, preset=None)
+    if experiment.plant is not None:
+        changes["plant"] = experiment.plant
+    if experiment.nominal != QuadrotorParams():
+        changes["nominal"] = experiment.nominal
+    system = adjust_system(system, **changes)
+    if experiment.sensor is not None or has_sensor(system):
+        system = with_sensor(system, experiment.sensor)
+    if experiment.rotors is not None or rotors_of(system) is not None:
+        system = with_rotors(system, experiment.rotors)
+    return system
+
+
+# The experiment's fields a system's FMUs or schedule hold; the rest are the in-process
+# engines' set-up (IN_PROCESS_ONLY) or the runner's (error_bound).
+SYSTEM_FIELDS = ("controller", "gains", "unc", "uncertainty", "seed", "disturbance",
+                 "magnitude", "t_on", "speed", "trajectory", "disturbance_csv", "substeps",
+                 "start_time", "stop_time", "step", "algorithm", "connections_start")
+IN_PROCESS_ONLY = ("start", "ramp_time", "attitude_derivative")
 
 
 def adjust_system(system: System, **changes: Any) -> System:
-    """Apply LetterCase fields given (not None) to a system with the letter's roles.
+    """Apply the experiment fields given (not None) to a system with the letter's roles.
 
-    Only what is given changes, so a user's system file keeps its own values
-    for everything else. Roles: ``plant``, ``controller``, ``reference``,
-    ``disturbance`` (the instance names of harness/cosim/systems/letter.toml).
+    Only what is given changes, so a user's system file keeps its own values for everything
+    else: `changes` are fields of :class:`~mrise_fmu.experiment.Experiment` (and
+    ``output_interval`` [s], ``preset``: the controller's gain preset). Roles: ``plant``,
+    ``controller``, ``reference``, ``disturbance`` (the instance names of
+    harness/cosim/systems/letter.toml).
     """
     given = {k: v for k, v in changes.items() if v is not None}
-    unknown = sorted(set(given) - {f.name for f in fields(LetterCase)})
+    unknown = sorted(set(given) - set(SYSTEM_FIELDS) - {"output_interval", "preset", "plant",
+                                                          "nominal"})
     if unknown:
-        raise TypeError(f"unknown case field(s) {unknown}")
+        raise TypeError(f"unknown experiment field(s) {unknown}")
     problems = [f"option {key!r} needs an FMU named {role!r} in the system"
                 for key, role in _ROLE_OF.items()
                 if key in given and role not in {f.name for f in system.fmus}]
@@ -132,17 +141,25 @@ def adjust_system(system: System, **changes: Any) -> System:
     overrides: dict[str, dict[str, Scalar]] = {}
     if "preset" in given:
         overrides["controller"] = preset_parameters(system, given["preset"])
-    for key, (role, parameter) in _PARAMETER_OF.items():
+    if "gains" in given:
+        overrides["controller"] = dict(given["gains"].to_mapping())
+    for key, (role, parameter) in PARAMETER_OF.items():
         if key in given:
             overrides.setdefault(role, {})[parameter] = given[key]
-    if given.get("uncertainty", "letter") != "letter":
+    if "nominal" in given:  # the controller's model and the plant's table alike
+        for role in ("plant", "controller"):
+            overrides.setdefault(role, {}).update(given["nominal"].to_mapping())
+    if "plant" in given:  # the true plant itself: set with unc = 0
+        overrides.setdefault("plant", {}).update({"unc": 0.0, **given["plant"].to_mapping()})
+    elif given.get("uncertainty", "letter") != "letter":
         overrides.setdefault("plant", {}).update(_drawn_plant(system, given))
     if given.get("disturbance_csv") is not None:
         overrides.pop("disturbance", None)
         system = system.without_fmu("disturbance").with_input(
             InputSpec("plant", Path(given["disturbance_csv"]), columns=DISTURBANCE_INPUTS))
     system = system.with_parameters(overrides)
-    return system.with_experiment(stop=given.get("stop_time"), step=given.get("step"),
+    return system.with_experiment(start=given.get("start_time"), stop=given.get("stop_time"),
+                                  step=given.get("step"),
                                   output_interval=given.get("output_interval"),
                                   algorithm=given.get("algorithm"),
                                   connections_start=given.get("connections_start"))
@@ -168,12 +185,15 @@ def preset_parameters(system: System, preset: str) -> dict[str, Scalar]:
     return dict(gains.to_mapping())
 
 
-_PARAMETER_OF = {"unc": ("plant", "unc"), "disturbance": ("disturbance", "kind"),
-                 "magnitude": ("disturbance", "magnitude"),
-                 "t_on": ("disturbance", "t_on"), "speed": ("reference", "speed"),
-                 "trajectory": ("reference", "trajectory")}
-_ROLE_OF = {"controller": "controller", "preset": "controller", "unc": "plant",
-            "uncertainty": "plant", "seed": "plant",
+# The FMU parameter each experiment field is (role, parameter); to_experiment reads it back.
+PARAMETER_OF = {"unc": ("plant", "unc"), "substeps": ("plant", "substeps"),
+                "disturbance": ("disturbance", "kind"),
+                "magnitude": ("disturbance", "magnitude"),
+                "t_on": ("disturbance", "t_on"), "speed": ("reference", "speed"),
+                "trajectory": ("reference", "trajectory")}
+_ROLE_OF = {"controller": "controller", "preset": "controller", "gains": "controller",
+            "unc": "plant", "uncertainty": "plant", "seed": "plant", "substeps": "plant",
+            "plant": "plant", "nominal": "plant",
             "speed": "reference", "trajectory": "reference", "disturbance_csv": "plant"}
 
 
@@ -298,13 +318,15 @@ def _plant_names_plain(raw: np.ndarray) -> np.ndarray:
     return rename_fields(raw, plain) if plain else raw
 
 
-def run_experiment(case: LetterCase | None = None, system: System | None = None,
+def run_experiment(experiment: Experiment | None = None, system: System | None = None,
                    fmu_dir: Path | None = None, progress: bool = False,
                    sink: Sink | None = None) -> RunResult:
-    """One run of `system` (default: the letter's, adjusted by `case`); with a `sink`, the
-    result table's rows go to it in chunks and the returned table is empty."""
-    case = LetterCase() if case is None else case
-    system = letter_system(case) if system is None else system
-    t_on = case.t_on if case.disturbance_csv is not None else None
-    with ExperimentRunner(system, fmu_dir, progress, t_on) as runner:
+    """One run of `system` (default: the one of `experiment`, the letter's case by default);
+    with a `sink`, the result table's rows go to it in chunks and the returned table is
+    empty."""
+    experiment = LETTER if experiment is None else experiment
+    system = letter_system(experiment) if system is None else system
+    t_on = experiment.t_on if experiment.disturbance_csv is not None else None
+    with ExperimentRunner(system, fmu_dir, progress, t_on,
+                          error_bound=experiment.error_bound) as runner:
         return runner.run(sink=sink)

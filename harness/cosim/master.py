@@ -16,7 +16,7 @@ The stepping loop (`Master._loop`) is the whole algorithm. At t_n = t0 + n*h
 
 Initialisation gives every connected input its producer's start output, and
 the first step reads the outputs after initialisation. With
-``experiment.connections_start = "zero"`` (harness.cosim.system.Experiment)
+``experiment.connections_start = "zero"`` (harness.cosim.system.Schedule)
 every connection carries 0 instead, in initialisation and in the first step
 (fmpy.ssp's master); the t0 row still records the outputs after
 initialisation.
@@ -56,7 +56,7 @@ from harness.cosim import instances, workdirs
 from harness.cosim.fmi_api import api_of, contract_type
 from harness.cosim.inputs import make_input
 from harness.cosim.recorder import CHUNK_ROWS, Recorder, Sink
-from harness.cosim.system import Experiment, FmuSpec, Scalar, SystemDescriptionError
+from harness.cosim.system import FmuSpec, Scalar, Schedule, SystemDescriptionError
 from harness.cosim.wiring import FmuInfo, Wiring
 from harness.fmus.runtime import RUNTIME_DIR
 
@@ -233,7 +233,7 @@ class Master:
     # Running ------------------------------------------------------------
 
     def run(self, overrides: dict[str, dict[str, Scalar]] | None = None,
-            experiment: Experiment | None = None,
+            experiment: Schedule | None = None,
             check: Callable[[np.ndarray], str | None] | None = None,
             sink: Sink | None = None, chunk_rows: int = CHUNK_ROWS) -> MasterResult:
         """Initialise every FMU (after reset() if it ran before) and step to the stop time.
@@ -278,7 +278,7 @@ class Master:
                 self.slaves[name] = _Slave(s.info, s.fmu.unzipDirectory, self._log_message,
                                            self.signals, s.offset, list(s.in_src), s.inputs)
 
-    def _initialize(self, overrides: dict[str, dict[str, Scalar]], exp: Experiment) -> None:
+    def _initialize(self, overrides: dict[str, dict[str, Scalar]], exp: Schedule) -> None:
         """Enter initialisation, set values, propagate outputs to inputs in order, exit."""
         specs = {f.name: f for f in self.wiring.system.fmus}
         for name, s in self.slaves.items():
@@ -308,7 +308,7 @@ class Master:
         if not math.isfinite(np.add.reduce(self.signals)):
             self._raise_non_finite(exp.start, "after initialisation")
 
-    def _loop(self, exp: Experiment, rec: Recorder,
+    def _loop(self, exp: Schedule, rec: Recorder,
               check: Callable[[np.ndarray], str | None] | None) -> None:
         """The stepping loop: t_n = t0 + n*h; record, exchange and step, check."""
         t0, h, n_steps, every = exp.start, exp.step, exp.n_steps, exp.steps_per_output
@@ -356,7 +356,7 @@ class Master:
         raise StepFailedError(bad[0][0], t, f"non-finite output(s) {names}: {what}",
                               detected=True)
 
-    def _failure(self, exc: StepFailedError, rec: Recorder, exp: Experiment, t_wall: float,
+    def _failure(self, exc: StepFailedError, rec: Recorder, exp: Schedule, t_wall: float,
                  initializing: bool = False) -> MasterResult:
         """Classify a failure as "diverged" (with a time) or "error"; keep the recorded rows."""
         t = exc.time

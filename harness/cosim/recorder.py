@@ -24,7 +24,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 from fmpy.simulation import Input
 
-from harness.cosim.system import Experiment
+from harness.cosim.system import Schedule
 from harness.cosim.wiring import ExternalInput
 from mrise_fmu.rows import CHUNK_ROWS, RowBuffer, Sink
 
@@ -53,7 +53,7 @@ class Recorder:
     """
 
     def __init__(self, index: Mapping[tuple[str, str], int], signals: np.ndarray,
-                 externals: Iterable[ExternalInput], experiment: Experiment,
+                 externals: Iterable[ExternalInput], experiment: Schedule,
                  sink: Sink | None = None, chunk_rows: int = CHUNK_ROWS):
         self.signals = signals
         entries = list(index)  # (fmu, output) in signal-vector order

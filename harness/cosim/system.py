@@ -47,6 +47,7 @@ import numpy as np
 from harness.cosim.files import InputFileError, read_input
 from harness.cosim.system_file import Issue, Match, SystemFile, line_column, render
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import ALGORITHMS, CONNECTIONS_START
 from mrise_fmu.scenario import check_grid
 
 try:
@@ -61,10 +62,7 @@ Algorithm = Literal["gauss-seidel", "jacobi"]
 MAX_RECORDED_ROWS = 5_000_000
 Scalar = float | int | str | bool
 
-ALGORITHMS: tuple[str, ...] = ("gauss-seidel", "jacobi")
 ConnectionsStart = Literal["start-outputs", "zero"]
-# What every connection holds before its producer's first step (Experiment.connections_start).
-CONNECTIONS_START: tuple[str, ...] = ("start-outputs", "zero")
 
 
 class SystemDescriptionError(ValueError):
@@ -80,8 +78,10 @@ class SystemDescriptionError(ValueError):
 
 
 @dataclass(frozen=True)
-class Experiment:
-    """The time grid t_n = start + n*step, n = 0..N, recorded every output_interval.
+class Schedule:
+    """A system's schedule, its file's ``[experiment]`` table: the time grid
+    t_n = start + n*step, n = 0..N, recorded every output_interval, and the master's
+    algorithm (the experiment itself is ``mrise_fmu.experiment.Experiment``).
 
     ``connections_start``: what every connection carries before its producer has
     stepped. ``"start-outputs"`` (default): in initialisation every connected
@@ -228,7 +228,7 @@ class System:
     """FMUs, how they are wired and the experiment: everything a run needs."""
 
     fmus: tuple[FmuSpec, ...]
-    experiment: Experiment = field(default_factory=Experiment)
+    experiment: Schedule = field(default_factory=Schedule)
     connections: tuple[Connection, ...] = ()
     inputs: tuple[InputSpec, ...] = ()
     unconnected: tuple[str, ...] = ()  # "fmu.input" that keep their start value
@@ -416,7 +416,7 @@ def system_from_mapping(data: dict[str, Any], base_dir: Path, where: str = "syst
     if "order" in exp_fields:
         exp_fields["order"] = strings(exp_fields["order"], "experiment.order",
                                       ("experiment", "order"))
-    experiment = Experiment(**exp_fields)
+    experiment = Schedule(**exp_fields)
 
     fmus = []
     unconnected = list(strings(data.get("unconnected", []), "unconnected", ("unconnected",)))

@@ -14,12 +14,13 @@ import numpy as np
 
 from harness.fmus.driver import Fmu
 from mrise_fmu import components, interface
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import Experiment
+from mrise_fmu.simulate import simulate
 
 
 def recorded_loop(n: int, h: float) -> np.ndarray:
     """A core closed-loop record (the letter's scenario), the controllers' input sequence."""
-    return simulate(Scenario(stop_time=n * h, step=h, t_on=0.0, magnitude=3.0)).table
+    return simulate(Experiment(stop_time=n * h, step=h, t_on=0.0, magnitude=3.0)).table
 
 
 def input_sequence(name: str, n: int, h: float) -> list[list[float]]:

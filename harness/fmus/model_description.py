@@ -21,7 +21,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from mrise_fmu import interface
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER
 
 # SI base-unit exponents of every unit in the contract (FMI 2.0, 2.2.2).
 BASE_UNITS: dict[str, dict[str, int]] = {
@@ -47,7 +47,7 @@ BASE_UNITS: dict[str, dict[str, int]] = {
 }
 
 # The letter's scenario: 50 s (Section V), the co-simulation's 1 ms step.
-DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": LETTER.horizon, "stepSize": LETTER.step}
+DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": LETTER.stop_time, "stepSize": LETTER.step}
 
 # What the FMUs really support (tested in tests/fmus/test_fmu_contract.py).
 CAPABILITIES = {

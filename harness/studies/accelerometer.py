@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 from mrise_fmu.accelerometer import SpecificForceParams
 from mrise_fmu.controllers import CONTROLLERS, make_controller
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.metrics import compute_metrics
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 SENSORS = ("ideal", "consumer", "tactical")
 # The specific-force IMU without noise or bias: what the estimator itself costs.
@@ -29,7 +29,7 @@ class Run:
     seed: int
     step: float
 
-    def scenario(self) -> Scenario:
+    def scenario(self) -> Experiment:
         gains = CONTROLLERS[self.law].presets[self.preset]
         if self.sensor == "ideal":
             sensor = None
@@ -38,7 +38,7 @@ class Run:
         else:
             sensor = SpecificForceParams(self.sensor, seed=self.seed)
         make_controller(self.law, gains)  # refuses a bad preset before a worker starts
-        return Scenario(controller=self.law, gains=gains, sensor=sensor, step=self.step,
+        return Experiment(controller=self.law, gains=gains, sensor=sensor, step=self.step,
                         output_every=max(1, round(LETTER.output_interval / self.step)))
 
 

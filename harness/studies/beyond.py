@@ -32,7 +32,7 @@ from harness.studies.runs_table import Row, read_runs
 from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
 from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER
 from mrise_fmu.sensors import ImuParams
 
 CONTROLLERS_COMPARED = ("mrise", "rise", "se3")
@@ -204,10 +204,10 @@ def thrust_demand(trajectory: str, magnitude: float, controller: str,
     import numpy as np
 
     from mrise_fmu.actuation import RotorActuation
-    from mrise_fmu.simulate import Scenario as CoreScenario
+    from mrise_fmu.experiment import Experiment
     from mrise_fmu.simulate import simulate
 
-    result = simulate(CoreScenario(controller=controller, trajectory=trajectory,
+    result = simulate(Experiment(controller=controller, trajectory=trajectory,
                                    magnitude=magnitude, output_every=4))
     t = result.table
     rotors = RotorActuation(RotorParams(mixer=mixer), hover_thrust=0.0)

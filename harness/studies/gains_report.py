@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from mrise_fmu.analysis import gain_conditions, loop_poles, warnings_for
 from mrise_fmu.controllers import Gains
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER
 
 
 def _fmt(p: complex) -> str:

@@ -23,9 +23,8 @@ from pathlib import Path
 from harness.studies.speed_study import mcnemar_p, wilson
 from harness.studies.sweep import draw_plant
 from mrise_fmu.controllers import Gains
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.params import QuadrotorParams
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario
 
 LAWS = ("mrise", "rise")
 HORIZON = 1.0  # s
@@ -50,11 +49,11 @@ class Config:
 
 
 def scenario(config: Config, law: str, draw: int, step: float, seed: int = 0,
-             unc: float = UNC) -> Scenario:
+             unc: float = UNC) -> Experiment:
     """Draw ``draw`` of the Monte Carlo flown by ``law`` under ``config`` for HORIZON s."""
     plant = QuadrotorParams.from_mapping(dict(draw_plant(seed, draw, unc)))
     gains = replace(Gains.preset(LETTER.preset), omega_f=config.omega_f)
-    return Scenario(controller=law, gains=gains, plant=plant, stop_time=HORIZON, step=step,
+    return Experiment(controller=law, gains=gains, plant=plant, stop_time=HORIZON, step=step,
                     output_every=max(1, round(LETTER.output_interval / step)),
                     start=config.start, attitude_derivative=config.derivative)
 

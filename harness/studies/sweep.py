@@ -44,11 +44,11 @@ from mrise_fmu.controllers import controller as registered
 from mrise_fmu.controllers.cascade import derivative_code
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.scenario import (
-    LETTER,
     check_grid,
     check_integer,
     check_magnitude,
@@ -133,10 +133,10 @@ class SweepSpec:
     these options existed.
     """
 
-    controllers: tuple[str, ...] = LETTER.compared
+    controllers: tuple[str, ...] = LETTER_COMPARED
     unc: tuple[float, ...] = LETTER_UNC
     magnitudes: tuple[float, ...] = LETTER_MAGNITUDES
-    stop_time: float = LETTER.horizon
+    stop_time: float = LETTER.stop_time
     step: float = LETTER.step
     preset: str = LETTER.preset
     monte_carlo: int = 0

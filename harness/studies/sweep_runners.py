@@ -12,9 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from harness.studies.sweep import Case, Outcome
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.metrics import compute_metrics
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario as CoreScenario
 from mrise_fmu.simulate import simulate
 
 Scalar = float | int | str | bool
@@ -37,10 +36,10 @@ class CoreRunner:
                        case_metrics(case, result.table))
 
 
-def core_scenario(case: Case) -> CoreScenario:
+def core_scenario(case: Case) -> Experiment:
     """The in-process scenario of ``case`` (what the core and compiled engines run)."""
     sc = case.scenario
-    return CoreScenario(
+    return Experiment(
         controller=case.controller, gains=case.controller_gains(), unc=case.unc,
         plant=case.true_plant(), sensor=case.sensor, rotors=case.rotors,
         trajectory=sc.trajectory, speed=sc.speed,
@@ -117,14 +116,16 @@ class FmuRunner:
     def _runner(self, controller: str, sensor: bool) -> Any:
         key = (controller, sensor)
         if key not in self._runners:
-            from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+            from harness.cosim.experiment import ExperimentRunner, adjust_system, letter_system
             from harness.cosim.sensor_and_rotors import with_sensor
             from harness.cosim.system import load_system
             from mrise_fmu.sensors import ImuParams
 
             base = (None if self.factory.system_file is None
                     else load_system(self.factory.system_file))
-            system = letter_system(LetterCase(controller=controller), base)
+            # A user's system keeps its schedule; the case sets the rest run by run.
+            system = (letter_system(LETTER.with_changes(controller=controller)) if base is None
+                      else adjust_system(base, controller=controller))
             # The case's IMU settings are overrides of this sensor's parameters.
             system = with_sensor(system, ImuParams() if sensor else None)
             fmu_dir = None if self.factory.fmu_dir is None else Path(self.factory.fmu_dir)

@@ -10,7 +10,7 @@ import pytest
 from harness.cli import main
 from harness.results.plots import FIGURES
 from harness.results.result_files import read_result
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER_COMPARED
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
@@ -19,7 +19,7 @@ SHORT = ["--stop-time", "0.5", "--output-interval", "0.01", "--no-progress"]
 
 def test_run_compare_writes_results_metrics_and_figures(tmp_path, capsys):
     assert main(["run", "--compare", "--t-on", "0.25", "--out", str(tmp_path), *SHORT]) == 0
-    for controller in LETTER.compared:
+    for controller in LETTER_COMPARED:
         metrics = json.loads((tmp_path / controller / "metrics.json").read_text())
         assert metrics["status"] == "ok" and metrics["diverged_at"] is None
         assert set(metrics["rms"]) == set(metrics["rms_after_disturbance"]) == {

@@ -14,9 +14,10 @@ from harness.cosim.sensor_and_rotors import SENSOR, sensor_of, with_rotors, with
 from harness.cosim.system import load_system
 from harness.results.result_files import read_result
 from mrise_fmu.actuation import RotorParams
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.metrics import compute_metrics
 from mrise_fmu.sensors import ImuParams
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 IMU_SYSTEM = LETTER_SYSTEM.with_name("letter_imu.toml")
 SHORT = ["--stop-time", "0.5", "--t-on", "0.25", "--no-progress"]
@@ -56,7 +57,7 @@ def test_the_imu_system_file_measures_errors_on_the_true_states():
     names = ours.table.dtype.names
     assert "x" in names and "sensor.x" in names and "plant.x" not in names
     assert not np.array_equal(ours.table["ax"], ours.table["sensor.ax"])
-    core = simulate(Scenario(stop_time=stop, step=h, t_on=t_on, sensor=imu))
+    core = simulate(Experiment(stop_time=stop, step=h, t_on=t_on, sensor=imu))
     assert np.array_equal(ours.table["x"], core.table["x"])
     assert ours.metrics["rms_after_disturbance"] == \
         compute_metrics(core.table, t_on)["rms_after_disturbance"]
@@ -127,6 +128,6 @@ def test_the_specific_force_imu_runs_the_same_on_the_fmus_and_the_core(tmp_path)
                  for e in ("fmu", "core"))
     assert fmu["rms"] == core["rms"] and fmu["rms_after_disturbance"] == \
         core["rms_after_disturbance"]
-    ideal = simulate(Scenario(stop_time=0.5, t_on=0.25, output_every=40))
+    ideal = simulate(Experiment(stop_time=0.5, t_on=0.25, output_every=40))
     assert compute_metrics(ideal.table, 0.25)["rms"] != core["rms"]  # the sensor acted
     assert sensor_of(_system(_args(*argv))[0]).grade == "tactical"

@@ -19,8 +19,9 @@ from harness.cli.run import check_run
 from harness.cli.run_engine import run_in_process
 from harness.results import result_files
 from harness.results.result_files import ResultFiles, read_result
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.metrics import compute_metrics, with_errors
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 from tests.helpers.metrics import assert_same_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -144,9 +145,10 @@ CASE = ["--stop-time", "0.5", "--output-interval", "0.001", "--t-on", "0.25", "-
 def whole_table_metrics(engine: str) -> dict:
     """The same run through the path that keeps its table: the metrics of the whole table."""
     if engine == "fmu":
-        from harness.cosim.experiment import LetterCase, run_experiment
+        from harness.cosim.experiment import run_experiment
+        from mrise_fmu.experiment import LETTER
 
-        return run_experiment(LetterCase(stop_time=0.5, output_interval=0.001,
+        return run_experiment(LETTER.with_changes(stop_time=0.5, output_interval=0.001,
                                          t_on=0.25)).metrics
     args = build_parser().parse_args(["run", "--engine", engine, *CASE])
     return run_in_process(args, None).metrics
@@ -179,7 +181,7 @@ def test_a_diverging_streamed_run_keeps_its_rows_and_reports_the_time(tmp_path):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["status"] == "diverged" and 1.5 < metrics["diverged_at"] < 5
     rows = read_result(tmp_path / "result.csv")
-    whole = simulate(Scenario(magnitude=300.0, t_on=1.5, stop_time=5.0))
+    whole = simulate(Experiment(magnitude=300.0, t_on=1.5, stop_time=5.0))
     assert whole.diverged_at == metrics["diverged_at"] and len(rows) == len(whole.table) > 4096
     assert rows["time"][-1] < metrics["diverged_at"]
     for name in ("x", "phi", "U1", "e_x"):

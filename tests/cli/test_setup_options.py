@@ -9,8 +9,8 @@ from contextlib import nullcontext
 import pytest
 
 from harness.cli import hardware_options, main
-from harness.cli.run_engine import letter_case
-from harness.studies.sweep_runners import core_scenario
+from harness.cli.run import _system
+from harness.cli.run_engine import run_experiment_of
 from mrise_fmu.accelerometer import SpecificForceParams
 
 
@@ -47,8 +47,8 @@ def _args(**given) -> argparse.Namespace:
 
 
 def test_the_options_reach_the_in_process_scenario():
-    sc = core_scenario(letter_case(_args(start="on-reference", attitude_derivative="analytic",
-                                         omega_f=80), None))
+    args = _args(start="on-reference", attitude_derivative="analytic", omega_f=80)
+    sc = run_experiment_of(args, _system(args)[0])
     assert (sc.start, sc.attitude_derivative, sc.gains.omega_f) == ("on-reference",
                                                                       "analytic", 80.0)
 

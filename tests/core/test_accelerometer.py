@@ -16,7 +16,8 @@ from mrise_fmu.accelerometer import (
     specific_force,
 )
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import Experiment
+from mrise_fmu.simulate import simulate
 
 NAMES = [n for n, _, _ in interface.PLANT_STATE]
 
@@ -54,7 +55,7 @@ def _feed(sensor: SpecificForceImu, table) -> list[tuple[tuple, tuple]]:
 
 @pytest.fixture(scope="module")
 def letter_rows():
-    return simulate(Scenario(stop_time=3.0, output_every=1)).table
+    return simulate(Experiment(stop_time=3.0, output_every=1)).table
 
 
 def test_a_noiseless_imu_estimates_what_the_laws_read(letter_rows):
@@ -113,6 +114,6 @@ def test_sampling_every_step_takes_the_noise_of_that_rate():
 
 def test_the_letter_case_flies_with_either_grade():
     for grade in GRADES:
-        result = simulate(Scenario(stop_time=1.0, output_every=40,
+        result = simulate(Experiment(stop_time=1.0, output_every=40,
                                    sensor=SpecificForceParams(grade)))
         assert result.status == "ok"

@@ -14,9 +14,10 @@ from mrise_fmu.actuation import (
 )
 from mrise_fmu.dynamics import QuadrotorDynamics
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.metrics import compute_metrics, saturation_time
 from mrise_fmu.params import QuadrotorParams
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 P = QuadrotorParams()
 HOVER = P.m * P.g
@@ -106,7 +107,7 @@ def test_plant_state_with_rotors_saves_and_restores():
 
 
 def test_saturation_time_counts_the_flagged_steps():
-    r = simulate(Scenario(stop_time=3.0, step=1e-3,
+    r = simulate(Experiment(stop_time=3.0, step=1e-3,
                           rotors=RotorParams(T_max=1e9, tau_motor=0.0)))
     flags, time = r.table["saturated"], r.table["time"]
     # The letter's case commands negative rotor thrusts from its first steps
@@ -128,7 +129,7 @@ def test_saturation_time_uses_the_recorded_interval():
 
 def test_letter_case_needs_rotor_thrusts_no_rotor_can_give():
     """Finding: with T in [0, T_max] the letter's case flips even for unlimited T_max."""
-    r = simulate(Scenario(stop_time=2.0, rotors=RotorParams(T_max=1e9, tau_motor=0.0)))
+    r = simulate(Experiment(stop_time=2.0, rotors=RotorParams(T_max=1e9, tau_motor=0.0)))
     assert r.status == "diverged" and "pi/2" in r.message
 
 

@@ -5,14 +5,14 @@ import pytest
 
 from mrise_fmu.controllers import Gains
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import LETTER_COMPARED, Experiment
 from mrise_fmu.metrics import ERROR_COLUMNS, compute_metrics, with_errors
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario, n_steps, simulate
+from mrise_fmu.simulate import n_steps, simulate
 
 
-@pytest.mark.parametrize("controller", LETTER.compared)
+@pytest.mark.parametrize("controller", LETTER_COMPARED)
 def test_tuned_preset_converges_on_the_helix(controller):
-    r = simulate(Scenario(controller=controller, stop_time=12.0, disturbance="none", unc=0.2))
+    r = simulate(Experiment(controller=controller, stop_time=12.0, disturbance="none", unc=0.2))
     assert r.status == "ok", r.message
     late = r.table[r.table["time"] >= 10.0]
     err = np.sqrt((late["x"] - late["xd"]) ** 2 + (late["y"] - late["yd"]) ** 2
@@ -22,9 +22,9 @@ def test_tuned_preset_converges_on_the_helix(controller):
     assert err.max() < 0.1
 
 
-@pytest.mark.parametrize("controller", LETTER.compared)
+@pytest.mark.parametrize("controller", LETTER_COMPARED)
 def test_paper_preset_is_reported_diverged_with_its_time(controller):
-    r = simulate(Scenario(controller=controller, gains=Gains.preset("paper"), stop_time=10.0))
+    r = simulate(Experiment(controller=controller, gains=Gains.preset("paper"), stop_time=10.0))
     assert r.status == "diverged"
     assert 0.0 < r.diverged_at < 2.0
     assert "diverged" in r.message
@@ -33,14 +33,14 @@ def test_paper_preset_is_reported_diverged_with_its_time(controller):
 
 
 def test_paper_preset_diverges_even_without_disturbance_or_uncertainty():
-    r = simulate(Scenario(gains=Gains.preset("paper"), trajectory="hover", disturbance="none",
+    r = simulate(Experiment(gains=Gains.preset("paper"), trajectory="hover", disturbance="none",
                           unc=0.0, stop_time=20.0))
     assert r.status == "diverged"
 
 
 def test_disturbance_raises_the_error_after_t_on():
-    quiet = simulate(Scenario(stop_time=30.0, disturbance="none"))
-    loud = simulate(Scenario(stop_time=30.0, magnitude=10.0))
+    quiet = simulate(Experiment(stop_time=30.0, disturbance="none"))
+    loud = simulate(Experiment(stop_time=30.0, magnitude=10.0))
     mq = compute_metrics(quiet.table, 25.0)["rms_after_disturbance"]
     ml = compute_metrics(loud.table, 25.0)["rms_after_disturbance"]
     assert ml["X1"] > 2 * mq["X1"]
@@ -49,20 +49,20 @@ def test_disturbance_raises_the_error_after_t_on():
 
 
 def test_time_grid_does_not_drift_and_output_every_decimates():
-    r = simulate(Scenario(stop_time=1.0, step=1e-3, output_every=10))
+    r = simulate(Experiment(stop_time=1.0, step=1e-3, output_every=10))
     assert len(r.table) == 101
     np.testing.assert_array_equal(r.table["time"], np.arange(101) * 1e-2)
 
 
 def test_first_row_is_the_initial_state_and_hover_command():
-    r = simulate(Scenario(stop_time=0.01))
+    r = simulate(Experiment(stop_time=0.01))
     row = r.table[0]
     assert (row["x"], row["y"], row["z"]) == (0.0, 0.0, 0.0)
     assert row["U1"] == pytest.approx(2.0 * 9.81)
 
 
 def test_metrics_are_finite_groups_and_none_for_empty_windows():
-    r = simulate(Scenario(stop_time=5.0))
+    r = simulate(Experiment(stop_time=5.0))
     m = compute_metrics(r.table, t_on=25.0)
     assert set(m["rms"]) == {"X1", "X2", "X3", "X4"}
     assert all(np.isfinite(v) and v > 0 for v in m["rms"].values())
@@ -94,14 +94,14 @@ def test_bad_step_or_horizon_is_named(step, stop):
 
 def test_bad_scenario_values_are_named():
     with pytest.raises(ParameterError, match="trajectory"):
-        simulate(Scenario(trajectory="no-such-reference", stop_time=0.1))
+        simulate(Experiment(trajectory="no-such-reference", stop_time=0.1))
     with pytest.raises(ParameterError, match="magnitude"):
-        simulate(Scenario(magnitude=-1.0, stop_time=0.1))
+        simulate(Experiment(magnitude=-1.0, stop_time=0.1))
     with pytest.raises(ParameterError, match="unc"):
-        simulate(Scenario(unc=-1.0, stop_time=0.1))
+        simulate(Experiment(unc=-1.0, stop_time=0.1))
 
 
-@pytest.mark.parametrize("controller", LETTER.compared)
+@pytest.mark.parametrize("controller", LETTER_COMPARED)
 def test_a_light_low_authority_vehicle_flips_in_the_initial_transient(controller):
     # Draw 3 of `mrise sweep --monte-carlo 20 --seed 1 --unc 0.3`: outside the letter's
     # uncertainty model (all parameters scaled up together). Pinned, and reported in the
@@ -110,9 +110,9 @@ def test_a_light_low_authority_vehicle_flips_in_the_initial_transient(controller
 
     plant = QuadrotorParams(m=1.417, l=0.3128, c=0.04868, J=(0.1996, 0.1923, 0.2424),
                             K1=(0.0100, 0.0106, 0.0106), K2=(0.0100, 0.0141, 0.0136))
-    r = simulate(Scenario(controller=controller, plant=plant, unc=0.0, stop_time=2.0))
+    r = simulate(Experiment(controller=controller, plant=plant, unc=0.0, stop_time=2.0))
     assert r.status == "diverged"
     assert 0.1 < r.diverged_at < 0.3
-    lone = simulate(Scenario(controller=controller, plant=QuadrotorParams().scaled({"m": 0.7}),
+    lone = simulate(Experiment(controller=controller, plant=QuadrotorParams().scaled({"m": 0.7}),
                              unc=0.0, stop_time=2.0))
     assert lone.status == "ok"

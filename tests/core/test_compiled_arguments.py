@@ -7,7 +7,8 @@ import pytest
 
 from mrise_fmu.compiled_arguments import run_kernel_loop
 from mrise_fmu.controllers import Gains
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import Experiment
+from mrise_fmu.simulate import simulate
 
 CASES = [
     dict(controller="mrise"),
@@ -23,7 +24,7 @@ CASES = [
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: "-".join(map(str, c.values())))
 def test_kernel_loop_is_simulate(case):
-    sc = Scenario(stop_time=3.0, t_on=1.5, **case)
+    sc = Experiment(stop_time=3.0, t_on=1.5, **case)
     ours, theirs = run_kernel_loop(sc), simulate(sc)
     assert (ours.status, ours.diverged_at, ours.message) == (
         theirs.status, theirs.diverged_at, theirs.message)
@@ -33,6 +34,6 @@ def test_kernel_loop_is_simulate(case):
 
 def test_kernel_loop_rejects_bad_scenarios_by_name():
     with pytest.raises(ValueError, match="output_every"):
-        run_kernel_loop(Scenario(stop_time=1.0, output_every=0))
+        run_kernel_loop(Experiment(stop_time=1.0, output_every=0))
     with pytest.raises(ValueError, match="error_bound"):
-        run_kernel_loop(Scenario(stop_time=1.0, error_bound=-1.0))
+        run_kernel_loop(Experiment(stop_time=1.0, error_bound=-1.0))

@@ -9,10 +9,11 @@ from mrise_fmu.analysis import characteristic_polynomial
 from mrise_fmu.controllers import SE3_FROM_CASCADE, Gains, SE3Gains, make_controller, se3
 from mrise_fmu.dynamics import derivatives
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.metrics import compute_metrics
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import make_reference
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 P = QuadrotorParams()
 ANGLES = [(0.3, -0.4, 1.2), (-0.7, 0.5, -2.0), (0.0, 0.0, 0.0)]
@@ -97,7 +98,7 @@ def test_hover_at_the_reference_commands_exactly_hover():
 
 
 def test_state_save_and_restore_continue_bit_identically():
-    table = simulate(Scenario(stop_time=0.2, t_on=0.0)).table
+    table = simulate(Experiment(stop_time=0.2, t_on=0.0)).table
     names = ["x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "phi", "theta", "psi",
              "phi_dot", "theta_dot", "psi_dot", "phi_ddot", "theta_ddot", "psi_ddot"]
     refs = ["xd", "yd", "zd", "psid", "xd_dot", "yd_dot", "zd_dot", "psid_dot",
@@ -115,7 +116,7 @@ def test_state_save_and_restore_continue_bit_identically():
 
 
 def test_exact_model_tracks_the_helix_up_to_the_command_filter_lag():
-    r = simulate(Scenario(controller="se3", unc=0.0, disturbance="none", stop_time=20.0))
+    r = simulate(Experiment(controller="se3", unc=0.0, disturbance="none", stop_time=20.0))
     m = compute_metrics(r.table, 10.0)["rms_after_disturbance"]
     # Nominal plant, exact feedforward: what is left is the 40 rad/s filter's lag
     # and the neglected damping, a small fraction of the 4 m helix.
@@ -143,8 +144,8 @@ def linear_prediction(g: SE3Gains, unc: float = 0.2, i: float = 10.0) -> float:
 
 @pytest.mark.slow
 def test_tracks_the_letters_case_as_the_linear_analysis_predicts():
-    se3 = simulate(Scenario(controller="se3"))
-    mrise = simulate(Scenario(controller="mrise"))
+    se3 = simulate(Experiment(controller="se3"))
+    mrise = simulate(Experiment(controller="mrise"))
     assert se3.status == "ok"
     m = compute_metrics(se3.table, 25.0)["rms_after_disturbance"]
     ref = compute_metrics(mrise.table, 25.0)["rms_after_disturbance"]
@@ -181,11 +182,12 @@ def test_the_matched_pid_has_the_cascade_s_outer_polynomial():
 def test_the_error_saturation_bounds_the_position_terms():
     from dataclasses import replace
 
-    from mrise_fmu.simulate import Scenario, simulate
+    from mrise_fmu.experiment import Experiment
+    from mrise_fmu.simulate import simulate
 
     wide = replace(SE3Gains.matched_pid(Gains.preset("tuned")), e_sat=0.0)
     tight = SE3Gains.matched_pid(Gains.preset("tuned"), e_sat=0.5)
-    first = [simulate(Scenario(controller="se3", gains=g, stop_time=0.01, output_every=40))
+    first = [simulate(Experiment(controller="se3", gains=g, stop_time=0.01, output_every=40))
              .table[1] for g in (wide, tight)]
     # The 4 m start: the saturated P term is smaller in the first command.
     assert abs(first[1]["u1_y"]) < abs(first[0]["u1_y"])

@@ -7,8 +7,9 @@ import pytest
 
 from mrise_fmu import interface
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.sensors import ImuParams, ImuSensor
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 STATE = [n for n, _, _ in interface.PLANT_STATE]
 H = 1e-3
@@ -37,7 +38,7 @@ LETTER_FINAL = {
 
 def truth_rows(n: int = 400) -> np.ndarray:
     """True plant outputs of the letter's loop, one row per step, PLANT_STATE order."""
-    table = simulate(Scenario(stop_time=n * H, t_on=0.0)).table
+    table = simulate(Experiment(stop_time=n * H, t_on=0.0)).table
     return np.stack([table[c] for c in STATE], axis=1)
 
 
@@ -57,8 +58,8 @@ def test_ideal_settings_pass_the_truth_through_exactly():
 
 
 def test_letter_case_is_unchanged_with_the_ideal_sensor_and_no_rotor_model():
-    plain = simulate(Scenario(step=H))
-    with_imu = simulate(Scenario(step=H, sensor=IDEAL))
+    plain = simulate(Experiment(step=H))
+    with_imu = simulate(Experiment(step=H, sensor=IDEAL))
     for name in plain.table.dtype.names:
         assert np.array_equal(plain.table[name], with_imu.table[name]), name
     last = plain.table[-1]

@@ -8,10 +8,11 @@ import pytest
 
 from mrise_fmu.compiled_arguments import run_kernel_loop
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.kernels.cascade import attitude_rates, desired_attitude
 from mrise_fmu.kernels.law import constants, rate, update
 from mrise_fmu.references import Helix, RampedIn
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 from mrise_fmu.starts import initial_state, reference_for
 
 
@@ -39,7 +40,7 @@ def test_on_reference_puts_the_vehicle_on_the_reference():
     r = helix.evaluate(0.0)
     assert s[0:3] == r[0:3] and s[3:6] == r[4:7] and (s[8], s[11]) == (r[3], r[7])
     assert initial_state("letter", helix, 0.0) is None
-    result = simulate(Scenario(start="on-reference", stop_time=0.01, output_every=40))
+    result = simulate(Experiment(start="on-reference", stop_time=0.01, output_every=40))
     row = result.table[0]
     assert (row["x"] - row["xd"], row["y"] - row["yd"], row["vx"] - row["xd_dot"]) == (0, 0, 0)
 
@@ -72,15 +73,15 @@ def test_the_law_rate_is_minus_k_r_minus_rho():
 @pytest.mark.parametrize("kw", [{"start": "ramp"}, {"start": "on-reference"},
                                 {"attitude_derivative": "analytic", "start": "ramp"}])
 def test_the_kernel_loop_runs_each_setup_as_the_object_loop(kw):
-    sc = Scenario(stop_time=0.2, output_every=8, **kw)
+    sc = Experiment(stop_time=0.2, output_every=8, **kw)
     a, b = simulate(sc), run_kernel_loop(sc)
     assert a.status == b.status == "ok"
     assert all((a.table[c] == b.table[c]).all() for c in a.table.dtype.names)
 
 
 def test_the_analytic_derivative_changes_the_run_and_the_filter_does_not_apply():
-    filtered = simulate(Scenario(start="ramp", stop_time=0.5, output_every=40))
-    analytic = simulate(Scenario(start="ramp", stop_time=0.5, output_every=1,
+    filtered = simulate(Experiment(start="ramp", stop_time=0.5, output_every=40))
+    analytic = simulate(Experiment(start="ramp", stop_time=0.5, output_every=1,
                                  attitude_derivative="analytic"))
     assert not (filtered.table["phi_d_dot"] == analytic.table["phi_d_dot"][::40]).all()
     # With the analytic derivative phi_d is eq. (19) of the sampled u1 itself (a row holds
@@ -93,4 +94,4 @@ def test_the_analytic_derivative_changes_the_run_and_the_filter_does_not_apply()
 
 def test_the_analytic_derivative_is_refused_for_a_law_without_u_dot():
     with pytest.raises(ParameterError, match="attitude_derivative"):
-        simulate(Scenario(controller="se3", attitude_derivative="analytic", stop_time=0.01))
+        simulate(Experiment(controller="se3", attitude_derivative="analytic", stop_time=0.01))

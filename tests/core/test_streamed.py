@@ -10,6 +10,7 @@ import pytest
 from mrise_fmu.actuation import RotorParams
 from mrise_fmu.compiled_arguments import run_kernel_loop
 from mrise_fmu.controllers import Gains
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.metrics import (
     SignalMetrics,
     TrackingMetrics,
@@ -19,10 +20,10 @@ from mrise_fmu.metrics import (
     with_errors,
 )
 from mrise_fmu.rows import RowBuffer
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 
-def streamed(run, scenario: Scenario, chunk_rows: int):
+def streamed(run, scenario: Experiment, chunk_rows: int):
     chunks: list[np.ndarray] = []
     result = run(scenario, sink=chunks.append, chunk_rows=chunk_rows)
     return result, chunks
@@ -50,9 +51,9 @@ def chunks_of(table: np.ndarray, size: int) -> list[np.ndarray]:
 
 
 SCENARIOS = {
-    "letter": Scenario(stop_time=4.0, t_on=2.0, output_every=2),
-    "diverging": Scenario(gains=Gains.preset("paper"), stop_time=4.0),
-    "rotors": Scenario(stop_time=2.0, t_on=0.5, rotors=RotorParams(T_max=8.0, tau_motor=0.02)),
+    "letter": Experiment(stop_time=4.0, t_on=2.0, output_every=2),
+    "diverging": Experiment(gains=Gains.preset("paper"), stop_time=4.0),
+    "rotors": Experiment(stop_time=2.0, t_on=0.5, rotors=RotorParams(T_max=8.0, tau_motor=0.02)),
 }
 
 
@@ -71,8 +72,8 @@ def test_simulate_streams_the_rows_it_would_return(name, chunk_rows):
 
 @pytest.mark.parametrize("chunk_rows", [1, 5, 4096])
 def test_the_kernel_loop_run_in_step_ranges_is_the_loop_run_at_once(chunk_rows):
-    for sc in (Scenario(stop_time=1.0, t_on=0.5, output_every=3),
-               Scenario(gains=Gains.preset("paper"), stop_time=2.0, output_every=1)):
+    for sc in (Experiment(stop_time=1.0, t_on=0.5, output_every=3),
+               Experiment(gains=Gains.preset("paper"), stop_time=2.0, output_every=1)):
         whole = run_kernel_loop(sc)
         result, chunks = streamed(run_kernel_loop, sc, chunk_rows)
         assert (result.status, result.diverged_at, result.message) == (

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from mrise_fmu.errors import ParameterError
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.params import QuadrotorParams
-from mrise_fmu.simulate import Scenario
 from mrise_fmu.uncertainty import UNCERTAIN_PARAMETERS, independent_factors, true_plant
 
 NOMINAL = QuadrotorParams()
@@ -48,10 +48,10 @@ def test_independent_draws_are_seeded_and_shared_across_levels():
 
 
 def test_scenario_letter_default_is_unchanged_and_independent_uses_the_seed():
-    assert Scenario(unc=0.2).true_plant() == NOMINAL.with_uncertainty(0.2)
-    one = Scenario(unc=0.2, uncertainty="independent", seed=1).true_plant()
-    assert one == Scenario(unc=0.2, uncertainty="independent", seed=1).true_plant()
-    assert one != Scenario(unc=0.2, uncertainty="independent", seed=2).true_plant()
+    assert Experiment(unc=0.2).true_plant() == NOMINAL.with_uncertainty(0.2)
+    one = Experiment(unc=0.2, uncertainty="independent", seed=1).true_plant()
+    assert one == Experiment(unc=0.2, uncertainty="independent", seed=1).true_plant()
+    assert one != Experiment(unc=0.2, uncertainty="independent", seed=2).true_plant()
 
 
 def test_unknown_model_and_negative_seed_are_named():

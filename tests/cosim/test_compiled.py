@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.cosim.experiment import LetterCase, run_experiment
+from harness.cosim.experiment import run_experiment
 from mrise_fmu.controllers import Gains
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.metrics import compute_metrics
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 compiled = pytest.importorskip("mrise_fmu.compiled")
 
@@ -58,7 +59,7 @@ CASES = {
 
 @pytest.mark.parametrize("name", CASES)
 def test_compiled_equals_the_python_loop(name):
-    sc = Scenario(stop_time=6.0, t_on=3.0, **CASES[name])
+    sc = Experiment(stop_time=6.0, t_on=3.0, **CASES[name])
     ours, theirs = compiled.simulate_compiled(sc), simulate(sc)
     assert ours.status == theirs.status == "ok", ours.message
     assert len(ours.table) == len(theirs.table)
@@ -74,8 +75,8 @@ def test_compiled_equals_the_python_loop(name):
 def test_compiled_streams_the_rows_it_would_return(chunk_rows):
     """Run step range by step range into one chunk: the table of the run at once, also for
     a run that diverges mid-chunk and for a step count the output interval does not divide."""
-    for sc in (Scenario(stop_time=2.0, t_on=1.0, output_every=3),
-               Scenario(gains=Gains.preset("paper"), stop_time=5.0)):
+    for sc in (Experiment(stop_time=2.0, t_on=1.0, output_every=3),
+               Experiment(gains=Gains.preset("paper"), stop_time=5.0)):
         whole = compiled.simulate_compiled(sc)
         chunks: list[np.ndarray] = []
         result = compiled.simulate_compiled(sc, sink=chunks.append, chunk_rows=chunk_rows)
@@ -87,7 +88,7 @@ def test_compiled_streams_the_rows_it_would_return(chunk_rows):
 
 @pytest.mark.parametrize("controller", ["mrise", "rise"])
 def test_compiled_reports_the_papers_divergence_as_the_python_loop(controller):
-    sc = Scenario(controller=controller, gains=Gains.preset("paper"), stop_time=5.0)
+    sc = Experiment(controller=controller, gains=Gains.preset("paper"), stop_time=5.0)
     ours, theirs = compiled.simulate_compiled(sc), simulate(sc)
     assert theirs.status == ours.status == "diverged"
     assert ours.diverged_at == theirs.diverged_at
@@ -96,7 +97,7 @@ def test_compiled_reports_the_papers_divergence_as_the_python_loop(controller):
 
 
 def test_compiled_applies_the_position_error_bound_as_the_python_loop():
-    sc = Scenario(stop_time=2.0, error_bound=3.9)  # the letter starts 4 m off in y
+    sc = Experiment(stop_time=2.0, error_bound=3.9)  # the letter starts 4 m off in y
     ours, theirs = compiled.simulate_compiled(sc), simulate(sc)
     assert (ours.status, ours.diverged_at, ours.message) == (
         theirs.status, theirs.diverged_at, theirs.message)
@@ -104,10 +105,10 @@ def test_compiled_applies_the_position_error_bound_as_the_python_loop():
 
 
 def test_batch_equals_single_runs_and_compute_metrics():
-    scenarios = [Scenario(stop_time=4.0, t_on=2.0, **CASES[name])
+    scenarios = [Experiment(stop_time=4.0, t_on=2.0, **CASES[name])
                  for name in ("mrise", "rise", "mrise-independent", "rise-figure8-step")]
-    scenarios += [Scenario(gains=Gains.preset("paper"), stop_time=4.0, t_on=2.0),  # diverges
-                  Scenario(stop_time=1.0, t_on=2.0)]  # stops before t_on: an empty window
+    scenarios += [Experiment(gains=Gains.preset("paper"), stop_time=4.0, t_on=2.0),  # diverges
+                  Experiment(stop_time=1.0, t_on=2.0)]  # stops before t_on: an empty window
     results = compiled.simulate_batch(scenarios, threads=2)
     assert len(results) == len(scenarios)
     for sc, ours in zip(scenarios, results):
@@ -125,7 +126,7 @@ def test_batch_equals_single_runs_and_compute_metrics():
 
 def test_batch_rejects_a_bad_scenario_by_name():
     with pytest.raises(ValueError, match="step"):
-        compiled.simulate_batch([Scenario(stop_time=1.0), Scenario(step=-1.0)])
+        compiled.simulate_batch([Experiment(stop_time=1.0), Experiment(step=-1.0)])
 
 
 @pytest.mark.parametrize("controller", ["mrise", "rise"])
@@ -133,9 +134,9 @@ def test_fmu_cosimulation_equals_compiled_bit_for_bit_on_a_binary_step(controlle
     # With h = 2^-10 every communication point is exact in binary: the FMUs see the same
     # times as the compiled loop, so everything is equal, bit for bit.
     h = 2.0 ** -10
-    fmu = run_experiment(LetterCase(controller=controller, stop_time=1.0, step=h,
+    fmu = run_experiment(LETTER.with_changes(controller=controller, stop_time=1.0, step=h,
                                     output_interval=h, t_on=0.5, algorithm="gauss-seidel"))
-    ours = compiled.simulate_compiled(Scenario(controller=controller, stop_time=1.0, step=h,
+    ours = compiled.simulate_compiled(Experiment(controller=controller, stop_time=1.0, step=h,
                                                t_on=0.5))
     assert fmu.status == ours.status == "ok"
     for name in ours.table.dtype.names:
@@ -145,9 +146,9 @@ def test_fmu_cosimulation_equals_compiled_bit_for_bit_on_a_binary_step(controlle
 def test_fmu_cosimulation_equals_compiled_at_1ms():
     # At 1 ms (not exact in binary) the loop evaluates the generators at t_n + h, as the
     # FMUs do, not at t0 + (n+1) h: the two agree to round-off (in fact bit for bit).
-    fmu = run_experiment(LetterCase(controller="rise", unc=0.1, stop_time=2.0, step=1e-3,
+    fmu = run_experiment(LETTER.with_changes(controller="rise", unc=0.1, stop_time=2.0, step=1e-3,
                                     output_interval=1e-3, t_on=1.0, algorithm="gauss-seidel"))
-    ours = compiled.simulate_compiled(Scenario(controller="rise", unc=0.1, stop_time=2.0,
+    ours = compiled.simulate_compiled(Experiment(controller="rise", unc=0.1, stop_time=2.0,
                                                step=1e-3, t_on=1.0))
     assert fmu.status == ours.status == "ok"
     for n in STATE:
@@ -168,10 +169,11 @@ FMU_CASES = {
 @pytest.mark.parametrize("controller", ["mrise", "rise"])
 @pytest.mark.parametrize("name", FMU_CASES)
 def test_fmu_cosimulation_equals_compiled_at_the_letters_step(controller, name):
-    case = LetterCase(controller=controller, stop_time=2.0, step=2.5e-4, output_interval=1e-3,
+    case = LETTER.with_changes(controller=controller, stop_time=2.0, step=2.5e-4,
+                               output_interval=1e-3,
                       t_on=1.0, algorithm="gauss-seidel", **FMU_CASES[name])
     fmu = run_experiment(case)
-    ours = compiled.simulate_compiled(Scenario(controller=controller, stop_time=2.0,
+    ours = compiled.simulate_compiled(Experiment(controller=controller, stop_time=2.0,
                                                step=2.5e-4, output_every=4, t_on=1.0,
                                                **FMU_CASES[name]))
     assert fmu.status == ours.status == "ok"
@@ -184,9 +186,9 @@ def test_fmu_cosimulation_equals_compiled_at_the_letters_step(controller, name):
 
 @pytest.mark.parametrize("controller", ["mrise", "rise"])
 def test_fmu_cosimulation_and_compiled_diverge_at_the_same_time(controller):
-    fmu = run_experiment(LetterCase(controller=controller, preset="paper", stop_time=5.0,
+    fmu = run_experiment(LETTER.with_changes(controller=controller, preset="paper", stop_time=5.0,
                                     step=1e-3, output_interval=1e-3, algorithm="gauss-seidel"))
-    ours = compiled.simulate_compiled(Scenario(controller=controller,
+    ours = compiled.simulate_compiled(Experiment(controller=controller,
                                                gains=Gains.preset("paper"), stop_time=5.0,
                                                step=1e-3))
     assert fmu.status == ours.status == "diverged"
@@ -213,8 +215,9 @@ NO_NUMBA = textwrap.dedent("""
     import pathlib
     for script in sorted(pathlib.Path("fmu_src").glob("mrise_*.py")):
         importlib.import_module(script.stem)
-    from mrise_fmu.simulate import Scenario, simulate
-    r = simulate(Scenario(stop_time=0.2))
+    from mrise_fmu.experiment import Experiment
+    from mrise_fmu.simulate import simulate
+    r = simulate(Experiment(stop_time=0.2))
     assert r.status == "ok", r.message
     loaded = sorted(n for n in sys.modules if n.split(".")[0] in ("numba", "llvmlite"))
     assert not loaded, loaded
@@ -247,7 +250,7 @@ def test_cache_folder_is_per_user_and_per_version(monkeypatch, tmp_path):
 def test_first_run_says_it_is_compiling_and_the_next_loads_the_cache(tmp_path):
     script = ("from mrise_fmu.compiled import simulate_compiled\n"
               "from mrise_fmu.simulate import Scenario\n"
-              "print(simulate_compiled(Scenario(stop_time=0.5)).table['x'][-1])\n")
+              "print(simulate_compiled(Experiment(stop_time=0.5)).table['x'][-1])\n")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["XDG_CACHE_HOME"] = str(tmp_path)
     runs = [subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env,

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system, run_experiment
+from harness.cosim.experiment import ExperimentRunner, letter_system, run_experiment
 from harness.cosim.system import SystemDescriptionError
 from mrise_fmu.controllers import Gains
 from mrise_fmu.disturbances import make_disturbance
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import LETTER, Experiment
+from mrise_fmu.simulate import simulate
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
@@ -19,11 +20,11 @@ COMPARED = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "xd", "yd", 
 
 def cosim(**case) -> object:
     case.setdefault("output_interval", case.get("step", 0.001))
-    return run_experiment(LetterCase(**case))
+    return run_experiment(LETTER.with_changes(**case))
 
 
 def core(**scenario) -> object:
-    return simulate(Scenario(**scenario))
+    return simulate(Experiment(**scenario))
 
 
 def test_cosimulation_is_the_core_loop_bit_for_bit_on_a_binary_step():
@@ -74,7 +75,7 @@ def test_results_converge_as_the_step_shrinks():
 
 
 def test_runner_reuses_fmus_and_rejects_bad_overrides():
-    system = letter_system(LetterCase(stop_time=0.5, output_interval=0.01))
+    system = letter_system(LETTER.with_changes(stop_time=0.5, output_interval=0.01))
     with ExperimentRunner(system) as runner:
         a = runner.run(overrides={"plant": {"unc": 0.0}})
         b = runner.run()

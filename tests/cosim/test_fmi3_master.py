@@ -8,15 +8,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+from harness.cosim.experiment import ExperimentRunner, letter_system
 from harness.cosim.fmi_api import FMI2_API, FMI3_API, api_of, contract_type
 from harness.fmus import DEFAULT_DIR
 from harness.fmus.cache import ensure_fmus
 from harness.fmus.versions import FMI2, FMI3
+from mrise_fmu.experiment import LETTER
 
 # The letter's case (helix, unc 0.2, i = 10, tuned gains, MRISE) over 1.5 s with the
 # disturbance switched on at 0.5 s, so that every FMU's outputs change.
-CASE = LetterCase(t_on=0.5, stop_time=1.5)
+CASE = LETTER.with_changes(t_on=0.5, stop_time=1.5)
 STEP = 1e-3
 
 

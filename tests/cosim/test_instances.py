@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from harness.cosim import instances
-from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system, run_experiment
+from harness.cosim.experiment import ExperimentRunner, letter_system, run_experiment
+from mrise_fmu.experiment import LETTER
 
 pytestmark = pytest.mark.slow  # every test here runs the FMUs
 
-CASE = LetterCase(stop_time=0.3, t_on=0.1, unc=0.2, magnitude=5.0)
+CASE = LETTER.with_changes(stop_time=0.3, t_on=0.1, unc=0.2, magnitude=5.0)
 
 
 def test_a_second_run_experiment_reuses_the_instances_with_identical_results():
@@ -31,7 +32,7 @@ def test_a_second_run_experiment_reuses_the_instances_with_identical_results():
 
 
 def test_reused_instances_start_from_their_defaults_not_the_last_run():
-    run_experiment(LetterCase(stop_time=0.3, t_on=0.1, unc=0.0, magnitude=0.0,
+    run_experiment(LETTER.with_changes(stop_time=0.3, t_on=0.1, unc=0.0, magnitude=0.0,
                               controller="rise"))
     again = run_experiment(CASE)
     with ExperimentRunner(letter_system(CASE)) as a, ExperimentRunner(letter_system(CASE)) as b:

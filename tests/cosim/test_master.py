@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from harness.cosim.master import Master
-from harness.cosim.system import Experiment, FmuSpec, InputSpec, System
+from harness.cosim.system import FmuSpec, InputSpec, Schedule, System
 from harness.cosim.wiring import resolve
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
@@ -17,7 +17,7 @@ def loop_system(fmus, algorithm="gauss-seidel", k=2.0, x0=1.0, stop=1.0, step=0.
     return System(
         fmus=(FmuSpec("integrator", str(fmus["TestIntegrator"]), {"x0": x0}),
               FmuSpec("gain", str(fmus["TestGain"]), {"k": k, **gain_params})),
-        experiment=Experiment(0.0, stop, step, output_interval, algorithm),
+        experiment=Schedule(0.0, stop, step, output_interval, algorithm),
         unconnected=("integrator.w",))
 
 
@@ -87,7 +87,7 @@ def test_external_signals_interpolated_and_recorded(small_fmus):
     t = np.array([0.0, 1.0])
     signals = np.array(list(zip(t, 2 * t, strict=True)), dtype=[("time", float), ("w", float)])
     system = System((FmuSpec("integrator", str(small_fmus["TestIntegrator"])),),
-                    Experiment(0.0, 1.0, 0.1), inputs=(InputSpec("integrator", signals=signals),),
+                    Schedule(0.0, 1.0, 0.1), inputs=(InputSpec("integrator", signals=signals),),
                     unconnected=("integrator.u",))
     res = run(system)
     grid = np.arange(11) * 0.1

@@ -11,8 +11,9 @@ from harness.cosim.wiring import resolve
 from harness.fmus.cache import ensure_fmus
 from mrise_fmu import interface
 from mrise_fmu.actuation import RotorParams
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.sensors import ImuParams
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.simulate import simulate
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
@@ -46,7 +47,7 @@ def test_fmus_with_imu_rotors_and_se3_are_the_core_loop_bit_for_bit(tmp_path):
         ours = master.run({}, system.experiment, None)
     finally:
         master.close()
-    theirs = simulate(Scenario(controller="se3", stop_time=stop, step=h, t_on=0.125,
+    theirs = simulate(Experiment(controller="se3", stop_time=stop, step=h, t_on=0.125,
                                sensor=ImuParams(**imu), rotors=RotorParams(**rotors)))
     assert ours.status == theirs.status == "ok"
     for name in theirs.table.dtype.names:

@@ -9,7 +9,7 @@ import pytest
 
 from harness.cosim.master import Master
 from harness.cosim.recorder import CHUNK_ROWS
-from harness.cosim.system import MAX_RECORDED_ROWS, Experiment, FmuSpec, System
+from harness.cosim.system import MAX_RECORDED_ROWS, FmuSpec, Schedule, System
 from harness.cosim.wiring import resolve
 from tests.helpers.metrics import assert_same_metrics
 
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow  # runs the tiny test FMUs
 def loop(fmus, stop: float, step: float) -> System:
     return System(fmus=(FmuSpec("integrator", str(fmus["TestIntegrator"]), {"x0": 1.0}),
                         FmuSpec("gain", str(fmus["TestGain"]), {"k": 2.0})),
-                  experiment=Experiment(0.0, stop, step),
+                  experiment=Schedule(0.0, stop, step),
                   unconnected=("integrator.w",))
 
 
@@ -49,7 +49,7 @@ def test_a_million_steps_streamed_in_bounded_memory(small_fmus, tmp_path):
 
 
 def test_streaming_lifts_the_bound_on_recorded_rows():
-    exp = Experiment(0.0, 1.0, 1.0 / (2 * MAX_RECORDED_ROWS))
+    exp = Schedule(0.0, 1.0, 1.0 / (2 * MAX_RECORDED_ROWS))
     assert exp.problems() == []  # the grid is fine ...
     assert any("rows" in p and "GB" in p for p in exp.memory_problems())  # ... held, it is not
 
@@ -63,9 +63,10 @@ DIVERGING = {"disturbance": {"magnitude": 300.0, "t_on": 0.0}}
 
 @pytest.fixture(scope="module")
 def letter_runner():
-    from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+    from harness.cosim.experiment import ExperimentRunner, letter_system
+    from mrise_fmu.experiment import LETTER
 
-    with ExperimentRunner(letter_system(LetterCase(t_on=0.5))) as runner:
+    with ExperimentRunner(letter_system(LETTER.with_changes(t_on=0.5))) as runner:
         yield runner
 
 

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import Experiment
+from mrise_fmu.simulate import simulate
 from tests.helpers.fmu_fixtures import built_fmus  # noqa: F401 (a fixture)
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "USING-THE-FMUS.md"
@@ -57,7 +58,7 @@ def test_simulate_fmu_without_arguments_communicates_every_0_064_s(doc_run):
 
 def test_the_fmu2slave_loop_reproduces_the_in_process_loop(doc_run):
     values = doc_run["values"]
-    core = simulate(Scenario(stop_time=doc_run["STOP"], step=doc_run["H"], t_on=1.0)).table
+    core = simulate(Experiment(stop_time=doc_run["STOP"], step=doc_run["H"], t_on=1.0)).table
     for name in ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz"):
         assert values[name] == pytest.approx(float(core[name][-1]), abs=1e-9), name
     printed = f"x = {values['x']:.3f} m, y = {values['y']:.3f} m, z = {values['z']:.3f} m"

@@ -8,17 +8,19 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from harness.cosim.experiment import LetterCase, letter_system, run_experiment
+from harness.cosim.experiment import letter_system, run_experiment
 from harness.cosim.wiring import resolve
 from harness.interop import ecos_run
 from harness.interop.ssp import PARAMETER_SET, write_ssp
+from mrise_fmu.experiment import LETTER
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
 # Every step recorded, so each of ecos's rows has its counterpart; the
 # disturbance switched on inside the horizon so that its parameters matter.
 STEP = 0.001
-CASE = LetterCase(stop_time=0.5, step=STEP, output_interval=STEP, algorithm="jacobi", t_on=0.2)
+CASE = LETTER.with_changes(
+    stop_time=0.5, step=STEP, output_interval=STEP, algorithm="jacobi", t_on=0.2)
 # ecos's CSV prints reals with printf "%f" (six decimals): half its last digit,
 # plus room for our own round-off on values up to ~1e2.
 PRINTED = 5e-7

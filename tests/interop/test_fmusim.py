@@ -98,9 +98,10 @@ def test_fmusim_plant_starts_with_the_accelerations_of_its_first_inputs(fmusim, 
 def test_fmusim_plant_follows_the_core_closed_loop_fed_its_commands(fmusim, built_fmus,
                                                                     tmp_path):
     """fmusim runs one FMU: the plant, fed the commands and disturbance of a core loop."""
-    from mrise_fmu.simulate import Scenario, simulate
+    from mrise_fmu.experiment import Experiment
+    from mrise_fmu.simulate import simulate
 
-    loop = simulate(Scenario(stop_time=N * H, step=H, t_on=0.0, magnitude=3.0)).table
+    loop = simulate(Experiment(stop_time=N * H, step=H, t_on=0.0, magnitude=3.0)).table
     commands = [p.name for p in interface.QUADROTOR_PLANT.inputs if not p.name.startswith("d_")]
     forces = [p.name for p in interface.QUADROTOR_PLANT.inputs if p.name.startswith("d_")]
     # Row n holds the command held over [t_(n-1), t_n]: the step from t_n uses row n + 1's.

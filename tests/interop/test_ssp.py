@@ -9,15 +9,17 @@ import pytest
 import xmlschema
 from pyssp_standard.standard import ModelicaStandard
 
-from harness.cosim.experiment import LetterCase, letter_system, run_experiment
+from harness.cosim.experiment import letter_system, run_experiment
 from harness.cosim.system import SystemDescriptionError
 from harness.cosim.wiring import resolve
 from harness.interop.libcosim_run import run_ssp
 from harness.interop.ssp import write_ssp
+from mrise_fmu.experiment import LETTER
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
-CASE = LetterCase(stop_time=0.5, step=0.001, output_interval=0.01, algorithm="jacobi", t_on=0.2)
+CASE = LETTER.with_changes(
+    stop_time=0.5, step=0.001, output_interval=0.01, algorithm="jacobi", t_on=0.2)
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +62,6 @@ def test_libcosim_runs_the_ssp_like_our_jacobi_master(letter_ssp):
 def test_a_system_with_input_files_cannot_be_exported(letter_ssp, tmp_path):
     path = tmp_path / "d.csv"
     path.write_text("time,d_x,d_y,d_z,d_phi,d_theta,d_psi\n0,0,0,0,0,0,0\n1,0,0,0,0,0,0\n")
-    wiring = resolve(letter_system(LetterCase(disturbance_csv=path)))
+    wiring = resolve(letter_system(LETTER.with_changes(disturbance_csv=path)))
     with pytest.raises(SystemDescriptionError, match="cannot be exported to SSP"):
         write_ssp(wiring, tmp_path / "x.ssp")

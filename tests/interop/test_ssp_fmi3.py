@@ -12,12 +12,13 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from harness.cli import main
-from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+from harness.cosim.experiment import ExperimentRunner, letter_system
 from harness.fmus.versions import FMI3
+from mrise_fmu.experiment import LETTER
 
 pytestmark = pytest.mark.slow  # builds and runs FMUs
 
-CASE = LetterCase(stop_time=0.5, step=0.001, output_interval=0.01, t_on=0.2, unc=0.1)
+CASE = LETTER.with_changes(stop_time=0.5, step=0.001, output_interval=0.01, t_on=0.2, unc=0.1)
 ROLES = ("plant", "controller", "reference", "disturbance")
 
 

@@ -19,22 +19,24 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.ssp.simulation import simulate_ssp
 
-from harness.cosim.experiment import LetterCase, letter_system, run_experiment
+from harness.cosim.experiment import letter_system, run_experiment
 from harness.cosim.wiring import resolve
 from harness.interop import container_run
 from harness.interop.libcosim_run import run_ssp
 from harness.interop.ssp import write_ssp
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.references import make_reference
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
 H = 0.001
 # The letter's case (unc = 0.2), the disturbance switched on inside the horizon.
-CASE = LetterCase(stop_time=0.5, step=H, output_interval=H, algorithm="jacobi", t_on=0.05)
+CASE = LETTER.with_changes(
+    stop_time=0.5, step=H, output_interval=H, algorithm="jacobi", t_on=0.05)
 FIGURE8 = dataclasses.replace(CASE, trajectory="figure8", speed=1.5)  # a String parameter
 
 
-def _archive(case: LetterCase, folder) -> object:
+def _archive(case: Experiment, folder) -> object:
     from harness.cosim.experiment import DEFAULT_FMU_DIR
     from harness.fmus.cache import ensure_fmus
 

@@ -32,7 +32,7 @@ from harness.studies.sweep import (
     make_cases,
     run_sweep,
 )
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED
 from tests.helpers.sweep_fakes import FakeFactory
 
 SMALL = SweepSpec(unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3.0), stop_time=1.0,
@@ -65,7 +65,7 @@ def test_default_grid_is_the_letters():
     cases = make_cases(SweepSpec())
     assert len(cases) == 2 * len(LETTER_UNC) * len(LETTER_MAGNITUDES) == 140
     assert LETTER_UNC == (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
-    assert {c.controller for c in cases} == set(LETTER.compared)
+    assert {c.controller for c in cases} == set(LETTER_COMPARED)
     assert all(c.stop_time == 50.0 and c.step == LETTER.step and c.preset == "tuned"
                for c in cases)
     assert all(c.scenario == Scenario("helix", 1.0, 25.0, "sinusoid") for c in cases)

@@ -13,9 +13,9 @@ from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case
 from harness.studies.sweep_runners import CoreRunnerFactory, FmuRunnerFactory, case_overrides
 from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.metrics import compute_metrics
 from mrise_fmu.sensors import ImuParams
-from mrise_fmu.simulate import Scenario as CoreScenario
 from mrise_fmu.simulate import simulate
 
 IMU = ImuParams(accel_noise=0.06, gyro_noise=0.004, sample_rate=1000.0, ang_accel_tau=0.01,
@@ -54,7 +54,7 @@ def test_core_engine_runs_the_cases_hardware():
     runner = CoreRunnerFactory()()
     for case in cases:
         row = run_case(runner, case)
-        direct = simulate(CoreScenario(
+        direct = simulate(Experiment(
             controller=case.controller, gains=CONTROLLERS[case.controller].presets["tuned"],
             stop_time=0.5, t_on=0.25, sensor=IMU, rotors=ROTORS, output_every=40))
         assert row["status"] == direct.status
