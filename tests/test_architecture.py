@@ -123,3 +123,34 @@ def test_the_checker_sees_imports_inside_functions_and_relative_ones():
     assert "mrise_fmu.params" in GRAPH["mrise_fmu.controllers"]  # from ..params import
     assert "harness.fmus.cache" in GRAPH["harness.cosim.experiment"]  # inside a method
     assert "fmu_src.mrise_slave_base" in GRAPH["fmu_src.mrise_quadrotor_plant"]
+
+
+# One experiment type (issue 21): mrise_fmu.experiment.Experiment describes an experiment;
+# these names were the other descriptions of the same fields and must not come back.
+FORMER_EXPERIMENT_TYPES = ("Scenario", "LetterScenario", "LetterCase", "SweepScenario")
+# What is still left of them, by module: the sweeps' Scenario (trajectory, speed, t_on,
+# disturbance, start, attitude derivative of a SweepSpec) is the last one; when it goes,
+# this entry goes with it (the test below fails while it is listed and absent).
+STILL_THERE = {("harness.studies.sweep", "Scenario")}
+
+
+def experiment_types() -> set[tuple[str, str]]:
+    """(module, class name) of every class named like a former experiment description."""
+    return {(module, node.name) for module, path in MODULES.items()
+            for node in ast.walk(ast.parse(path.read_text(), str(path)))
+            if isinstance(node, ast.ClassDef) and node.name in FORMER_EXPERIMENT_TYPES}
+
+
+def test_one_experiment_type():
+    assert experiment_types() == STILL_THERE
+    classes = {(m, n.name) for m, p in MODULES.items()
+               for n in ast.walk(ast.parse(p.read_text())) if isinstance(n, ast.ClassDef)}
+    assert [m for m, name in classes if name == "Experiment"] == ["mrise_fmu.experiment"]
+
+
+def test_the_guard_sees_a_second_experiment_type(tmp_path, monkeypatch):
+    path = tmp_path / "again.py"
+    path.write_text("from dataclasses import dataclass\n\n@dataclass\nclass LetterCase:\n"
+                    "    unc: float = 0.2\n")
+    monkeypatch.setitem(MODULES, "harness.cosim.again", path)
+    assert ("harness.cosim.again", "LetterCase") in experiment_types()

@@ -65,6 +65,9 @@ def to_experiment(system: System, **changes: Any) -> Experiment:
     gain_names = {f.name for f in fields(gains)}
     values["gains"] = replace(gains, **{k: float(v) for k, v in controller.items()
                                         if k in gain_names})
+    # A system holds gains, not a preset's name: the preset they are, if any.
+    values["preset"] = next((name for name, preset in entry.presets.items()
+                             if preset == values["gains"]), "tuned")
     if plant != nominal:  # the plant FMU scales its own table by (1 + unc)
         values["plant"] = plant.with_uncertainty(float(values.get("unc", 0.0)))
     schedule = system.experiment
