@@ -76,7 +76,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           f"{','.join(LETTER_COMPARED)})")
     run.add_argument("--engine", choices=ENGINES, default="fmu",
                      help="fmu: the FMU co-simulation; core: the in-process closed loop (no "
-                          "FMI); compiled: that loop compiled with numba (letter's system only)")
+                          "FMI); compiled: that loop compiled with numba (a --system of the "
+                          "standard loop: plant, controller, reference, disturbance, an IMU)")
     run.add_argument("--start", choices=START_MODES,
                      help="letter (default): at rest at the origin, the helix 4 m away; "
                           "on-reference: on the reference at t0; ramp: the reference blended "
