@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -144,3 +145,17 @@ def test_a_system_beyond_the_standard_loop_is_refused_in_one_line(tmp_path, caps
     assert code == 2 and len(err) == 1 and "Traceback" not in err[0]
     assert "explicit connections" in err[0] and "runs on --engine fmu only" in err[0]
     assert not out.exists()
+
+
+@pytest.mark.slow  # compiles the loop on a machine without its numba cache
+def test_a_system_file_runs_alike_on_the_core_and_compiled_engines(tmp_path):
+    path = Path(_system_file(tmp_path))
+    path.write_text(path.read_text().replace("RiseController", "MriseController"))
+    system = str(path)
+    outs = {}
+    for engine in ("core", "compiled"):
+        outs[engine] = tmp_path / engine
+        assert main(["run", "--system", system, "--engine", engine, "--no-progress",
+                     "--out", str(outs[engine])]) == 0
+    assert (outs["core"] / "result.csv").read_bytes() == \
+        (outs["compiled"] / "result.csv").read_bytes()
