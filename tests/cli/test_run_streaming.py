@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from harness.cli import build_parser, main
-from harness.cli.run import check_run
+from harness.cli.run import _system, check_run
 from harness.cli.run_engine import run_in_process
 from harness.results import result_files
 from harness.results.result_files import ResultFiles, read_result
@@ -149,9 +149,9 @@ def whole_table_metrics(engine: str) -> dict:
         from mrise_fmu.experiment import LETTER
 
         return run_experiment(LETTER.with_changes(stop_time=0.5, output_interval=0.001,
-                                         t_on=0.25)).metrics
+                                                  t_on=0.25)).metrics
     args = build_parser().parse_args(["run", "--engine", engine, *CASE])
-    return run_in_process(args, None).metrics
+    return run_in_process(args, _system(args)[0]).metrics
 
 
 @pytest.mark.parametrize("engine", ENGINES)
