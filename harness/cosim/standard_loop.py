@@ -80,6 +80,8 @@ def to_experiment(system: System, **changes: Any) -> Experiment:
 
 def not_standard(system: System) -> str | None:
     """Which part of `system` is not the standard loop's, or None."""
+    if system.inputs:  # first: a --disturbance-csv also takes the generator out
+        return "external inputs (" + ", ".join(str(i.file) for i in system.inputs) + ")"
     names = [f.name for f in system.fmus]
     expected = {*ROLES, "controller"} | ({SENSOR} & set(names))
     if set(names) != expected or len(names) != len(expected):
@@ -95,8 +97,6 @@ def not_standard(system: System) -> str | None:
                 "FMU")
     if set(system.connections) != set(sensor_connections() if SENSOR in names else ()):
         return "explicit connections"
-    if system.inputs:
-        return "external inputs (" + ", ".join(str(i.file) for i in system.inputs) + ")"
     if system.experiment.order is not None:
         return "an explicit Gauss-Seidel order"
     for spec in system.fmus:

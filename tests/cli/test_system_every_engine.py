@@ -64,6 +64,8 @@ def _letter():
     (lambda s: s.with_parameters({"reference": {"radius": 2.0}}), "reference.radius = 2.0"),
     (lambda s: s.with_parameters({"plant": {"x_0": 1.0}}), "plant.x_0 = 1.0"),
     (lambda s: s.without_fmu("disturbance"), "no FMU named disturbance"),
+    (lambda s: letter_system(SHORT.with_changes(disturbance_csv=Path("d.csv"))),
+     "external inputs (d.csv)"),
     (lambda s: s.replace_fmu("reference", source="DisturbanceGenerator"),
      "reference is 'DisturbanceGenerator'"),
 ])
