@@ -247,7 +247,7 @@ def per_run_profile(h: float, repeats: int) -> None:
     from harness.studies.sweep import SweepSpec, make_cases, make_row
     from harness.studies.sweep_runners import case_metrics, core_scenario
 
-    case = replace(make_cases(SweepSpec(step=h))[75], stop_time=50.0)
+    case = make_cases(SweepSpec(step=h))[75].with_changes(stop_time=50.0)
     runner = CompiledRunner()
     sc = core_scenario(case)
     a = compiled.pack_arguments(compiled_arguments.loop_arguments(sc))

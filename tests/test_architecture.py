@@ -128,10 +128,6 @@ def test_the_checker_sees_imports_inside_functions_and_relative_ones():
 # One experiment type (issue 21): mrise_fmu.experiment.Experiment describes an experiment;
 # these names were the other descriptions of the same fields and must not come back.
 FORMER_EXPERIMENT_TYPES = ("Scenario", "LetterScenario", "LetterCase", "SweepScenario")
-# What is still left of them, by module: the sweeps' Scenario (trajectory, speed, t_on,
-# disturbance, start, attitude derivative of a SweepSpec) is the last one; when it goes,
-# this entry goes with it (the test below fails while it is listed and absent).
-STILL_THERE = {("harness.studies.sweep", "Scenario")}
 
 
 def experiment_types() -> set[tuple[str, str]]:
@@ -142,7 +138,7 @@ def experiment_types() -> set[tuple[str, str]]:
 
 
 def test_one_experiment_type():
-    assert experiment_types() == STILL_THERE
+    assert experiment_types() == set()
     classes = {(m, n.name) for m, p in MODULES.items()
                for n in ast.walk(ast.parse(p.read_text())) if isinstance(n, ast.ClassDef)}
     assert [m for m, name in classes if name == "Experiment"] == ["mrise_fmu.experiment"]

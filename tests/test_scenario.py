@@ -8,7 +8,6 @@ import pytest
 from harness.cli import main
 from harness.cosim.experiment import LETTER_SYSTEM
 from harness.cosim.system import Schedule, load_system
-from harness.studies.sweep import Scenario as SweepScenario
 from harness.studies.sweep import SpecError, SweepSpec
 from mrise_fmu import interface
 from mrise_fmu.errors import ParameterError
@@ -55,8 +54,8 @@ def test_the_defaults_everywhere_are_the_letters():
     assert LETTER.output_interval == system.experiment.output_interval
     assert (core.stop_time, core.step) == (sweep.stop_time, sweep.step) == (
         LETTER.stop_time, LETTER.step)
-    assert sweep.scenario == SweepScenario()
-    assert sweep.scenario.t_on == LETTER.t_on
+    assert sweep.base == LETTER
+    assert sweep.t_on == LETTER.t_on
 
 
 def test_one_grid_tolerance():

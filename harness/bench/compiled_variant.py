@@ -66,7 +66,7 @@ def estimate_engine(s: BenchSettings, engine: str,
     workers = s.workers or default_workers()
     n = s.sweep_runs or (len(cases) if engine == "compiled" else 2 * workers)
     stride = max(1, len(cases) // n)  # spread over the grid: both controllers, all levels
-    sample = [replace(c, stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
+    sample = [c.with_changes(stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
     log(f"sweep sample ({engine}): {len(sample)} runs of {s.sweep_stop_time:g} s at "
         f"{spec.step * 1e3:g} ms on {workers} workers ...")
     executor = make_executor(ExecutorSettings(workers), runner_factory(engine))

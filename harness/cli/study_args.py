@@ -15,10 +15,12 @@ from harness.cli import args as argtypes
 from harness.cli.sweep import runner_factory
 from harness.cosim.files import atomic_write
 from harness.studies.executors import ExecutorSettings, make_executor
-from harness.studies.sweep import ENGINES, Case, Row, Scenario, SweepSpec, draw_plant
+from harness.studies.sweep import ENGINES, Case, Row, SweepSpec, draw_plant
 from mrise_fmu.controllers import CONTROLLERS, PRESETS
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
+from mrise_fmu.errors import ParameterError
 from mrise_fmu.experiment import LETTER, LETTER_COMPARED
+from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import TRAJECTORIES
 from mrise_fmu.uncertainty import MODELS
 
@@ -61,8 +63,6 @@ def add_executor_options(p: argparse.ArgumentParser) -> None:
 def base_case(args: argparse.Namespace, controller: str = LETTER.controller,
               step: float = LETTER.step) -> Case:
     """The case the study varies: the options given, the letter's case otherwise."""
-    scenario = Scenario(trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
-                        disturbance=args.disturbance)
     argtypes.refuse_meaningless([
         ("--seed", args.seed is not None and args.uncertainty != "independent",
          "without --uncertainty independent (the letter's model draws nothing)"),
@@ -70,8 +70,15 @@ def base_case(args: argparse.Namespace, controller: str = LETTER.controller,
          "with --scheduler (the cluster's workers run the cases)")])
     plant = (draw_plant(args.seed or 0, 0, args.unc) if args.uncertainty == "independent"
              else ())
-    return Case(controller, args.unc, args.magnitude, args.preset, args.stop_time, step,
-                scenario, None, plant)
+    try:
+        experiment = LETTER.with_changes(
+            controller=controller, preset=args.preset, unc=args.unc, magnitude=args.magnitude,
+            stop_time=args.stop_time, step=step, trajectory=args.trajectory, speed=args.speed,
+            t_on=args.t_on, disturbance=args.disturbance,
+            plant=QuadrotorParams.from_mapping(dict(plant)) if plant else None)
+    except ParameterError as exc:
+        raise ValueError(f"--{exc.name.replace('_', '-')}: {exc.reason}") from None
+    return Case(experiment)
 
 
 def check_controllers(names: tuple[str, ...]) -> None:

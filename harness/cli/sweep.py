@@ -29,7 +29,6 @@ from harness.studies.sweep import (
     LETTER_UNC,
     PRESETS,
     TRAJECTORIES,
-    Scenario,
     SpecError,
     SweepSpec,
     run_sweep,
@@ -139,8 +138,8 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
         engine=args.engine,
         uncertainty=args.uncertainty,
         output_interval=args.output_interval,
-        scenario=Scenario(trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
-                          disturbance=args.disturbance))
+        trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
+                          disturbance=args.disturbance)
 
 
 def runner_factory(spec: SweepSpec) -> Callable[[], object]:
@@ -171,7 +170,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"give --engine compiled (not {spec.engine})", file=sys.stderr)
         return 2
     settings = ExecutorSettings(args.workers, args.scheduler)
-    sc = spec.scenario
+    sc = spec
     onset = onset_after_horizon(sc.t_on, spec.stop_time, sc.disturbance, spec.magnitudes)
     for warning in (settings.oversubscription(),
                     onset and f"{onset} (lower --t-on or raise --stop-time)"):

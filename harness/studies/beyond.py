@@ -29,7 +29,7 @@ from typing import Any
 
 from harness.studies.executors import ExecutorSettings, make_executor
 from harness.studies.runs_table import Row, read_runs
-from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
+from harness.studies.sweep import SweepSpec, make_cases, run_case, run_sweep
 from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.experiment import LETTER
@@ -87,7 +87,7 @@ def spec(setting: Setting, unc: Sequence[float] = GRID_UNC,
     """The sweep of one setting: the letter's case and scenario otherwise (step 0.25 ms)."""
     return SweepSpec(controllers=CONTROLLERS_COMPARED, unc=tuple(unc),
                      magnitudes=tuple(magnitudes), engine=engine,
-                     scenario=Scenario(trajectory=setting.trajectory),
+                     trajectory=setting.trajectory,
                      sensor=setting.sensor, rotors=setting.rotors)
 
 

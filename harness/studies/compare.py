@@ -169,10 +169,9 @@ def at_equal_effort(result: CompareResult, key: str) -> list[dict[str, float]]:
 
 
 def _with_gains(base: Case, law: str, gains: Gains, reference: Gains) -> Case:
-    """``base`` for ``law`` with the gains that differ from ``reference`` (the preset)."""
-    changed = tuple((k, v) for k, v in gains.to_mapping().items()
-                    if v != reference.to_mapping()[k])
-    return replace(base, controller=law, gains=changed)
+    """``base`` for ``law`` with `gains`; its id names those that differ from the law's
+    preset, which is ``reference`` here."""
+    return base.with_changes(controller=law, gains=gains)
 
 
 EFFORT_EVERY = 1e-3  # s: the recording interval of the effort re-runs

@@ -20,6 +20,7 @@ from typing import Any
 
 from harness.studies.sweep import Case, Outcome
 from harness.studies.sweep_runners import case_metrics, core_scenario
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.rows import Sink
 
 
@@ -53,7 +54,8 @@ class CompiledRunner:
 
         self._simulate = simulate_compiled
         # Load (or compile) the loop now: a worker's first case must not pay for it.
-        self.run_table(Case("mrise", 0.0, 0.0, "tuned", 0.01, 1e-3, output_interval=1e-3))
+        self.run_table(Case(Experiment(unc=0.0, magnitude=0.0, stop_time=0.01, step=1e-3),
+                            output_interval=1e-3))
 
     def run_table(self, case: Case, sink: Sink | None = None) -> Any:
         """The ``SimulationResult`` of ``case`` (its table included, or with a `sink` streamed

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from harness.studies.sweep import Case, Executor, Row
 from mrise_fmu.errors import ParameterError
@@ -178,7 +178,7 @@ class StudyResult:
 
 
 def study_cases(base: Case, controllers: Iterable[str], steps: Sequence[float]) -> list[Case]:
-    return [replace(base, controller=c, step=h) for c in controllers for h in steps]
+    return [base.with_changes(controller=c, step=h) for c in controllers for h in steps]
 
 
 def run_study(executor: Executor, base: Case, controllers: Sequence[str],
@@ -190,7 +190,8 @@ def run_study(executor: Executor, base: Case, controllers: Sequence[str],
     runs: dict[str, tuple[RunFigures, ...]] = {}
     figures: dict[str, dict[str, dict[str, Convergence]]] = {}
     for controller in controllers:
-        results = [done[replace(base, controller=controller, step=h).case_id] for h in steps]
+        results = [done[base.with_changes(controller=controller, step=h).case_id]
+                   for h in steps]
         runs[controller] = tuple(results)
         if all(r.status == "ok" and r.metrics for r in results):
             figures[controller] = {

@@ -20,8 +20,9 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Protocol
 
 import numpy as np
@@ -44,7 +45,7 @@ from mrise_fmu.controllers import controller as registered
 from mrise_fmu.controllers.cascade import derivative_code
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.experiment import LETTER, LETTER_COMPARED
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED, Experiment
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import TRAJECTORIES
@@ -88,74 +89,92 @@ class SpecError(ValueError):
     """A sweep argument is invalid; the message names it."""
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """The experiment each run repeats (the letter's Section V by default)."""
-
-    trajectory: str = LETTER.trajectory
-    speed: float = LETTER.speed
-    t_on: float = LETTER.t_on
-    disturbance: str = LETTER.disturbance
-    # The in-process engines' set-up options (mrise_fmu.starts, controllers.cascade); the
-    # FMUs run the letter's start and the command filter.
-    start: str = "letter"
-    attitude_derivative: str = "filter"
-
-    def inputs(self) -> dict[str, Any]:
-        """The defining values; the set-up options only when not the letter's, so the
-        case ids of older sweeps hold."""
-        values = asdict(self)
-        for name, default in IN_PROCESS_DEFAULTS.items():
-            if values[name] == default:
-                del values[name]
-        return values
+# The fields of a run's experiment a sweep fixes for all its cases (SweepSpec's keywords;
+# the grid's axes are controllers, unc, magnitudes and the Monte Carlo draws), and how the
+# manifest groups them: "scenario" holds the reference, the disturbance and the set-up, as
+# the manifests of older sweeps do.
+FIXED = ("stop_time", "step", "preset", "uncertainty", "sensor", "rotors")
+SCENARIO = ("trajectory", "speed", "t_on", "disturbance", "start", "attitude_derivative")
+# The in-process engines' set-up (mrise_fmu.starts, controllers.cascade): the FMUs run the
+# letter's; named in case ids only when not the letter's, so the ids of older sweeps hold.
+IN_PROCESS_DEFAULTS = {"start": LETTER.start, "attitude_derivative": LETTER.attitude_derivative}
 
 
-IN_PROCESS_DEFAULTS = {"start": "letter", "attitude_derivative": "filter"}
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class SweepSpec:
-    """Everything that defines a sweep's cases and results (recorded in ``sweep.json``).
+    """Everything that defines a sweep's cases and results (recorded in ``sweep.json``): a
+    grid over the fields of a base :class:`~mrise_fmu.experiment.Experiment`.
 
     ``monte_carlo = 0`` is the full-factorial grid controllers x unc x magnitudes; ``N > 0``
     runs, for every controller, unc level and magnitude, N plants whose parameters are drawn
     independently and uniformly in nominal*(1 +/- unc).
 
-    ``uncertainty`` is how a level perturbs the plant on the grid (mrise_fmu.uncertainty):
-    ``letter``, nominal*(1 + unc) for every parameter together; ``independent``, one draw
-    per cell (draw 0 of ``seed``, the same normalised draw at every level). A Monte Carlo
-    study always draws independently.
+    ``base`` is the experiment every case repeats (the letter's by default); the keywords
+    of :data:`FIXED` and :data:`SCENARIO` (``stop_time``, ``step``, ``preset``,
+    ``uncertainty``, ``sensor``, ``rotors``, ``trajectory``, ``speed``, ``t_on``,
+    ``disturbance``, ``start``, ``attitude_derivative``) change it and are read back from
+    it. ``uncertainty`` is how a level perturbs the plant on the grid
+    (mrise_fmu.uncertainty): ``letter``, nominal*(1 + unc) for every parameter together;
+    ``independent``, one draw per cell (draw 0 of ``seed``, the same normalised draw at
+    every level). A Monte Carlo study always draws independently.
 
-    ``sensor`` puts an IMU between plant and controller and ``rotors`` gives the plant its
-    rotor model (``mrise sweep --sensor imu``, ``--mixer``); None is the letter's ideal
-    sensing and actuation, and leaves the manifest and the case ids as they were before
-    these options existed.
+    ``output_interval`` is the recording interval (None: the letter's 10 ms, and the
+    manifest and case ids as before the option existed). ``sensor`` puts an IMU between
+    plant and controller and ``rotors`` gives the plant its rotor model; None is the
+    letter's ideal sensing and actuation, and leaves the manifest and the case ids as they
+    were before these options existed.
     """
 
-    controllers: tuple[str, ...] = LETTER_COMPARED
-    unc: tuple[float, ...] = LETTER_UNC
-    magnitudes: tuple[float, ...] = LETTER_MAGNITUDES
-    stop_time: float = LETTER.stop_time
-    step: float = LETTER.step
-    preset: str = LETTER.preset
-    monte_carlo: int = 0
-    seed: int = 0
-    scenario: Scenario = field(default_factory=Scenario)
-    engine: str = "fmu"
-    uncertainty: str = "letter"
-    output_interval: float | None = None  # None: the letter's (both engines)
-    sensor: ImuParams | None = None
-    rotors: RotorParams | None = None
+    controllers: tuple[str, ...]
+    unc: tuple[float, ...]
+    magnitudes: tuple[float, ...]
+    monte_carlo: int
+    seed: int
+    engine: str
+    output_interval: float | None
+    base: Experiment
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "controllers", tuple(self.controllers))
-        object.__setattr__(self, "unc", tuple(float(u) for u in self.unc))
-        object.__setattr__(self, "magnitudes", tuple(float(i) for i in self.magnitudes))
-        self.validate()
+    def __init__(self, controllers: Sequence[str] = LETTER_COMPARED,
+                 unc: Sequence[float] = LETTER_UNC,
+                 magnitudes: Sequence[float] = LETTER_MAGNITUDES, monte_carlo: int = 0,
+                 seed: int = 0, engine: str = "fmu", output_interval: float | None = None,
+                 base: Experiment = LETTER, **fixed: Any) -> None:
+        unknown = sorted(set(fixed) - set(FIXED) - set(SCENARIO))
+        if unknown:
+            raise TypeError(f"SweepSpec got unexpected keyword(s) {unknown}")
+        values = {name: getattr(base, name) for name in (*FIXED, *SCENARIO)}
+        values.update(fixed)
+        for name, value in (("controllers", tuple(controllers)),
+                            ("unc", tuple(float(u) for u in unc)),
+                            ("magnitudes", tuple(float(i) for i in magnitudes)),
+                            ("monte_carlo", monte_carlo), ("seed", seed), ("engine", engine),
+                            ("output_interval", output_interval)):
+            object.__setattr__(self, name, value)
+        self.validate(values)
+        try:
+            experiment = base.with_changes(
+                **values, output_interval=output_interval or LETTER.output_interval)
+        except ParameterError as exc:
+            raise SpecError(f"{exc.name.replace('_', '-')}: {exc.reason}") from None
+        object.__setattr__(self, "base", experiment)
 
-    def validate(self) -> None:
+    def __getattr__(self, name: str) -> Any:
+        """The base experiment's fixed fields (``spec.stop_time``, ``spec.t_on``, ...)."""
+        base = self.__dict__.get("base")  # absent while a copy is unpickled
+        if base is None or name not in (*FIXED, *SCENARIO):
+            raise AttributeError(name)
+        return getattr(base, name)
+
+    def experiment(self, controller: str, unc: float, magnitude: float,
+                   plant: tuple[tuple[str, float], ...] = ()) -> Experiment:
+        """The experiment of one cell of the grid (``plant``: a drawn true plant)."""
+        return self.base.with_changes(
+            controller=controller, unc=unc, magnitude=magnitude, seed=self.seed,
+            plant=QuadrotorParams.from_mapping(dict(plant)) if plant else None)
+
+    def validate(self, fixed: Mapping[str, Any]) -> None:
         """Raise :class:`SpecError` naming the first bad argument."""
+        sc = SimpleNamespace(**fixed)
         if not self.controllers:
             raise SpecError("controllers: at least one is needed")
         for c in self.controllers:
@@ -166,12 +185,11 @@ class SweepSpec:
             raise SpecError(f"controllers: the list has duplicates: {list(self.controllers)}")
         _check_list("unc", self.unc, check_unc)
         _check_list("magnitude", self.magnitudes, check_magnitude)
-        if self.preset not in PRESETS:
-            raise SpecError(f"preset: unknown preset {self.preset!r} "
+        if sc.preset not in PRESETS:
+            raise SpecError(f"preset: unknown preset {sc.preset!r} "
                             f"(choose from {', '.join(PRESETS)})")
-        sc = self.scenario
-        _check("stop-time", lambda: check_positive(self.stop_time, "stop_time"))
-        _check("step", lambda: check_grid(self.stop_time, self.step))
+        _check("stop-time", lambda: check_positive(sc.stop_time, "stop_time"))
+        _check("step", lambda: check_grid(sc.stop_time, sc.step))
         _check("monte-carlo", lambda: check_integer(self.monte_carlo, "monte_carlo"))
         _check("t-on", lambda: check_t_on(sc.t_on))
         _check("speed", lambda: check_positive(sc.speed, "speed"))
@@ -183,7 +201,7 @@ class SweepSpec:
                             f"controllers x {len(self.unc)} unc x {len(self.magnitudes)} "
                             f"magnitudes x {max(1, self.monte_carlo):,} draws), more than "
                             f"{MAX_CASES:,}; split it into several sweeps")
-        self._check_output_interval()
+        self._check_output_interval(sc)
         if self.engine == "fmu":
             for name, default in IN_PROCESS_DEFAULTS.items():
                 if getattr(sc, name) != default:
@@ -193,36 +211,36 @@ class SweepSpec:
         _check("attitude-derivative", lambda: derivative_code(sc.attitude_derivative))
         if self.engine == "compiled":
             for controller in self.controllers:
-                problem = unsupported(controller, self.sensor, self.rotors)
+                problem = unsupported(controller, sc.sensor, sc.rotors)
                 if problem is not None:
                     raise SpecError(f"engine compiled: {problem[0]}: {problem[1]}")
         for name, kinds in (("sensor", (ImuParams, SpecificForceParams)),
                             ("rotors", (RotorParams,))):
-            if not isinstance(getattr(self, name), (*kinds, type(None))):
+            if not isinstance(getattr(sc, name), (*kinds, type(None))):
                 raise SpecError(f"{name}: must be a {' or '.join(k.__name__ for k in kinds)} "
-                                f"or None, got {getattr(self, name)!r}")
+                                f"or None, got {getattr(sc, name)!r}")
         for name, value, allowed in (("engine", self.engine, ENGINES),
-                                     ("uncertainty", self.uncertainty, UNCERTAINTY_MODELS),
+                                     ("uncertainty", sc.uncertainty, UNCERTAINTY_MODELS),
                                      ("trajectory", sc.trajectory, TRAJECTORIES),
                                      ("disturbance", sc.disturbance, DISTURBANCES)):
             if value not in allowed:
                 raise SpecError(f"{name}: unknown {name} {value!r} "
                                 f"(choose from {', '.join(allowed)})")
 
-    def _check_output_interval(self) -> None:
+    def _check_output_interval(self, sc: SimpleNamespace) -> None:
         given = self.output_interval
         if given is not None and not (math.isfinite(given) and given > 0):
             raise SpecError(f"output-interval: must be a finite number > 0, got {given!r}")
         interval = given if given is not None else LETTER.output_interval
         try:
-            check_grid(self.stop_time, self.step, interval)
+            check_grid(sc.stop_time, sc.step, interval)
         except ParameterError as exc:
             if exc.name != "output_interval":
                 return  # the step's own problem is reported as the step's
             source = "" if given is not None else " (the letter's, as no --output-interval)"
             raise SpecError(f"output-interval: {interval:g} s{source} is not a positive "
-                            f"multiple of step = {self.step:g} s; give --output-interval as "
-                            f"a multiple of the step, e.g. --output-interval {self.step:g}"
+                            f"multiple of step = {sc.step:g} s; give --output-interval as "
+                            f"a multiple of the step, e.g. --output-interval {sc.step:g}"
                             ) from None
 
     @classmethod
@@ -231,7 +249,7 @@ class SweepSpec:
         :class:`SpecError` for one that is not a sweep's."""
         try:
             values = dict(d)
-            values["scenario"] = Scenario(**values.get("scenario", {}))
+            values.update(values.pop("scenario", {}))
             if values.get("sensor") is not None:
                 sensor = {k: tuple(v) if isinstance(v, list) else v
                           for k, v in values["sensor"].items()}
@@ -243,7 +261,17 @@ class SweepSpec:
             raise SpecError(f"not the arguments of a sweep ({exc})") from None
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        """The manifest's record: the grid, the fixed fields, "scenario" grouped (the layout
+        of older sweeps' manifests, so that they resume)."""
+        d: dict[str, Any] = {"controllers": self.controllers, "unc": self.unc,
+                             "magnitudes": self.magnitudes, "stop_time": self.stop_time,
+                             "step": self.step, "preset": self.preset,
+                             "monte_carlo": self.monte_carlo, "seed": self.seed,
+                             "scenario": {k: getattr(self, k) for k in SCENARIO},
+                             "engine": self.engine, "uncertainty": self.uncertainty,
+                             "output_interval": self.output_interval,
+                             "sensor": None if self.sensor is None else asdict(self.sensor),
+                             "rotors": None if self.rotors is None else asdict(self.rotors)}
         if not self.monte_carlo and self.uncertainty == "letter":
             del d["seed"]  # the seed changes nothing here; do not let it block a resume
         if self.uncertainty == "letter":
@@ -275,28 +303,44 @@ def _check_list(name: str, values: Sequence[float], rule: Callable[[float], floa
 
 @dataclass(frozen=True)
 class Case:
-    """One co-simulation of a sweep: its defining inputs and nothing else.
+    """One run of a sweep: its experiment, and the id made of what defines it.
 
-    On a grid the true plant is nominal*(1+unc). For a Monte Carlo draw ``plant`` holds the
-    drawn true parameters, set on the plant with unc = 0; the controller always keeps the
-    nominal values.
+    On a grid the true plant is nominal*(1+unc). For a Monte Carlo draw the experiment's
+    ``plant`` holds the drawn true parameters, set on the plant FMU with unc = 0; the
+    controller always keeps the nominal values. ``output_interval`` is the recording
+    interval the sweep was given (None: the letter's), named in the id only when given.
     """
 
-    controller: str
-    unc: float
-    magnitude: float
-    preset: str
-    stop_time: float
-    step: float
-    scenario: Scenario = field(default_factory=Scenario)
+    experiment: Experiment
     draw: int | None = None
-    plant: tuple[tuple[str, float], ...] = ()
-    # Gains that differ from the preset (the comparison studies scale k_s, for example).
-    gains: tuple[tuple[str, float], ...] = ()
-    output_interval: float | None = None  # None: the runner's default
-    # None: the plant's outputs feed the controller
-    sensor: ImuParams | SpecificForceParams | None = None
-    rotors: RotorParams | None = None  # None: the letter's ideal actuation
+    output_interval: float | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        """The experiment's fields (``case.controller``, ``case.step``, ...)."""
+        experiment = self.__dict__.get("experiment")  # absent while a copy is unpickled
+        if experiment is None or name not in EXPERIMENT_FIELDS:
+            raise AttributeError(name)
+        return getattr(experiment, name)
+
+    def with_changes(self, **changes: Any) -> Case:
+        """The case of the experiment with `changes` (Experiment.with_changes)."""
+        return replace(self, experiment=self.experiment.with_changes(**changes))
+
+    @property
+    def plant(self) -> tuple[tuple[str, float], ...]:
+        """The drawn true plant's parameters of Monte Carlo (empty on the letter's grid)."""
+        drawn = self.experiment.plant
+        if drawn is None:
+            return ()
+        values = drawn.to_mapping()
+        return tuple((name, values[name]) for name in MC_PARAMETERS)
+
+    @property
+    def gains(self) -> tuple[tuple[str, float], ...]:
+        """The gains that differ from the preset (the comparison studies scale k_s)."""
+        preset = registered(self.controller).presets[self.preset].to_mapping()
+        return tuple((k, v) for k, v in self.experiment.gains.to_mapping().items()
+                     if v != preset[k])
 
     @property
     def plant_unc(self) -> float:
@@ -305,31 +349,30 @@ class Case:
 
     def true_plant(self) -> QuadrotorParams:
         """The true plant's parameters (a draw's, or nominal*(1 + unc))."""
-        if self.plant:
-            return QuadrotorParams.from_mapping(dict(self.plant))
-        return QuadrotorParams().with_uncertainty(self.unc)
+        return self.experiment.true_plant()
 
     def controller_gains(self) -> Any:
-        """The preset of the controller's law with ``gains`` applied."""
-        preset = registered(self.controller).presets[self.preset]
-        return replace(preset, **dict(self.gains)) if self.gains else preset
+        """The controller's gains: its preset with ``gains`` applied."""
+        return self.experiment.gains
 
     def inputs(self) -> dict[str, Any]:
         """The defining inputs as flat row columns (the drawn plant values included)."""
+        sc = self.experiment
         row: dict[str, Any] = {
-            "controller": self.controller, "preset": self.preset, "unc": self.unc,
-            "magnitude": self.magnitude, "draw": self.draw, "stop_time": self.stop_time,
-            "step": self.step, **self.scenario.inputs(),
+            "controller": sc.controller, "preset": sc.preset, "unc": sc.unc,
+            "magnitude": sc.magnitude, "draw": self.draw, "stop_time": sc.stop_time,
+            "step": sc.step, **{name: getattr(sc, name) for name in SCENARIO
+                                if IN_PROCESS_DEFAULTS.get(name) != getattr(sc, name)},
         }
         row.update({f"plant_{k}": v for k, v in self.plant})
         row.update({f"gain_{k}": v for k, v in self.gains})
         if self.output_interval is not None:  # absent otherwise: ids of older sweeps hold
             row["output_interval"] = self.output_interval
         # Only when set, so the letter's ideal hardware keeps the ids of older sweeps.
-        if self.sensor is not None:
-            row.update({f"imu_{k}": v for k, v in self.sensor.to_mapping().items()})
-        if self.rotors is not None:
-            row.update({f"rotor_{k}": v for k, v in asdict(self.rotors).items()})
+        if sc.sensor is not None:
+            row.update({f"imu_{k}": v for k, v in sc.sensor.to_mapping().items()})
+        if sc.rotors is not None:
+            row.update({f"rotor_{k}": v for k, v in asdict(sc.rotors).items()})
         return row
 
     @property
@@ -340,6 +383,9 @@ class Case:
             json.dumps(self.inputs(), sort_keys=True).encode()).hexdigest()[:10]
         draw = "" if self.draw is None else f"-d{self.draw}"
         return f"{self.controller}-u{self.unc:g}-i{self.magnitude:g}{draw}-{digest}"
+
+
+EXPERIMENT_FIELDS = frozenset(f.name for f in fields(Experiment)) | {"output_every"}
 
 
 def draw_plant(seed: int, draw: int, unc: float) -> tuple[tuple[str, float], ...]:
@@ -367,10 +413,8 @@ def make_cases(spec: SweepSpec) -> list[Case]:
                 else:
                     plant = ()
                 for controller in spec.controllers:
-                    cases.append(Case(controller, unc, magnitude, spec.preset, spec.stop_time,
-                                      spec.step, spec.scenario, draw, plant,
-                                      output_interval=spec.output_interval,
-                                      sensor=spec.sensor, rotors=spec.rotors))
+                    cases.append(Case(spec.experiment(controller, unc, magnitude, plant), draw,
+                                      spec.output_interval))
     return cases
 
 

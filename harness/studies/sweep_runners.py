@@ -37,25 +37,15 @@ class CoreRunner:
 
 
 def core_scenario(case: Case) -> Experiment:
-    """The in-process scenario of ``case`` (what the core and compiled engines run)."""
-    sc = case.scenario
-    return Experiment(
-        controller=case.controller, gains=case.controller_gains(), unc=case.unc,
-        plant=case.true_plant(), sensor=case.sensor, rotors=case.rotors,
-        trajectory=sc.trajectory, speed=sc.speed,
-        disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
-        stop_time=case.stop_time, step=case.step, start=sc.start,
-        attitude_derivative=sc.attitude_derivative,
-        # Every engine computes the metrics from the same samples: the recording
-        # interval (the letter's system's unless the sweep sets one).
-        output_every=max(1, round((case.output_interval or LETTER.output_interval)
-                                  / case.step)))
+    """The experiment of ``case`` (what the core and compiled engines run); every engine
+    computes the metrics from the same samples, the recording interval's."""
+    return case.experiment
 
 
 def case_metrics(case: Case, table: Any) -> dict[str, Any]:
     """The metrics of a case's table; the control effort relative to its plant's hover thrust."""
     plant = case.true_plant()
-    return compute_metrics(table, case.scenario.t_on, plant.m * plant.g)
+    return compute_metrics(table, case.t_on, plant.m * plant.g)
 
 
 # The FMU co-simulation -------------------------------------------------------------
@@ -65,7 +55,7 @@ def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
     """The FMU parameters that make the letter's system run ``case`` (by instance name)."""
     from harness.cosim.sensor_and_rotors import SENSOR, rotor_parameters
 
-    sc = case.scenario
+    sc = case.experiment
     overrides: dict[str, dict[str, Scalar]] = {
         "plant": {"unc": case.plant_unc, **dict(case.plant), **rotor_parameters(case.rotors)},
         "controller": dict(case.controller_gains().to_mapping()),

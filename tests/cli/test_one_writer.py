@@ -14,7 +14,7 @@ from harness.cli import main
 from harness.cosim.files import LOCK_FILE, FolderBusyError, folder_lock
 from harness.studies.executors import SerialExecutor
 from harness.studies.runs_table import SweepDirError
-from harness.studies.sweep import Scenario, SweepSpec, run_sweep
+from harness.studies.sweep import SweepSpec, run_sweep
 from tests.helpers.fmu_fixtures import built_fmus  # noqa: F401 - a fixture
 from tests.helpers.sweep_fakes import FakeFactory
 
@@ -55,7 +55,7 @@ def test_a_second_run_on_a_folder_is_refused_in_one_line(tmp_path, capsys):
 def test_a_run_and_a_sweep_exclude_each_other(tmp_path, capsys):
     out = tmp_path / "o"
     spec = SweepSpec(controllers=("mrise",), unc=(0.0,), magnitudes=(1.0,), stop_time=1.0,
-                     scenario=Scenario(t_on=0.5))
+                     t_on=0.5)
     with held_by_another_process(out), pytest.raises(SweepDirError, match="another mrise"):
         run_sweep(spec, out, SerialExecutor(FakeFactory()), progress=False)
     with folder_lock(out), pytest.raises(FolderBusyError), folder_lock(out):
@@ -72,10 +72,10 @@ def test_the_run_after_it_works_and_leaves_no_lock(tmp_path, capsys):
 
 def test_a_refused_sweep_leaves_no_lock_file(tmp_path):
     spec = SweepSpec(controllers=("mrise",), unc=(0.0,), magnitudes=(1.0,), stop_time=1.0,
-                     scenario=Scenario(t_on=0.5))
+                     t_on=0.5)
     run_sweep(spec, tmp_path, SerialExecutor(FakeFactory()), progress=False)
     other = SweepSpec(controllers=("rise",), unc=(0.0,), magnitudes=(1.0,), stop_time=1.0,
-                      scenario=Scenario(t_on=0.5))
+                      t_on=0.5)
     with pytest.raises(SweepDirError, match="different arguments"):
         run_sweep(other, tmp_path, SerialExecutor(FakeFactory()), progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs.csv", "sweep.json"]

@@ -11,13 +11,13 @@ import pytest
 
 from harness.cli import main
 from harness.studies.executors import SerialExecutor
-from harness.studies.sweep import Scenario, SweepSpec, run_sweep
+from harness.studies.sweep import SweepSpec, run_sweep
 from tests.helpers.sweep_fakes import FakeFactory
 
 
 def _sweep(tmp_path, factory=None, **spec):
     values = {"unc": (0.0, 0.1), "magnitudes": (1.0, 2.0), "stop_time": 1.0,
-              "scenario": Scenario(t_on=0.5), **spec}
+              "t_on": 0.5, **spec}
     run_sweep(SweepSpec(**values), tmp_path, SerialExecutor(factory or FakeFactory()),
               progress=False)
     return tmp_path

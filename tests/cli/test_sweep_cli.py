@@ -14,7 +14,7 @@ from harness.cli.sweep import parse_floats
 from harness.results.report import write_report
 from harness.studies.executors import SerialExecutor
 from harness.studies.runs_table import read_runs
-from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
+from harness.studies.sweep import SweepSpec, make_cases, run_case, run_sweep
 from harness.studies.sweep_runners import CoreRunnerFactory
 from tests.helpers.sweep_fakes import FakeFactory
 
@@ -69,7 +69,7 @@ def test_resume_with_other_arguments_is_a_clear_cli_error(tmp_path, capsys):
 
 def test_core_engine_rows_have_the_runs_metrics():
     spec = SweepSpec(unc=(0.2,), magnitudes=(10.0,), stop_time=1.0,
-                     scenario=Scenario(t_on=0.5))
+                     t_on=0.5)
     runner = CoreRunnerFactory()()
     rows = [run_case(runner, c) for c in make_cases(spec)]
     for row in rows:
@@ -84,7 +84,7 @@ def test_core_engine_rows_have_the_runs_metrics():
 
 def test_report_is_one_self_contained_page(tmp_path):
     spec = SweepSpec(unc=(0.0, 0.1, 0.2), magnitudes=(1.0, 5.0), stop_time=1.0,
-                     scenario=Scenario(t_on=0.5))
+                     t_on=0.5)
     run_sweep(spec, tmp_path, SerialExecutor(FakeFactory(fail_magnitude=5.0)), progress=False)
     path = write_report(tmp_path)
     page = path.read_text()
@@ -100,7 +100,7 @@ def test_report_is_one_self_contained_page(tmp_path):
 
 def test_report_of_an_unfinished_monte_carlo_sweep(tmp_path, capsys):
     spec = SweepSpec(unc=(0.1, 0.3), magnitudes=(1.0,), stop_time=1.0, monte_carlo=3,
-                     scenario=Scenario(t_on=0.5))
+                     t_on=0.5)
     run_sweep(spec, tmp_path, SerialExecutor(FakeFactory()), progress=False)
     rows = read_runs(tmp_path)
     assert len(rows) == 12 and all(r["plant_m"] > 0 for r in rows)

@@ -249,7 +249,7 @@ def test_cache_folder_is_per_user_and_per_version(monkeypatch, tmp_path):
 @pytest.mark.slow
 def test_first_run_says_it_is_compiling_and_the_next_loads_the_cache(tmp_path):
     script = ("from mrise_fmu.compiled import simulate_compiled\n"
-              "from mrise_fmu.simulate import Scenario\n"
+              "from mrise_fmu.experiment import Experiment\n"
               "print(simulate_compiled(Experiment(stop_time=0.5)).table['x'][-1])\n")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["XDG_CACHE_HOME"] = str(tmp_path)

@@ -25,7 +25,7 @@ def test_each_setting_is_a_sweep_of_the_three_controllers_holding_the_letters_ca
     assert beyond.spec(by_name["imu"]).sensor == beyond.CONSUMER_IMU
     rotors = beyond.spec(by_name["rotors"]).rotors
     assert rotors == RotorParams() and math.isclose(rotors.T_max, 2 * 2.0 * 9.81 / 4)
-    assert beyond.spec(by_name["rotors-hover"]).scenario.trajectory == "hover"
+    assert beyond.spec(by_name["rotors-hover"]).trajectory == "hover"
     cases = make_cases(beyond.spec(by_name["imu"]))
     assert len(cases) == 4 * 3 * 3
     letter = [c for c in cases if c.unc == 0.2 and c.magnitude == 10.0]

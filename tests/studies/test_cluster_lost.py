@@ -9,11 +9,11 @@ import pytest
 
 from harness.studies.executors import ClusterLostError, DaskExecutor
 from harness.studies.runs_table import read_runs
-from harness.studies.sweep import Scenario, SweepSpec, run_sweep
+from harness.studies.sweep import SweepSpec, run_sweep
 from tests.helpers.sweep_fakes import FakeFactory
 
 SPEC = SweepSpec(controllers=("mrise",), unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3.0, 4.0),
-                 stop_time=1.0, scenario=Scenario(t_on=0.5))
+                 stop_time=1.0, t_on=0.5)
 
 
 def _cluster(workers: int = 1):

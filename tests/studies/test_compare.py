@@ -17,11 +17,12 @@ from harness.studies.compare import (
     scaled,
 )
 from harness.studies.executors import SerialExecutor
-from harness.studies.sweep import Case, Scenario
+from harness.studies.sweep import Case
 from harness.studies.sweep_runners import CoreRunnerFactory
 from mrise_fmu.actuation import mixer_matrix
 from mrise_fmu.analysis import characteristic_polynomial
 from mrise_fmu.controllers import Gains
+from mrise_fmu.experiment import LETTER
 from mrise_fmu.simulate import TABLE_DTYPE
 
 TUNED = Gains.preset("tuned")
@@ -92,7 +93,8 @@ def test_scaling_touches_both_k_s_only():
 
 
 def test_both_curves_are_computed_and_the_nominal_run_is_shared():
-    base = Case("mrise", 0.2, 10.0, "tuned", 1.0, 1e-3, Scenario(t_on=0.5))
+    base = Case(LETTER.with_changes(unc=0.2, magnitude=10.0, stop_time=1.0, step=1e-3,
+                                    t_on=0.5))
     rows = []
     result = run_compare(SerialExecutor(CoreRunnerFactory()), base, (0.5, 1.0, 2.0),
                          on_row=rows.append)

@@ -15,9 +15,10 @@ import pytest
 from harness.cli import main
 from harness.studies.compare import run_compare
 from harness.studies.executors import ExecutorSettings, make_executor
-from harness.studies.sweep import Case, Scenario, SpecError, SweepSpec, make_cases, run_case
+from harness.studies.sweep import Case, SpecError, SweepSpec, make_cases, run_case
 from harness.studies.sweep_runners import CoreRunnerFactory
 from mrise_fmu.actuation import RotorParams
+from mrise_fmu.experiment import LETTER
 from mrise_fmu.sensors import ImuParams
 
 pytest.importorskip("numba")
@@ -38,12 +39,12 @@ def assert_rows_equal(ours: dict, theirs: dict, rel: float = 1e-12) -> None:
 
 def test_compiled_rows_equal_the_core_rows_hover_effort_included():
     spec = SweepSpec(unc=(0.0, 0.3), magnitudes=(10.0,), stop_time=2.0, monte_carlo=2,
-                     seed=5, scenario=Scenario(t_on=1.0), output_interval=0.005)
+                     seed=5, t_on=1.0, output_interval=0.005)
     cases = make_cases(spec)
     # A gains override (the comparison studies'), the paper's preset (diverges) and a run
     # shorter than t_on (an empty window).
-    cases += [replace(cases[0], gains=(("k_s1", 3.0),)), replace(cases[1], preset="paper"),
-              replace(cases[0], stop_time=0.5)]
+    cases += [cases[0].with_changes(gains=replace(cases[0].experiment.gains, k_s1=3.0)),
+              cases[1].with_changes(preset="paper"), cases[0].with_changes(stop_time=0.5)]
     compiled, core = CompiledRunnerFactory.prepare()(), CoreRunnerFactory()()
     rows = [(run_case(compiled, c), run_case(core, c)) for c in cases]
     for ours, theirs in rows:
@@ -104,7 +105,8 @@ def test_run_refuses_what_the_compiled_engine_cannot_run(argv, culprit, tmp_path
 
 @pytest.mark.slow  # worker processes
 def test_compare_study_on_the_compiled_engine_equals_the_core_engine():
-    base = Case("mrise", 0.2, 10.0, "tuned", 0.5, 1e-3, Scenario(t_on=0.25))
+    base = Case(LETTER.with_changes(unc=0.2, magnitude=10.0, stop_time=0.5, step=1e-3,
+                                    t_on=0.25))
 
     def study(factory) -> dict:
         executor = make_executor(ExecutorSettings(workers=1), factory)

@@ -17,8 +17,9 @@ from harness.studies.convergence import (
     run_study,
 )
 from harness.studies.executors import SerialExecutor
-from harness.studies.sweep import Case, Scenario
+from harness.studies.sweep import Case
 from harness.studies.sweep_runners import CoreRunnerFactory
+from mrise_fmu.experiment import LETTER
 
 
 @pytest.mark.parametrize("order", [1.0, 2.0])
@@ -50,7 +51,8 @@ def test_bad_steps_are_named(steps, culprit):
 
 
 def short_case() -> Case:
-    return Case("mrise", 0.2, 10.0, "tuned", 2.0, 1e-3, Scenario(t_on=1.0))
+    return Case(LETTER.with_changes(unc=0.2, magnitude=10.0, stop_time=2.0, step=1e-3,
+                                    t_on=1.0))
 
 
 def test_the_closed_loop_converges_at_first_order():

@@ -11,11 +11,11 @@ import pytest
 from harness.cli import main
 from harness.studies.executors import SerialExecutor
 from harness.studies.runs_table import MANIFEST_FILE, RUNS_FILE, SweepDirError, read_runs
-from harness.studies.sweep import Scenario, SweepSpec, run_sweep
+from harness.studies.sweep import SweepSpec, run_sweep
 from tests.helpers.sweep_fakes import FakeFactory
 
 SPEC = SweepSpec(controllers=("mrise",), unc=(0.0, 0.1), magnitudes=(1.0, 2.0), stop_time=1.0,
-                 scenario=Scenario(t_on=0.5))
+                 t_on=0.5)
 # The same sweep from the command line (the fake runner is swapped in below).
 ARGS = ["--engine", "fmu", "--controllers", "mrise", "--unc", "0,0.1", "--magnitude", "1,2",
         "--stop-time", "1", "--t-on", "0.5", "--no-progress", "--workers", "1"]

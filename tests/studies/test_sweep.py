@@ -25,7 +25,6 @@ from harness.studies.sweep import (
     NOMINAL_PLANT,
     Case,
     Row,
-    Scenario,
     SpecError,
     SweepSpec,
     draw_plant,
@@ -36,7 +35,7 @@ from mrise_fmu.experiment import LETTER, LETTER_COMPARED
 from tests.helpers.sweep_fakes import FakeFactory
 
 SMALL = SweepSpec(unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3.0), stop_time=1.0,
-                  scenario=Scenario(t_on=0.5))
+                  t_on=0.5)
 
 
 def table(out: Path) -> list[Row]:
@@ -68,7 +67,8 @@ def test_default_grid_is_the_letters():
     assert {c.controller for c in cases} == set(LETTER_COMPARED)
     assert all(c.stop_time == 50.0 and c.step == LETTER.step and c.preset == "tuned"
                for c in cases)
-    assert all(c.scenario == Scenario("helix", 1.0, 25.0, "sinusoid") for c in cases)
+    assert all((c.trajectory, c.speed, c.t_on, c.disturbance) == ("helix", 1.0, 25.0, "sinusoid")
+               for c in cases)
     assert all(c.plant == () and c.plant_unc == c.unc for c in cases)
 
 
@@ -83,7 +83,7 @@ def test_case_ids_are_unique_and_depend_only_on_defining_inputs():
     base = make_cases(SweepSpec(unc=(0.1,), magnitudes=(1.0,)))[0]
     for other in (SweepSpec(unc=(0.1,), magnitudes=(1.0,), stop_time=20.0),
                   SweepSpec(unc=(0.1,), magnitudes=(1.0,), preset="paper"),
-                  SweepSpec(unc=(0.1,), magnitudes=(1.0,), scenario=Scenario(t_on=1.0))):
+                  SweepSpec(unc=(0.1,), magnitudes=(1.0,), t_on=1.0)):
         assert make_cases(other)[0].case_id != base.case_id
 
 
@@ -135,7 +135,7 @@ def test_monte_carlo_plants_are_shared_by_controllers_and_set_with_unc_zero():
     ({"stop_time": -1.0}, "stop-time"),
     ({"preset": "no-such-preset"}, "unknown preset"),
     ({"engine": "no-such-engine"}, "unknown engine"),
-    ({"scenario": Scenario(trajectory="no-such-reference")}, "unknown trajectory"),
+    ({"trajectory": "no-such-reference"}, "unknown trajectory"),
     ({"monte_carlo": -1}, "monte-carlo"),
 ])
 def test_bad_sweep_arguments_are_clear_errors(kwargs, fragment):
@@ -196,7 +196,7 @@ def test_the_header_widens_when_metrics_first_appear(tmp_path):
 def test_resuming_with_other_arguments_is_refused(tmp_path):
     run_sweep(SMALL, tmp_path, SerialExecutor(FakeFactory()), progress=False)
     other = SweepSpec(unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3.0), stop_time=2.0,
-                      scenario=Scenario(t_on=0.5))
+                      t_on=0.5)
     with pytest.raises(SweepDirError, match=r"stop_time: 1.0 in sweep.json, 2.0 now"):
         run_sweep(other, tmp_path, SerialExecutor(FakeFactory()), progress=False)
     assert len(read_runs(tmp_path)) == 12  # untouched

@@ -18,9 +18,10 @@ import pytest
 
 from harness.cli import build_parser
 from harness.cli.sweep import runner_factory, spec_from_args
+from harness.studies import sweep_runners
 from harness.studies.executors import DaskExecutor, SerialExecutor
 from harness.studies.runs_table import RUNS_FILE, read_runs
-from harness.studies.sweep import Case, make_cases, run_sweep
+from harness.studies.sweep import make_cases, run_sweep
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
@@ -96,11 +97,21 @@ def test_killed_sweep_resumes_to_the_dask_table(tmp_path, dask_cluster):
     assert without_wall_time(tmp_path / "cut") == reference
 
 
-def test_an_invalid_parameter_is_an_error_row_and_the_fmus_recover(tmp_path):
+def test_an_invalid_parameter_is_an_error_row_and_the_fmus_recover(tmp_path, monkeypatch):
     spec = spec_from_args(build_parser().parse_args(sweep_args(tmp_path, horizon="0.5")))
     good = make_cases(spec)[0]
-    bad = Case(good.controller, good.unc, good.magnitude, good.preset, good.stop_time,
-               good.step, good.scenario, draw=0, plant=(("m", -1.0),))
+    # An Experiment cannot hold m = -1 (it is refused when made): the bad case's plant
+    # parameters are set on the FMU past it, as a damaged runner would.
+    bad = good.with_changes(magnitude=good.magnitude + 1.0)
+    overrides = sweep_runners.case_overrides
+
+    def with_bad_mass(case):
+        values = overrides(case)
+        if case == bad:
+            values["plant"]["m"] = -1.0
+        return values
+
+    monkeypatch.setattr(sweep_runners, "case_overrides", with_bad_mass)
     rows = list(SerialExecutor(runner_factory(spec)).run([good, bad, good]))
     assert [r["status"] for r in rows] == ["ok", "error", "ok"]
     assert "invalid parameter 'm'" in rows[1]["message"]

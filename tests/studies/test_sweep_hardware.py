@@ -9,7 +9,7 @@ import pytest
 from harness.cli import build_parser, main
 from harness.cli.sweep import spec_from_args
 from harness.studies.runs_table import read_runs
-from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case
+from harness.studies.sweep import SweepSpec, make_cases, run_case
 from harness.studies.sweep_runners import CoreRunnerFactory, FmuRunnerFactory, case_overrides
 from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
@@ -22,7 +22,7 @@ IMU = ImuParams(accel_noise=0.06, gyro_noise=0.004, sample_rate=1000.0, ang_acce
                 seed=3)
 ROTORS = RotorParams(T_max=30.0)
 SMALL = dict(controllers=("mrise", "se3"), unc=(0.2,), magnitudes=(10.0,), stop_time=0.5,
-             scenario=Scenario(t_on=0.25))
+             t_on=0.25)
 
 
 def test_ideal_hardware_keeps_the_manifest_and_the_ids():
@@ -121,7 +121,7 @@ def test_report_compares_mrise_with_each_other_controller_and_lists_the_hardware
     from tests.helpers.sweep_fakes import FakeFactory
 
     spec = SweepSpec(controllers=("mrise", "rise", "se3"), unc=(0.0, 0.2), magnitudes=(1.0,),
-                     stop_time=1.0, scenario=Scenario(t_on=0.5), sensor=IMU, rotors=ROTORS)
+                     stop_time=1.0, t_on=0.5, sensor=IMU, rotors=ROTORS)
     run_sweep(spec, tmp_path, SerialExecutor(FakeFactory()), progress=False)
     page = write_report(tmp_path).read_text()
     assert "MRISE against RISE" in page and "MRISE against SE(3)" in page

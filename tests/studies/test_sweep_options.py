@@ -12,7 +12,7 @@ import pytest
 from harness.cli import main
 from harness.studies.executors import SerialExecutor, default_workers
 from harness.studies.runs_table import read_runs
-from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_sweep
+from harness.studies.sweep import SweepSpec, make_cases, run_sweep
 from tests.helpers.sweep_fakes import FakeFactory
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,7 +53,7 @@ def test_a_coarse_step_runs_with_a_matching_output_interval(tmp_path, capsys, en
 
 def test_the_output_interval_changes_the_case_and_its_metrics():
     spec = SweepSpec(engine="core", controllers=("mrise",), unc=(0.2,), magnitudes=(5.0,),
-                     stop_time=1.0, step=0.01, scenario=Scenario(t_on=0.5))
+                     stop_time=1.0, step=0.01, t_on=0.5)
     every = make_cases(spec)[0]
     coarse = make_cases(SweepSpec(**{**spec.__dict__, "output_interval": 0.05}))[0]
     assert every.case_id != coarse.case_id and "output_interval" not in every.inputs()
@@ -68,7 +68,7 @@ def test_the_output_interval_changes_the_case_and_its_metrics():
 
 def test_error_rows_are_kept_on_resume_unless_retried(tmp_path):
     spec = SweepSpec(controllers=("mrise",), unc=(0.0, 0.1), magnitudes=(1.0, 2.0),
-                     stop_time=1.0, scenario=Scenario(t_on=0.5))
+                     stop_time=1.0, t_on=0.5)
     first = run_sweep(spec, tmp_path, SerialExecutor(FakeFactory(fail_magnitude=2.0)),
                       progress=False)
     assert first.counts["error"] == 2

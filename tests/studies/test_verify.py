@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import pytest
 
 from harness.cli import main
 from harness.studies import verify
-from harness.studies.sweep import Scenario, SweepSpec, make_cases
+from harness.studies.sweep import SweepSpec, make_cases
 
 pytest.importorskip("numba")
 
@@ -31,7 +30,7 @@ def test_pick_is_seeded_and_takes_cases_of_the_sweep():
 
 
 SHORT = SweepSpec(controllers=("rise",), unc=(0.2,), magnitudes=(10.0,), stop_time=1.0,
-                  scenario=Scenario(t_on=0.5))
+                  t_on=0.5)
 
 
 @pytest.mark.slow  # FMUs
@@ -44,10 +43,10 @@ def test_check_finds_a_different_run_and_passes_the_same_one():
     try:
         same = verify.check_case(case, compiled.run_table, fmu.run_table)
         other = verify.check_case(  # a disturbance 1e-6 larger on the compiled side
-            case, lambda c: compiled.run_table(replace(c, magnitude=c.magnitude * (1 + 1e-6))),
+            case, lambda c: compiled.run_table(c.with_changes(magnitude=c.magnitude * (1 + 1e-6))),
             fmu.run_table)
         paper = verify.check_case(  # diverges on the compiled side only
-            case, lambda c: compiled.run_table(replace(c, preset="paper")), fmu.run_table)
+            case, lambda c: compiled.run_table(c.with_changes(preset="paper")), fmu.run_table)
     finally:
         fmu.close()
     assert same.status == ("ok", "ok") and verify.passed([same]), verify.format_check(same)
