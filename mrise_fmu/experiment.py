@@ -55,6 +55,9 @@ ALGORITHMS: tuple[str, ...] = ("gauss-seidel", "jacobi")
 CONNECTIONS_START: tuple[str, ...] = ("start-outputs", "zero")
 # The letter's comparison (Fig. 1-4): the laws `mrise run --compare` and a sweep run.
 LETTER_COMPARED: tuple[str, ...] = ("mrise", "rise")
+# The fields only the in-process engines run (the FMUs run the letter's start and the
+# command filter's attitude derivatives).
+IN_PROCESS_ONLY: tuple[str, ...] = ("start", "ramp_time", "attitude_derivative")
 # s, the letter's recording interval (every 40th step of 0.25 ms).
 LETTER_OUTPUT_INTERVAL = 0.01
 

@@ -17,14 +17,14 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-from harness.cosim.experiment import IN_PROCESS_ONLY, RunResult
+from harness.cosim.experiment import RunResult
 from harness.cosim.measured import MeasuredRows
 from harness.cosim.standard_loop import to_experiment
 from harness.cosim.system import System, SystemDescriptionError
 from mrise_fmu.compiled_arguments import unsupported
 from mrise_fmu.controllers import CONTROLLERS
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.experiment import LETTER, Experiment
+from mrise_fmu.experiment import IN_PROCESS_ONLY, LETTER, Experiment
 from mrise_fmu.metrics import with_errors
 from mrise_fmu.rows import Sink
 

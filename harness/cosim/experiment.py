@@ -65,7 +65,7 @@ from harness.fmus.versions import DEFAULT as DEFAULT_FMI
 from harness.fmus.versions import FmiVersion
 from mrise_fmu import interface
 from mrise_fmu.controllers import CONTROLLERS, Gains
-from mrise_fmu.experiment import LETTER, Experiment
+from mrise_fmu.experiment import IN_PROCESS_ONLY, LETTER, Experiment
 from mrise_fmu.metrics import ERROR_GROUPS, with_errors
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.rows import CHUNK_ROWS, Sink
@@ -107,11 +107,10 @@ def letter_system(experiment: Experiment | None = None, base: System | None = No
 
 
 # The experiment's fields a system's FMUs or schedule hold; the rest are the in-process
-# engines' set-up (IN_PROCESS_ONLY) or the runner's (error_bound).
+# engines' set-up (mrise_fmu.experiment.IN_PROCESS_ONLY) or the runner's (error_bound).
 SYSTEM_FIELDS = ("controller", "gains", "unc", "uncertainty", "seed", "disturbance",
                  "magnitude", "t_on", "speed", "trajectory", "disturbance_csv", "substeps",
                  "start_time", "stop_time", "step", "algorithm", "connections_start")
-IN_PROCESS_ONLY = ("start", "ramp_time", "attitude_derivative")
 
 
 def adjust_system(system: System, **changes: Any) -> System:

@@ -45,7 +45,7 @@ from mrise_fmu.controllers import controller as registered
 from mrise_fmu.controllers.cascade import derivative_code
 from mrise_fmu.disturbances import KINDS as DISTURBANCES
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.experiment import LETTER, LETTER_COMPARED, Experiment
+from mrise_fmu.experiment import IN_PROCESS_ONLY, LETTER, LETTER_COMPARED, Experiment
 from mrise_fmu.interface import DAMPING, NOMINAL_BODY
 from mrise_fmu.params import QuadrotorParams
 from mrise_fmu.references import TRAJECTORIES
@@ -97,7 +97,8 @@ FIXED = ("stop_time", "step", "preset", "uncertainty", "sensor", "rotors")
 SCENARIO = ("trajectory", "speed", "t_on", "disturbance", "start", "attitude_derivative")
 # The in-process engines' set-up (mrise_fmu.starts, controllers.cascade): the FMUs run the
 # letter's; named in case ids only when not the letter's, so the ids of older sweeps hold.
-IN_PROCESS_DEFAULTS = {"start": LETTER.start, "attitude_derivative": LETTER.attitude_derivative}
+IN_PROCESS_DEFAULTS = {name: getattr(LETTER, name) for name in IN_PROCESS_ONLY
+                       if name in SCENARIO}
 
 
 @dataclass(frozen=True, init=False)
