@@ -8,7 +8,7 @@ diverged, and for a co-simulation its algorithm and what the connections carry a
 Every engine reads it: the in-process loop (:func:`mrise_fmu.simulate.simulate`), the
 compiled loop (:func:`mrise_fmu.compiled_arguments.loop_arguments`), the FMU master
 (``harness.cosim.experiment``), the sweeps (a case is an id and an Experiment) and the
-system files (``harness.cosim.experiment.to_experiment``).
+system files (``harness.cosim.standard_loop.to_experiment``).
 
 ``LETTER`` is the letter's Fig. 1-3 case: the helix of eq. (46), 20 % parametric
 uncertainty, the sinusoidal disturbance of magnitude i = 10 switched on at 25 s, 50 s at

@@ -148,5 +148,6 @@ def test_the_guard_sees_a_second_experiment_type(tmp_path, monkeypatch):
     path = tmp_path / "again.py"
     path.write_text("from dataclasses import dataclass\n\n@dataclass\nclass LetterCase:\n"
                     "    unc: float = 0.2\n")
-    monkeypatch.setitem(MODULES, "harness.cosim.again", path)
-    assert ("harness.cosim.again", "LetterCase") in experiment_types()
+    module = f"harness.cosim.{path.stem}"  # a module of the cosim layer, written here
+    monkeypatch.setitem(MODULES, module, path)
+    assert (module, "LetterCase") in experiment_types()
