@@ -123,6 +123,7 @@ def test_a_sweep_runs_on_the_fmus_it_started_with(tmp_path, monkeypatch, built_f
     assert {p.name: p.read_bytes() for p in copy.glob("*.fmu")} == original
     runner = factory()
     from harness.studies.sweep import Case
+    from mrise_fmu.experiment import LETTER
 
-    outcome = runner(Case("mrise", 0.0, 1.0, "tuned", 0.02, 2.5e-4))
+    outcome = runner(Case(LETTER.with_changes(unc=0.0, magnitude=1.0, stop_time=0.02)))
     assert outcome.status == "ok", outcome.message
