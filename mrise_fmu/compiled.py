@@ -39,6 +39,7 @@ from numba.extending import overload, register_jitable
 from . import compiled_arguments, compiled_module, metrics, simulate
 from .compile_cache import cache_dir, is_compiled, remove_compiled
 from .controllers import controller as controller_entry
+from .experiment import Experiment
 from .kernels import cascade, disturbances, law, loop, plant, references
 from .rows import CHUNK_ROWS, Sink
 
@@ -84,7 +85,7 @@ def pack_arguments(args: tuple) -> tuple[compiled_module.Layout, np.ndarray]:
 _registered: set[str] = {m.__name__ for m in KERNEL_MODULES}
 
 
-def loop_module(sc: simulate.Scenario, layout: compiled_module.Layout):
+def loop_module(sc: Experiment, layout: compiled_module.Layout):
     """The generated module of the entry points for ``sc``'s law and ``layout``
     (``mrise_fmu.compiled_module``), the law's and the signals' functions made jitable first
     (each module once)."""
@@ -227,12 +228,12 @@ def _call(dispatcher, *args):
 # -- public API ------------------------------------------------------------------------------
 
 
-def simulate_compiled(scenario: simulate.Scenario | None = None,
+def simulate_compiled(scenario: Experiment | None = None,
                       sink: Sink | None = None,
                       chunk_rows: int = CHUNK_ROWS) -> simulate.SimulationResult:
     """``mrise_fmu.simulate.simulate`` compiled: the same scenario, the same result (with a
     `sink`, the rows streamed to it in chunks, as ``simulate`` streams them)."""
-    sc = scenario or simulate.Scenario()
+    sc = scenario or Experiment()
     layout, a = pack_arguments(compiled_arguments.loop_arguments(sc))
     entry = loop_module(sc, layout)
     _announce(entry._steps)  # compile_cache.LOOP names it
@@ -255,7 +256,7 @@ class BatchResult:
     metrics: dict  # as mrise_fmu.metrics.compute_metrics(table, t_on)
 
 
-def simulate_batch(scenarios: Sequence[simulate.Scenario], threads: int | None = None,
+def simulate_batch(scenarios: Sequence[Experiment], threads: int | None = None,
                    t_on: Sequence[float | None] | float | None = None) -> list[BatchResult]:
     """Run every scenario in compiled code, in parallel threads (all cores by default).
 

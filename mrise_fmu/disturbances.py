@@ -12,12 +12,12 @@ from __future__ import annotations
 
 from .kernels import disturbances as kernel
 from .ranges import NONNEGATIVE
-from .scenario import LETTER
 from .signals import DISTURBANCES, Signal, SignalParameter, Source, make_signal, register_signal
 
-MAGNITUDE = SignalParameter("magnitude", LETTER.magnitude, "1",
+# Section V's values: the defaults of every experiment (mrise_fmu.experiment reads them).
+MAGNITUDE = SignalParameter("magnitude", 10.0, "1",
                             "Disturbance magnitude i (Section V), N and N.m", NONNEGATIVE)
-T_ON = SignalParameter("t_on", LETTER.t_on, "s",
+T_ON = SignalParameter("t_on", 25.0, "s",
                        "Time the disturbance is switched on (Section V: 25 s)", NONNEGATIVE)
 
 register_signal(Signal("sinusoid", "disturbance", kernel.sinusoid, (MAGNITUDE, T_ON),
@@ -29,8 +29,8 @@ register_signal(Signal("none", "disturbance", kernel.none, (), "no disturbance")
 KINDS = DISTURBANCES  # the names, as the CLI offers them (the registry itself: live)
 
 
-def make_disturbance(kind: str = LETTER.disturbance, magnitude: float = LETTER.magnitude,
-                     t_on: float = LETTER.t_on, **values: float) -> Source:
+def make_disturbance(kind: str = "sinusoid", magnitude: float = MAGNITUDE.default,
+                     t_on: float = T_ON.default, **values: float) -> Source:
     """The disturbance `kind` of the registry with `magnitude`, `t_on` and any other of the
     disturbances' parameters by name, each checked."""
     return make_signal("disturbance", kind, {"magnitude": magnitude, "t_on": t_on, **values})

@@ -17,8 +17,8 @@ from harness.cli.sweep import spec_from_args
 from harness.fmus.build import fmu_names, script_source
 from harness.results.plots import _colour
 from mrise_fmu import controllers, interface
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import LETTER_COMPARED, Experiment
+from mrise_fmu.simulate import simulate
 from tests.helpers.repo_copy import (
     copy_repository,
     fast_checks,
@@ -78,12 +78,12 @@ def test_the_cli_offers_it(pd_registered):
     args = parser.parse_args(["sweep", "--controllers", "mrise,pd", "--out", "unused"])
     assert spec_from_args(args).controllers == ("mrise", "pd")
     # The letter's comparison stays the default; a new law is a choice, not a default.
-    assert parser.parse_args(["sweep", "--out", "unused"]).controllers == LETTER.compared
+    assert parser.parse_args(["sweep", "--out", "unused"]).controllers == LETTER_COMPARED
     assert _colour("PD", 0) == "#E69F00"
 
 
-PD_HOVER = Scenario(controller="pd", trajectory="hover", disturbance="none", unc=0.0,
-                    stop_time=5.0)
+PD_HOVER = Experiment(controller="pd", trajectory="hover", disturbance="none", unc=0.0,
+                      stop_time=5.0)
 
 
 def test_it_runs_in_process(pd_registered):
@@ -104,7 +104,7 @@ def test_it_runs_compiled_bit_for_bit_as_in_process(pd_registered):
     assert compiled.status == core.status == "ok"
     assert compiled.table.tobytes() == core.table.tobytes()
     # A batch that mixes laws runs each law's loop and keeps the runs' order.
-    mixed = [PD_HOVER, Scenario(controller="mrise", trajectory="hover", stop_time=1.0), PD_HOVER]
+    mixed = [PD_HOVER, Experiment(controller="mrise", trajectory="hover", stop_time=1.0), PD_HOVER]
     batch = simulate_batch(mixed, t_on=None)
     assert [r.status for r in batch] == ["ok"] * 3
     assert batch[0].metrics["rms"] == batch[2].metrics["rms"]

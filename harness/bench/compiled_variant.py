@@ -35,10 +35,10 @@ def compiled_variant(s: BenchSettings, interval: float,
     """The benchmark's scenario on the compiled loop at ``step`` (default: the benchmark's),
     recorded every ``interval`` s, loaded (or compiled) before timing."""
     from mrise_fmu.compiled import simulate_compiled
-    from mrise_fmu.simulate import Scenario
+    from mrise_fmu.experiment import Experiment
 
     h = s.step if step is None else step
-    scenario = Scenario(controller=s.controller, stop_time=s.stop_time, step=h,
+    scenario = Experiment(controller=s.controller, stop_time=s.stop_time, step=h,
                         output_every=max(1, round(interval / h)) if interval else 1)
     simulate_compiled(replace(scenario, stop_time=min(s.stop_time, 100 * h)))
 
@@ -66,7 +66,7 @@ def estimate_engine(s: BenchSettings, engine: str,
     workers = s.workers or default_workers()
     n = s.sweep_runs or (len(cases) if engine == "compiled" else 2 * workers)
     stride = max(1, len(cases) // n)  # spread over the grid: both controllers, all levels
-    sample = [replace(c, stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
+    sample = [c.with_changes(stop_time=s.sweep_stop_time) for c in cases[::stride][:n]]
     log(f"sweep sample ({engine}): {len(sample)} runs of {s.sweep_stop_time:g} s at "
         f"{spec.step * 1e3:g} ms on {workers} workers ...")
     executor = make_executor(ExecutorSettings(workers), runner_factory(engine))

@@ -29,12 +29,12 @@ from harness.studies.sweep import (
     LETTER_UNC,
     PRESETS,
     TRAJECTORIES,
-    Scenario,
     SpecError,
     SweepSpec,
     run_sweep,
 )
-from mrise_fmu.scenario import LETTER, onset_after_horizon
+from mrise_fmu.experiment import LETTER, LETTER_COMPARED
+from mrise_fmu.scenario import onset_after_horizon
 from mrise_fmu.signals import choices_help
 from mrise_fmu.uncertainty import MODELS as UNCERTAINTY_MODELS
 
@@ -59,7 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "finish. Interrupt at any time; the same command resumes. Lists are comma-separated "
         "or start:stop:step; an omitted list is the letter's (Section V).",
         formatter_class=DefaultsHelpFormatter)
-    p.add_argument("--controllers", type=parse_names, default=LETTER.compared,
+    p.add_argument("--controllers", type=parse_names, default=LETTER_COMPARED,
                    help=f"comma-separated, from {', '.join(CONTROLLERS)}")
     p.add_argument("--unc", type=parse_floats, default=None,
                    help=f"parametric uncertainty levels (default {_listing(LETTER_UNC)}; "
@@ -68,7 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--magnitude", type=parse_floats, default=LETTER_MAGNITUDES,
                    help="disturbance magnitudes i")
     # Checked by SweepSpec with mrise_fmu.scenario's rules (the same reasons as mrise run).
-    p.add_argument("--stop-time", type=float, default=LETTER.horizon, help="horizon [s]")
+    p.add_argument("--stop-time", type=float, default=LETTER.stop_time, help="horizon [s]")
     p.add_argument("--step", type=float, default=LETTER.step, help="communication step [s]")
     p.add_argument("--output-interval", type=float, default=None, metavar="SECONDS",
                    help="recording interval the metrics are computed on, a multiple of "
@@ -139,8 +139,8 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
         engine=args.engine,
         uncertainty=args.uncertainty,
         output_interval=args.output_interval,
-        scenario=Scenario(trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
-                          disturbance=args.disturbance))
+        trajectory=args.trajectory, speed=args.speed, t_on=args.t_on,
+                          disturbance=args.disturbance)
 
 
 def runner_factory(spec: SweepSpec) -> Callable[[], object]:
@@ -171,7 +171,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"give --engine compiled (not {spec.engine})", file=sys.stderr)
         return 2
     settings = ExecutorSettings(args.workers, args.scheduler)
-    sc = spec.scenario
+    sc = spec
     onset = onset_after_horizon(sc.t_on, spec.stop_time, sc.disturbance, spec.magnitudes)
     for warning in (settings.oversubscription(),
                     onset and f"{onset} (lower --t-on or raise --stop-time)"):

@@ -29,10 +29,10 @@ from typing import Any
 
 from harness.studies.executors import ExecutorSettings, make_executor
 from harness.studies.runs_table import Row, read_runs
-from harness.studies.sweep import Scenario, SweepSpec, make_cases, run_case, run_sweep
+from harness.studies.sweep import SweepSpec, make_cases, run_case, run_sweep
 from mrise_fmu.actuation import RotorParams
 from mrise_fmu.controllers import CONTROLLERS
-from mrise_fmu.scenario import LETTER
+from mrise_fmu.experiment import LETTER
 from mrise_fmu.sensors import ImuParams
 
 CONTROLLERS_COMPARED = ("mrise", "rise", "se3")
@@ -87,7 +87,7 @@ def spec(setting: Setting, unc: Sequence[float] = GRID_UNC,
     """The sweep of one setting: the letter's case and scenario otherwise (step 0.25 ms)."""
     return SweepSpec(controllers=CONTROLLERS_COMPARED, unc=tuple(unc),
                      magnitudes=tuple(magnitudes), engine=engine,
-                     scenario=Scenario(trajectory=setting.trajectory),
+                     trajectory=setting.trajectory,
                      sensor=setting.sensor, rotors=setting.rotors)
 
 
@@ -204,10 +204,10 @@ def thrust_demand(trajectory: str, magnitude: float, controller: str,
     import numpy as np
 
     from mrise_fmu.actuation import RotorActuation
-    from mrise_fmu.simulate import Scenario as CoreScenario
+    from mrise_fmu.experiment import Experiment
     from mrise_fmu.simulate import simulate
 
-    result = simulate(CoreScenario(controller=controller, trajectory=trajectory,
+    result = simulate(Experiment(controller=controller, trajectory=trajectory,
                                    magnitude=magnitude, output_every=4))
     t = result.table
     rotors = RotorActuation(RotorParams(mixer=mixer), hover_thrust=0.0)

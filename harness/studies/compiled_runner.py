@@ -21,12 +21,14 @@ from typing import Any
 
 from harness.studies.sweep import Case, Outcome
 from harness.studies.sweep_runners import case_metrics, core_scenario
+from mrise_fmu.experiment import Experiment
 from mrise_fmu.rows import Sink
 
 
 def warm_case(controller: str) -> Case:
     """A 10 ms run of `controller`: what loads (or compiles) its loop."""
-    return Case(controller, 0.0, 0.0, "tuned", 0.01, 1e-3, output_interval=1e-3)
+    return Case(Experiment(controller=controller, unc=0.0, magnitude=0.0, stop_time=0.01,
+                           step=1e-3), output_interval=1e-3)
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from harness.studies.sweep import Case, Outcome
+from mrise_fmu.experiment import LETTER, Experiment
 from mrise_fmu.metrics import compute_metrics
-from mrise_fmu.scenario import LETTER
-from mrise_fmu.simulate import Scenario as CoreScenario
 from mrise_fmu.simulate import simulate
 
 Scalar = float | int | str | bool
@@ -37,26 +36,16 @@ class CoreRunner:
                        case_metrics(case, result.table))
 
 
-def core_scenario(case: Case) -> CoreScenario:
-    """The in-process scenario of ``case`` (what the core and compiled engines run)."""
-    sc = case.scenario
-    return CoreScenario(
-        controller=case.controller, gains=case.controller_gains(), unc=case.unc,
-        plant=case.true_plant(), sensor=case.sensor, rotors=case.rotors,
-        trajectory=sc.trajectory, speed=sc.speed,
-        disturbance=sc.disturbance, magnitude=case.magnitude, t_on=sc.t_on,
-        stop_time=case.stop_time, step=case.step, start=sc.start,
-        attitude_derivative=sc.attitude_derivative,
-        # Every engine computes the metrics from the same samples: the recording
-        # interval (the letter's system's unless the sweep sets one).
-        output_every=max(1, round((case.output_interval or LETTER.output_interval)
-                                  / case.step)))
+def core_scenario(case: Case) -> Experiment:
+    """The experiment of ``case`` (what the core and compiled engines run); every engine
+    computes the metrics from the same samples, the recording interval's."""
+    return case.experiment
 
 
 def case_metrics(case: Case, table: Any) -> dict[str, Any]:
     """The metrics of a case's table; the control effort relative to its plant's hover thrust."""
     plant = case.true_plant()
-    return compute_metrics(table, case.scenario.t_on, plant.m * plant.g)
+    return compute_metrics(table, case.t_on, plant.m * plant.g)
 
 
 # The FMU co-simulation -------------------------------------------------------------
@@ -66,7 +55,7 @@ def case_overrides(case: Case) -> dict[str, dict[str, Scalar]]:
     """The FMU parameters that make the letter's system run ``case`` (by instance name)."""
     from harness.cosim.sensor_and_rotors import SENSOR, rotor_parameters
 
-    sc = case.scenario
+    sc = case.experiment
     overrides: dict[str, dict[str, Scalar]] = {
         "plant": {"unc": case.plant_unc, **dict(case.plant), **rotor_parameters(case.rotors)},
         "controller": dict(case.controller_gains().to_mapping()),
@@ -117,14 +106,16 @@ class FmuRunner:
     def _runner(self, controller: str, sensor: bool) -> Any:
         key = (controller, sensor)
         if key not in self._runners:
-            from harness.cosim.experiment import ExperimentRunner, LetterCase, letter_system
+            from harness.cosim.experiment import ExperimentRunner, adjust_system, letter_system
             from harness.cosim.sensor_and_rotors import with_sensor
             from harness.cosim.system import load_system
             from mrise_fmu.sensors import ImuParams
 
             base = (None if self.factory.system_file is None
                     else load_system(self.factory.system_file))
-            system = letter_system(LetterCase(controller=controller), base)
+            # A user's system keeps its schedule; the case sets the rest run by run.
+            system = (letter_system(LETTER.with_changes(controller=controller)) if base is None
+                      else adjust_system(base, controller=controller))
             # The case's IMU settings are overrides of this sensor's parameters.
             system = with_sensor(system, ImuParams() if sensor else None)
             fmu_dir = None if self.factory.fmu_dir is None else Path(self.factory.fmu_dir)
