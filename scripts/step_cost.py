@@ -13,10 +13,11 @@ import sys
 import time
 
 from mrise_fmu.compiled import simulate_compiled
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import Experiment
+from mrise_fmu.simulate import simulate
 
 
-def best_cpu(run, sc: Scenario, repeats: int) -> float:
+def best_cpu(run, sc: Experiment, repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
         started = time.process_time()
@@ -27,9 +28,9 @@ def best_cpu(run, sc: Scenario, repeats: int) -> float:
 
 def main(repeats: int) -> None:
     for controller in ("mrise", "rise"):
-        compiled = Scenario(controller=controller, step=2.5e-4)
-        simulate_compiled(Scenario(controller=controller, step=2.5e-4, stop_time=0.1))  # load
-        core = Scenario(controller=controller, step=1e-3, stop_time=2.0)
+        compiled = Experiment(controller=controller, step=2.5e-4)
+        simulate_compiled(Experiment(controller=controller, step=2.5e-4, stop_time=0.1))  # load
+        core = Experiment(controller=controller, step=1e-3, stop_time=2.0)
         per_step = best_cpu(simulate_compiled, compiled, repeats) / 200_000 * 1e9
         core_step = best_cpu(simulate, core, 3) / 2_000 * 1e6
         print(f"{controller}: compiled {per_step:.0f} ns per step, in-process "

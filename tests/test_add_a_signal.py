@@ -16,7 +16,8 @@ import pytest
 from harness.cli import build_parser
 from mrise_fmu import disturbances, interface, references, signals
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import Experiment
+from mrise_fmu.simulate import simulate
 from tests.helpers.repo_copy import (
     copy_repository,
     fast_checks,
@@ -66,7 +67,7 @@ def signals_registered(monkeypatch):
         signals.unregister_signal("disturbance", "gust")
 
 
-CIRCLE_GUST = Scenario(trajectory="circle", disturbance="gust", t_on=1.0, stop_time=4.0,
+CIRCLE_GUST = Experiment(trajectory="circle", disturbance="gust", t_on=1.0, stop_time=4.0,
                        step=1e-3)
 
 

@@ -32,8 +32,8 @@ from mrise_fmu.experiment import Experiment
 from mrise_fmu.params import QuadrotorParams
 
 ROLES = {"plant": interface.QUADROTOR_PLANT.name,
-         "reference": interface.TRAJECTORY_GENERATOR.name,
-         "disturbance": interface.DISTURBANCE_GENERATOR.name}
+         "reference": interface.TRAJECTORY_GENERATOR,
+         "disturbance": interface.DISTURBANCE_GENERATOR}
 # The experiment field each (role, parameter) stands for: letter_system's mapping, inverted.
 FIELD_OF = {where: name for name, where in PARAMETER_OF.items()}
 TABLE_I = frozenset(QuadrotorParams.FLAT_NAMES)

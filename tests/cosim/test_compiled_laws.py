@@ -12,7 +12,8 @@ import pytest
 
 from mrise_fmu import controllers
 from mrise_fmu.errors import ParameterError
-from mrise_fmu.simulate import Scenario, simulate
+from mrise_fmu.experiment import Experiment
+from mrise_fmu.simulate import simulate
 
 compiled = pytest.importorskip("mrise_fmu.compiled")
 
@@ -57,7 +58,7 @@ def cascade_laws() -> list[str]:
     return [c.name for c in controllers.CONTROLLERS.values() if c.compiles]
 
 
-def assert_bit_for_bit(sc: Scenario) -> None:
+def assert_bit_for_bit(sc: Experiment) -> None:
     ours, theirs = compiled.simulate_compiled(sc), simulate(sc)
     assert (ours.status, ours.diverged_at, ours.message) == (
         theirs.status, theirs.diverged_at, theirs.message)
@@ -67,20 +68,20 @@ def assert_bit_for_bit(sc: Scenario) -> None:
 @pytest.mark.parametrize("controller", cascade_laws())
 @pytest.mark.parametrize("trajectory", ["helix", "hover"])
 def test_every_cascade_law_of_the_registry_compiles_bit_for_bit(controller, trajectory):
-    assert_bit_for_bit(Scenario(controller=controller, trajectory=trajectory, stop_time=2.0,
+    assert_bit_for_bit(Experiment(controller=controller, trajectory=trajectory, stop_time=2.0,
                                 t_on=1.0, step=1e-3))
 
 
 def test_a_law_of_its_own_module_compiles_bit_for_bit(pi_law):
     assert controllers.controller(pi_law).compiles
-    assert_bit_for_bit(Scenario(controller=pi_law, trajectory="hover", stop_time=3.0,
+    assert_bit_for_bit(Experiment(controller=pi_law, trajectory="hover", stop_time=3.0,
                                 t_on=1.0, step=1e-3))
     # It diverges as the core says it does (the helix's 4 m start is too much for it).
-    assert_bit_for_bit(Scenario(controller=pi_law, stop_time=3.0, t_on=1.0, step=1e-3))
+    assert_bit_for_bit(Experiment(controller=pi_law, stop_time=3.0, t_on=1.0, step=1e-3))
 
 
 def test_a_batch_of_several_laws_equals_their_single_runs(pi_law):
-    scenarios = [Scenario(controller=name, trajectory="hover", stop_time=1.0, t_on=0.5,
+    scenarios = [Experiment(controller=name, trajectory="hover", stop_time=1.0, t_on=0.5,
                           step=1e-3) for name in ("rise", pi_law, "mrise", pi_law)]
     batch = compiled.simulate_batch(scenarios, threads=2)
     for sc, run in zip(scenarios, batch, strict=True):
@@ -93,7 +94,7 @@ def test_a_batch_of_several_laws_equals_their_single_runs(pi_law):
 
 
 def test_a_law_without_a_rate_is_refused_the_analytic_derivative_on_both_engines(pi_law):
-    sc = Scenario(controller=pi_law, attitude_derivative="analytic", stop_time=0.1)
+    sc = Experiment(controller=pi_law, attitude_derivative="analytic", stop_time=0.1)
     for run in (simulate, compiled.simulate_compiled):
         with pytest.raises(ParameterError, match="has none and runs with the filter only"):
             run(sc)
@@ -103,7 +104,7 @@ def test_the_row_layout_follows_the_law_constants_width(pi_law):
     from mrise_fmu import compiled_arguments
 
     def packed(controller: str) -> tuple:
-        sc = Scenario(controller=controller, stop_time=0.1)
+        sc = Experiment(controller=controller, stop_time=0.1)
         return compiled.pack_arguments(compiled_arguments.loop_arguments(sc))
 
     (mrise_layout, mrise_row), (pi_layout, pi_row) = packed("mrise"), packed(pi_law)

@@ -16,18 +16,20 @@ import sys
 import numpy as np
 import pytest
 
-from harness.cosim.experiment import DEFAULT_FMU_DIR, LetterCase, letter_system, run_experiment
+from harness.cosim.experiment import DEFAULT_FMU_DIR, letter_system, run_experiment
 from harness.cosim.wiring import default_locator, resolve
 from harness.fmus.cache import ensure_fmus
 from harness.fmus.versions import FMI3
 from harness.interop import container_run
 from harness.interop.ssp import write_ssp
+from mrise_fmu.experiment import LETTER
 
 pytestmark = pytest.mark.slow  # builds or runs FMUs
 
 H = 0.001
 # The case of tests/interop/test_ssp_importers.py: the letter's, the disturbance from 0.05 s.
-CASE = LetterCase(stop_time=0.5, step=H, output_interval=H, algorithm="jacobi", t_on=0.05)
+CASE = LETTER.with_changes(stop_time=0.5, step=H, output_interval=H, algorithm="jacobi",
+                           t_on=0.05)
 
 
 @pytest.fixture(scope="module")

@@ -119,9 +119,9 @@ def test_compare_study_on_the_compiled_engine_equals_the_core_engine():
 @pytest.mark.slow
 def test_the_cache_marker_names_the_function_every_compiled_run_calls():
     from mrise_fmu import compile_cache, compiled, compiled_arguments
-    from mrise_fmu.simulate import Scenario as CoreScenario
+    from mrise_fmu.experiment import Experiment
 
-    sc = CoreScenario(stop_time=0.01, step=1e-3)
+    sc = Experiment(stop_time=0.01, step=1e-3)
     layout, _ = compiled.pack_arguments(compiled_arguments.loop_arguments(sc))
     entry = compiled.loop_module(sc, layout)
     assert getattr(entry, compile_cache.LOOP).py_func.__name__ == compile_cache.LOOP
