@@ -82,12 +82,15 @@ def test_the_cli_offers_it(pd_registered):
     assert _colour("PD", 0) == "#E69F00"
 
 
-PD_HOVER = Experiment(controller="pd", trajectory="hover", disturbance="none", unc=0.0,
+def pd_hover() -> Experiment:
+    """PD on the hover reference, made once PD is registered (an Experiment checks its
+    controller when it is made)."""
+    return Experiment(controller="pd", trajectory="hover", disturbance="none", unc=0.0,
                       stop_time=5.0)
 
 
 def test_it_runs_in_process(pd_registered):
-    result = simulate(PD_HOVER)
+    result = simulate(pd_hover())
     final = result.table[-1]
     assert all(math.isfinite(v) for v in final.tolist())
     # PD without an integral holds the hover target of the reference (1, 1, 1) closely.
@@ -99,12 +102,13 @@ def test_it_runs_compiled_bit_for_bit_as_in_process(pd_registered):
     from mrise_fmu.compiled import simulate_batch, simulate_compiled
     from mrise_fmu.metrics import compute_metrics
 
-    core = simulate(PD_HOVER)
-    compiled = simulate_compiled(PD_HOVER)
+    core = simulate(pd_hover())
+    compiled = simulate_compiled(pd_hover())
     assert compiled.status == core.status == "ok"
     assert compiled.table.tobytes() == core.table.tobytes()
     # A batch that mixes laws runs each law's loop and keeps the runs' order.
-    mixed = [PD_HOVER, Experiment(controller="mrise", trajectory="hover", stop_time=1.0), PD_HOVER]
+    mixed = [pd_hover(), Experiment(controller="mrise", trajectory="hover", stop_time=1.0),
+             pd_hover()]
     batch = simulate_batch(mixed, t_on=None)
     assert [r.status for r in batch] == ["ok"] * 3
     assert batch[0].metrics["rms"] == batch[2].metrics["rms"]

@@ -67,8 +67,11 @@ def signals_registered(monkeypatch):
         signals.unregister_signal("disturbance", "gust")
 
 
-CIRCLE_GUST = Experiment(trajectory="circle", disturbance="gust", t_on=1.0, stop_time=4.0,
-                       step=1e-3)
+def circle_gust() -> Experiment:
+    """The new signals' experiment, made once they are registered (an Experiment checks its
+    names when it is made)."""
+    return Experiment(trajectory="circle", disturbance="gust", t_on=1.0, stop_time=4.0,
+                      step=1e-3)
 
 
 def test_the_doc_has_the_six_blocks():
@@ -105,7 +108,7 @@ def test_the_cli_offers_them_and_its_help_lists_them(signals_registered, capsys)
 
 
 def test_the_core_runs_them_and_the_gust_is_a_1_cos(signals_registered):
-    result = simulate(CIRCLE_GUST)
+    result = simulate(circle_gust())
     assert result.status == "ok", result.message
     t, d_x = result.table["time"], result.table["d_x"]
     during = (t > 1.0) & (t < 3.0)
@@ -119,7 +122,8 @@ def test_the_core_runs_them_and_the_gust_is_a_1_cos(signals_registered):
 def test_the_compiled_engine_runs_them_bit_for_bit(signals_registered):
     from mrise_fmu.compiled import simulate_compiled
 
-    assert simulate_compiled(CIRCLE_GUST).table.tobytes() == simulate(CIRCLE_GUST).table.tobytes()
+    experiment = circle_gust()
+    assert simulate_compiled(experiment).table.tobytes() == simulate(experiment).table.tobytes()
 
 
 def test_their_parameters_are_checked_in_one_line(signals_registered):
