@@ -63,4 +63,5 @@ def test_a_given_folder_without_an_fmu_is_named_in_one_line(built_fmus, tmp_path
     (given / built_fmus["MriseController"].name).unlink()
     done = _pytest(*PORTS, "--fmus", str(given))
     assert done.returncode != 0
-    assert f"--fmus {given}: no FMU of MriseController there" in done.stdout + done.stderr
+    assert (f"--fmus {given}: no FMI 2.0 FMU of MriseController in {given}"
+            in done.stdout + done.stderr)
