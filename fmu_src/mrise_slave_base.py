@@ -23,6 +23,8 @@ import json
 import math
 import os
 import sys
+import threading
+import weakref
 from typing import Any, ClassVar
 
 # pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0), whichever the build staged (mrise_binding).
@@ -72,6 +74,13 @@ _ZEROS = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}  # what a b
 # script calls pin_module_globals(globals()) at its top level, which runs at
 # every instantiation too and adds the reference that is taken away.
 _PINNED_NAMESPACES: list[dict] = []
+
+# The native adapter's direct value path (harness/fmus/adapter/direct.c): each new slave
+# leaves a weak reference to itself here under its thread's id, and the adapter takes it on
+# that thread as soon as pythonfmu's instantiation or reset returns, to read and write the
+# slave's value list itself in step mode. Without the adapter an entry stays per thread,
+# replaced by the next slave made there; a weak reference keeps no slave alive.
+ADAPTER_HANDOFF: dict[int, weakref.ref] = {}
 
 
 def pin_module_globals(namespace: dict) -> None:
@@ -176,6 +185,7 @@ class CoreSlave(Slave):
         self._initialized = False
         self._failure: str | None = None  # why the instance cannot step any more
         self._init_failure = ""  # why the last fmi2ExitInitializationMode was refused
+        ADAPTER_HANDOFF[threading.get_ident()] = weakref.ref(self)
 
     # -- registration --------------------------------------------------------
 

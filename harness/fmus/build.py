@@ -36,7 +36,14 @@ from pathlib import Path
 from harness.fmus import adapter, archive, documentation, elf, runtime, workdirs
 from harness.fmus.model_description import CAPABILITIES, patch_model_description
 from harness.fmus.model_description3 import patch_model_description3
-from harness.fmus.versions import DEFAULT, FMI3, FmiVersion
+from harness.fmus.versions import (
+    BASE_MODULE,
+    BINDING_MODULE,
+    DEFAULT,
+    FMI3,
+    FmiVersion,
+    bundle_names,
+)
 from mrise_fmu import interface
 
 # The sources an FMU is made from are package data, found the same way in a source tree
@@ -44,8 +51,6 @@ from mrise_fmu import interface
 FMU_SRC = Path(str(resources.files("fmu_src")))
 CORE_PACKAGE = Path(str(resources.files("mrise_fmu")))
 ROOT = FMU_SRC.parent
-BASE_MODULE = "mrise_slave_base"
-BINDING_MODULE = "mrise_binding"
 
 # An FMI 3.0 FMU's entry script: pythonfmu3 finds the slave class by a regular expression
 # on the script's text (a class whose bases name Fmi3Slave), not by its type, so the slave
@@ -115,15 +120,6 @@ def source_files() -> list[Path]:
                                              "model_description3.py", "versions.py",
                                              "documentation.py")
                     ] + adapter.SOURCES
-
-
-def bundle_names(script: str, fmi: FmiVersion = DEFAULT) -> dict[str, str]:
-    """Dev-tree module name -> name inside the FMU of ``script`` for ``fmi``: an FMI 3.0
-    FMU's carry the suffix ``_fmi3``, so that an FMU and its FMI 2.0 twin can share a
-    process (the same module name would hand one the other's binding)."""
-    stem = Path(script).stem + fmi.module_suffix
-    return {"mrise_fmu": f"{stem}_core", BASE_MODULE: f"{stem}_base",
-            BINDING_MODULE: f"{stem}_binding"}
 
 
 def rewrite_imports(source: str, names: dict[str, str]) -> str:

@@ -26,7 +26,7 @@ class FmiVersion:
     windows: str       # pythonfmu's Windows binaries' folder (left out: never run)
     token: str         # the modelDescription attribute the binary checks
     subdir: str        # where in a build folder its FMUs go
-    module_suffix: str  # of the modules an FMU bundles (harness.fmus.build.bundle_names)
+    module_suffix: str  # of the modules an FMU bundles (bundle_names)
 
     def folder(self, out_dir: Path) -> Path:
         return Path(out_dir) / self.subdir if self.subdir else Path(out_dir)
@@ -38,6 +38,20 @@ FMI3 = FmiVersion("3", "3.0", "pythonfmu3", "mrise_binding3", "binaries/x86_64-l
                   "binaries/x86_64-windows/", "instantiationToken", "fmi3", "_fmi3")
 VERSIONS = {v.name: v for v in (FMI2, FMI3)}
 DEFAULT = FMI2
+
+
+# The dev tree's modules an FMU bundles under names of its own (harness/fmus/build.py).
+BASE_MODULE = "mrise_slave_base"
+BINDING_MODULE = "mrise_binding"
+
+
+def bundle_names(script: str, fmi: FmiVersion = DEFAULT) -> dict[str, str]:
+    """Dev-tree module name -> name inside the FMU of ``script`` for ``fmi``: an FMI 3.0
+    FMU's carry the suffix ``_fmi3``, so that an FMU and its FMI 2.0 twin can share a
+    process (the same module name would hand one the other's binding)."""
+    stem = Path(script).stem + fmi.module_suffix
+    return {"mrise_fmu": f"{stem}_core", BASE_MODULE: f"{stem}_base",
+            BINDING_MODULE: f"{stem}_binding"}
 
 
 def version(name: str) -> FmiVersion:

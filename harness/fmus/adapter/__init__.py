@@ -33,15 +33,16 @@ from pathlib import Path
 
 from harness.fmus import runtime
 from harness.fmus.runtime import Runtime
-from harness.fmus.versions import DEFAULT, FMI2, FMI3, FmiVersion
+from harness.fmus.versions import BASE_MODULE, DEFAULT, FMI2, FMI3, FmiVersion, bundle_names
 from mrise_fmu import interface
 
 HERE = Path(__file__).parent
 SOURCE = HERE / "fmi2.c"  # the FMI 2.0 layer
 CORE = HERE / "core.c"
+DIRECT = HERE / "direct.c"  # the direct value path, compiled with the core
 # What the adapter is compiled from, per FMI version: the shared core and the version's layer.
 LAYERS = {FMI2.name: SOURCE, FMI3.name: HERE / "fmi3.c"}
-SOURCES = [CORE, HERE / "core.h", *LAYERS.values()]
+SOURCES = [CORE, DIRECT, HERE / "core.h", *LAYERS.values()]
 LINUX_BINARIES = FMI2.binaries
 
 
@@ -92,6 +93,12 @@ def variable_table(component: interface.Component, fmi: FmiVersion = DEFAULT) ->
     return "".join(t + k for t, k, _ in rows), "\n".join(name for _, _, name in rows)
 
 
+def base_module(model_identifier: str, fmi: FmiVersion = DEFAULT) -> str:
+    """The name of the slave base module inside FMU ``model_identifier`` (direct.c takes each
+    new slave's values from its ADAPTER_HANDOFF)."""
+    return bundle_names(interface.fmus()[model_identifier].script, fmi)[BASE_MODULE]
+
+
 def missing_tools() -> str | None:
     """Why the adapter cannot be built here (no compiler, no Python headers), or None."""
     if compiler() is None:
@@ -124,11 +131,13 @@ def compile_adapter(model_identifier: str, guid: str, runtime: Runtime, out: Pat
     types, names = variable_table(interface.COMPONENTS[model_identifier], fmi)
     defines = {"MRISE_GUID": guid, "MRISE_MODEL": model_identifier,
                "MRISE_INNER": inner_name(model_identifier), "MRISE_RUNTIME": runtime.spec,
-               "MRISE_VARIABLES": types, "MRISE_VARIABLE_NAMES": names}
+               "MRISE_VARIABLES": types, "MRISE_VARIABLE_NAMES": names,
+               "MRISE_BASE": base_module(model_identifier, fmi)}
     command = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", "-Wextra",
                "-Wno-unused-parameter", f"-I{include}", *(f"-I{h}" for h in fmi_headers(fmi)),
                *(f"-D{k}={_c_string(v)}" for k, v in defines.items()),
-               "-o", str(out), str(CORE), str(LAYERS[fmi.name]), "-ldl", "-lpthread", "-lm"]
+               "-o", str(out), str(CORE), str(DIRECT), str(LAYERS[fmi.name]),
+               "-ldl", "-lpthread", "-lm"]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
         return f"{Path(cc).name} failed: {done.stderr.strip()[:500]}"

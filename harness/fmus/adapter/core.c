@@ -50,6 +50,9 @@ static void read_variables(void) {
     }
 }
 
+size_t n_variables(void) { return N_VARIABLES; }
+Variable variable_of(unsigned vr) { return variables[vr]; }
+
 static const char *KIND_NAMES[] = {"a fixed parameter", "a tunable parameter", "an input",
                                    "an output", "the independent variable"};
 
@@ -182,6 +185,7 @@ static Adapter *find(void *c, const char *function, int take) {
 }
 
 static void free_slot(Slot *s) {
+    unbind(s);
     free(s->key);
     free(s->relay);
     free(s);
@@ -247,6 +251,7 @@ void release(void *c) {
     Slot *s = a->slot;
     int kept = 0;
     if (a->machine != M_FATAL && LAYER.reset(s->inner) == STATUS_OK) {
+        bind(s); /* the reset made a new slave */
         s->owner = NULL;
         pthread_mutex_lock(&pool.lock);
         kept = pool.n < POOL_SIZE;

@@ -112,6 +112,11 @@ typedef struct Slot {
     void *relay;           /* the layer's callbacks given to pythonfmu (malloc'ed), or NULL */
     char *key;             /* the resource location given to pythonfmu */
     struct Adapter *owner; /* the live instance using it, or NULL while pooled */
+    struct Direct {        /* the Python slave's, for the direct path (direct.c), or NULLs */
+        void *values;      /* its list of values by value reference */
+        void *do_step;     /* its bound do_step */
+        void *log_queue;   /* the list of messages pythonfmu drains after each call */
+    } direct;
 } Slot;
 
 /* One instance as the importer sees it. */
@@ -148,6 +153,22 @@ typedef struct Layer {
     int (*deserialize)(void *inner, const char *bytes, size_t size, void **state);
 } Layer;
 extern const Layer LAYER;
+
+/* The FMU's variables, compiled in from the contract: how many, and one by value reference
+   (vr < n_variables()). */
+size_t n_variables(void);
+Variable variable_of(unsigned vr);
+
+/* The direct path (direct.c). `bind` takes what it needs of the slave pythonfmu just created
+   for `s` (after its instantiation or reset, on the same thread), `unbind` lets it go.
+   direct_get / direct_set serve a Float64 get or set the gate passed: 1 when done, 0 when
+   the call must go to pythonfmu. direct_step makes a doStep the gate passed: its status, or
+   -1 when it must go to pythonfmu. */
+void bind(Slot *s);
+void unbind(Slot *s);
+int direct_get(Adapter *a, const unsigned *vr, size_t n, double *out);
+int direct_set(Adapter *a, const unsigned *vr, size_t n, const double *values);
+int direct_step(Adapter *a, double t, double h);
 
 /* A message to `host` (NULL: stderr), printf-formatted, category logStatusError. */
 void host_log(const Host *host, const char *name, int status, const char *format, ...)

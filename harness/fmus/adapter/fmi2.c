@@ -398,6 +398,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         relayed->freeMemory = functions->freeMemory;
         relayed->stepFinished = NULL;
         s->inner = F.instantiate(instanceName, fmuType, guid, s->key, relayed, visible, 1);
+        bind(s);
     }
     return publish(a);
 }
@@ -441,23 +442,29 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     FORWARD(ExitInitializationMode, NULL, F.exitInitializationMode(INNER))
 }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(Terminate, NULL, F.terminate(INNER)) }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD(Reset, NULL, F.reset(INNER)) }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+    GATE(Reset, NULL)
+    int status = F.reset(INNER);
+    bind(a->slot); /* pythonfmu's reset made a new slave */
+    return finish(a, Reset, status);
+}
 
-/* The value calls; one with no values does nothing, and pythonfmu never sees it. */
-#define VALUES(Name, field, T, constness)                                                    \
+/* The value calls; one with no values does nothing, and pythonfmu never sees it. `direct`:
+   the Real calls' direct path (direct.c), which serves what it can without pythonfmu. */
+#define VALUES(Name, field, T, constness, direct)                                            \
     EXPORT fmi2Status fmi2##Name(fmi2Component c, const fmi2ValueReference vr[], size_t n,   \
                                  constness T v[]) {                                          \
         Args args = {.vr = vr, .nvr = n, .values = v};                                       \
-        FORWARD(Name, &args, n == 0 ? fmi2OK : F.field(INNER, vr, n, v))                     \
+        FORWARD(Name, &args, n == 0 || direct ? fmi2OK : F.field(INNER, vr, n, v))           \
     }
-VALUES(GetReal, getReal, fmi2Real, )
-VALUES(GetInteger, getInteger, fmi2Integer, )
-VALUES(GetBoolean, getBoolean, fmi2Boolean, )
-VALUES(GetString, getString, fmi2String, )
-VALUES(SetReal, setReal, fmi2Real, const)
-VALUES(SetInteger, setInteger, fmi2Integer, const)
-VALUES(SetBoolean, setBoolean, fmi2Boolean, const)
-VALUES(SetString, setString, fmi2String, const)
+VALUES(GetReal, getReal, fmi2Real, , direct_get(a, vr, n, v))
+VALUES(GetInteger, getInteger, fmi2Integer, , 0)
+VALUES(GetBoolean, getBoolean, fmi2Boolean, , 0)
+VALUES(GetString, getString, fmi2String, , 0)
+VALUES(SetReal, setReal, fmi2Real, const, direct_set(a, vr, n, v))
+VALUES(SetInteger, setInteger, fmi2Integer, const, 0)
+VALUES(SetBoolean, setBoolean, fmi2Boolean, const, 0)
+VALUES(SetString, setString, fmi2String, const, 0)
 
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
     return state_get(c, GetFMUstate, s);
@@ -482,7 +489,10 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], s
 
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Args args = {.time = t, .step = h};
-    FORWARD(DoStep, &args, F.doStep(INNER, t, h, noSetPrior))
+    GATE(DoStep, &args)
+    int status = direct_step(a, t, h); /* direct.c; -1: pythonfmu's path */
+    if (status < 0) status = F.doStep(INNER, t, h, noSetPrior);
+    return finish(a, DoStep, status);
 }
 
 /* The status functions, answered here (sec. 4.2.3): fmi2DoStepStatus (fmi2GetStatus) and

@@ -296,6 +296,7 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(
         s->inner = P.InstantiateCoSimulation(instanceName, instantiationToken, s->key, visible,
                                               1, fmi3False, fmi3False, NULL, 0, s, relay,
                                               NULL);
+        bind(s);
     }
     return publish(a);
 }
@@ -352,7 +353,7 @@ EXPORT void fmi3FreeInstance(fmi3Instance instance) { release(instance); }
                                     size_t nValueReferences, fmi3##Type values[],           \
                                     size_t nValues) {                                       \
         VALUE_ARGS                                                                           \
-        FORWARD(Get##Type, &args, nValueReferences == 0 ? fmi3OK                           \
+        FORWARD(Get##Type, &args, nValueReferences == 0 || DIRECT_GET_##Type ? fmi3OK      \
                 : P.Get##Type(INNER, valueReferences, nValueReferences, values, nValues))  \
     }                                                                                        \
     EXPORT fmi3Status fmi3Set##Type(fmi3Instance instance,                                  \
@@ -360,9 +361,17 @@ EXPORT void fmi3FreeInstance(fmi3Instance instance) { release(instance); }
                                     size_t nValueReferences, const fmi3##Type values[],     \
                                     size_t nValues) {                                       \
         VALUE_ARGS                                                                           \
-        FORWARD(Set##Type, &args, nValueReferences == 0 ? fmi3OK                           \
+        FORWARD(Set##Type, &args, nValueReferences == 0 || DIRECT_SET_##Type ? fmi3OK      \
                 : P.Set##Type(INNER, valueReferences, nValueReferences, values, nValues))  \
     }
+/* The direct path (direct.c) of the Float64 calls, which serves what it can without
+   pythonfmu3; the other forwarded types always go to pythonfmu3. */
+#define DIRECT_GET_Float64 direct_get(a, valueReferences, nValueReferences, values)
+#define DIRECT_SET_Float64 direct_set(a, valueReferences, nValueReferences, values)
+#define DIRECT_GET_Int32 0
+#define DIRECT_SET_Int32 0
+#define DIRECT_GET_String 0
+#define DIRECT_SET_String 0
 #define GATED(Type)                                                                          \
     EXPORT fmi3Status fmi3Get##Type(fmi3Instance instance,                                  \
                                     const fmi3ValueReference valueReferences[],             \
@@ -424,11 +433,12 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunica
                          lastSuccessfulTime}, .nout = 4};
     GATE(DoStep, &args)
     *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
-    int status = finish(a, DoStep, P.DoStep(INNER, currentCommunicationPoint,
-                                            communicationStepSize,
-                                            noSetFMUStatePriorToCurrentPoint,
-                                            eventHandlingNeeded, terminateSimulation,
-                                            earlyReturn, lastSuccessfulTime));
+    int status = direct_step(a, currentCommunicationPoint, communicationStepSize); /* direct.c */
+    if (status < 0)
+        status = P.DoStep(INNER, currentCommunicationPoint, communicationStepSize,
+                          noSetFMUStatePriorToCurrentPoint, eventHandlingNeeded,
+                          terminateSimulation, earlyReturn, lastSuccessfulTime);
+    status = finish(a, DoStep, status);
     /* pythonfmu3 does not say how far it got: all of the step, or (refused or failed) none. */
     *lastSuccessfulTime = a->time;
     *eventHandlingNeeded = *earlyReturn = fmi3False;
@@ -461,7 +471,12 @@ EXPORT fmi3Status fmi3Terminate(fmi3Instance instance) {
     FORWARD(Terminate, NULL, P.Terminate(INNER))
 }
 
-EXPORT fmi3Status fmi3Reset(fmi3Instance instance) { FORWARD(Reset, NULL, P.Reset(INNER)) }
+EXPORT fmi3Status fmi3Reset(fmi3Instance instance) {
+    GATE(Reset, NULL)
+    int status = P.Reset(INNER);
+    bind(a->slot); /* pythonfmu3's reset made a new slave */
+    return finish(a, Reset, status);
+}
 
 EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
     return state_get(instance, GetFMUState, FMUState);
