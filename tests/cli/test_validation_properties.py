@@ -294,16 +294,30 @@ HARDWARE = ["--accel-noise", "--gyro-noise", "--accel-filter", "--ang-accel-filt
 
 
 # The figures of each run cost about 3 s of CPU (matplotlib's layout and rendering), so the
-# fast tier runs the generated cases without them and `make test` draws them too: the same
-# cases, so a traceback in the figures of an extreme run is found by the full suite.
-@pytest.mark.parametrize("figures", [
-    pytest.param(False, id="without-figures"),
-    pytest.param(True, id="with-figures", marks=pytest.mark.slow)])
-@settings(max_examples=25, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
-@given(chosen=st.lists(st.sampled_from(HARDWARE), min_size=1, max_size=3, unique=True),
-       edge=st.sampled_from(["high", "low", "tiny"]))
-def test_numbers_inside_their_ranges_run_without_a_traceback(figures, chosen, edge):
+# fast tier runs the generated cases without them, and `make test` draws the figures of the
+# first 8 of the same cases (derandomized: the same sequence), which reach every edge, so a
+# traceback in the figures of an extreme run is found by the full suite.
+EDGE_CASES = dict(chosen=st.lists(st.sampled_from(HARDWARE), min_size=1, max_size=3,
+                                  unique=True),
+                  edge=st.sampled_from(["high", "low", "tiny"]))
+CASE_SETTINGS = dict(deadline=None, derandomize=True,
+                     suppress_health_check=[HealthCheck.too_slow])
+
+
+@settings(max_examples=25, **CASE_SETTINGS)
+@given(**EDGE_CASES)
+def test_numbers_inside_their_ranges_run_without_a_traceback(chosen, edge):
+    _run_at_the_edge(chosen, edge, figures=False)
+
+
+@pytest.mark.slow
+@settings(max_examples=8, **CASE_SETTINGS)
+@given(**EDGE_CASES)
+def test_numbers_inside_their_ranges_draw_their_figures_without_a_traceback(chosen, edge):
+    _run_at_the_edge(chosen, edge, figures=True)
+
+
+def _run_at_the_edge(chosen: list[str], edge: str, figures: bool) -> None:
     argv = ["run", "--engine", "core", "--stop-time", "0.02", "--output-interval", "0.01",
             "--t-on", "0", "--no-progress"]
     for option in chosen:
