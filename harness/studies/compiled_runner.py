@@ -15,6 +15,7 @@ the rest in one line before anything runs, a case that slips through is an error
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -62,6 +63,31 @@ class CompiledRunnerFactory:
 
     def __call__(self) -> CompiledRunner:
         return CompiledRunner(self.controllers)
+
+    def in_worker(self) -> CompiledRunner:
+        """The runner in a worker of the sweep's own process pool (harness.studies.executors),
+        which runs nothing but compiled loops: numba's BLAS probe is answered first
+        (:func:`skip_blas_probe`), then the runner is made."""
+        skip_blas_probe()
+        return self()
+
+
+def skip_blas_probe() -> None:
+    """Answer numba's BLAS probe with "none" before numba makes it.
+
+    A process's first compiled call loads numba's NumPy registry, whose import probes for a
+    BLAS by importing scipy.linalg (about 0.33 s, a quarter of a compiled worker's start-up)
+    only to choose np.convolve's inner product; the compiled loops call no BLAS. For a process
+    that runs them alone (a pool worker) only: in any other, numba's np.dot would refuse to
+    compile afterwards."""
+    if "numba.np.arraymath" in sys.modules:  # probed already
+        return
+    from numba.np import linalg
+
+    def no_blas() -> None:
+        raise ImportError("numba's BLAS probe is skipped in a compiled-engine worker")
+
+    linalg.ensure_blas = no_blas
 
 
 class CompiledRunner:

@@ -144,7 +144,9 @@ def _init_worker(factory: RunnerFactory, marks: str, parent_pid: int) -> None:
     # A killed sweep leaves no orphan simulations behind (see harness.studies.lifecycle).
     die_with_parent(parent_pid, _end_worker)
     try:
-        _RUNNER = factory()
+        # A factory may make its runner differently in a worker of its own (in_worker: the
+        # process runs nothing else); Dask's workers are shared, they call the factory.
+        _RUNNER = getattr(factory, "in_worker", factory)()
     except Exception as exc:  # noqa: BLE001 - every case of this worker reports it
         _SETUP_ERROR = _setup_message(exc)
 

@@ -144,3 +144,33 @@ def test_prepare_compiles_once_then_leaves_the_cache_to_the_workers(tmp_path):
     assert all(r.returncode == 0 for r in runs), runs[0].stderr + runs[1].stderr
     assert "compiling" in runs[0].stderr and runs[0].stdout.split() == ["True", "True"]
     assert "compiling" not in runs[1].stderr and runs[1].stdout.split() == ["False", "False"]
+
+
+WORKER_PROBE = """
+import json, sys
+from harness.studies.compiled_runner import CompiledRunnerFactory, warm_case
+factory = CompiledRunnerFactory(("mrise",))
+runner = factory.in_worker() if sys.argv[1] == "worker" else factory()
+case = warm_case("mrise").with_changes(stop_time=0.2, magnitude=1.0)
+table = runner.run_table(case).table
+from numba.np import linalg
+print(json.dumps({"scipy.linalg": "scipy.linalg" in sys.modules,
+                  "probe skipped": linalg.ensure_blas.__module__ != "numba.np.linalg",
+                  "rows": [[float(v) for v in row] for row in table[-3:]]}))
+"""
+
+
+@pytest.mark.slow  # two fresh interpreters loading numba
+def test_a_pool_worker_skips_numbas_blas_probe_and_runs_the_same_loop():
+    """A worker of the sweep's own pool makes its runner with numba's BLAS probe answered
+    (no scipy.linalg import: a quarter of its start-up) and runs the same loop to the bit;
+    a runner made in any other process (the API's, a Dask worker's) leaves numba as it is."""
+    seen = {}
+    for kind in ("worker", "elsewhere"):
+        done = subprocess.run([sys.executable, "-c", WORKER_PROBE, kind], capture_output=True,
+                              text=True, timeout=300, cwd=Path(__file__).resolve().parents[2])
+        assert done.returncode == 0, done.stderr[-2000:]
+        seen[kind] = json.loads(done.stdout.strip().splitlines()[-1])
+    assert seen["worker"]["probe skipped"] and not seen["worker"]["scipy.linalg"]
+    assert not seen["elsewhere"]["probe skipped"] and seen["elsewhere"]["scipy.linalg"]
+    assert seen["worker"]["rows"] == seen["elsewhere"]["rows"]
