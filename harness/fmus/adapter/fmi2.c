@@ -46,6 +46,9 @@
  *   Functions these FMUs do not provide (Model Exchange, derivatives,
  *   asynchronous steps) answer fmi2Error with the reason. The status functions
  *   are answered by the adapter (fmi2Terminated after a discarded step).
+ * - In step mode the Float64 gets and sets and the doSteps that passed the gate go to the
+ *   Python slave directly (direct.c), without pythonfmu's per-call wrapper: the same values,
+ *   calls and messages, about half the FMI layer's cost per call.
  * - FMU states are the adapter's: see core.c (no pointer of pythonfmu's ever
  *   reaches the importer; serialised states carry a header and a checksum).
  * - A call the Python slave refuses (it logs the category MRISE_REFUSED and
