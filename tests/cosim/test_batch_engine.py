@@ -210,8 +210,9 @@ def test_the_batch_engines_rk4_step_is_the_plants_to_round_off(position, angles,
 
 def test_the_analytic_attitude_derivative_agrees_too():
     """A set-up chosen per group (the attitude derivative, a constant of the group's
-    generated module) agrees as the filter's does."""
-    cases = make_cases(SweepSpec(controllers=("mrise", "rise"), unc=(0.3,), magnitudes=(10.0,),
+    generated module) agrees as the filter's does. One law: each law and set-up is a module
+    compiled on its own (about 15 s each), and the laws' own constant is held by STUDY."""
+    cases = make_cases(SweepSpec(controllers=("mrise",), unc=(0.3,), magnitudes=(10.0,),
                                  monte_carlo=6, stop_time=0.3, t_on=0.1, engine="batch",
                                  attitude_derivative="analytic"))
     result = agreement.compare(cases, threads=2)
