@@ -80,12 +80,14 @@ def test_the_direct_path_serves_step_mode_and_answers_as_pythonfmu(fmi, checked,
             return original(self, *args)
         return counted
 
-    for call in SLAVE_CALLS[fmi]:
-        monkeypatch.setattr(base.CoreSlave, call, counting(call))
-
     try:
-        seen_direct = _drive(direct, 30, in_step_mode)
-        seen_plain = _drive(plain, 30, in_step_mode)
+        # Counted only while the two run: a slave made at a free (the adapter pools its
+        # instances, reset) must bind the class's own methods.
+        with monkeypatch.context() as patch:
+            for call in SLAVE_CALLS[fmi]:
+                patch.setattr(base.CoreSlave, call, counting(call))
+            seen_direct = _drive(direct, 30, in_step_mode)
+            seen_plain = _drive(plain, 30, in_step_mode)
     finally:
         direct.free()
         plain.free()
