@@ -184,6 +184,12 @@ static Adapter *find(void *c, const char *function, int take) {
     return a;
 }
 
+int reset_slot(Slot *s) {
+    int status = LAYER.reset(s->inner);
+    bind(s); /* pythonfmu's reset made a new slave */
+    return status;
+}
+
 static void free_slot(Slot *s) {
     unbind(s);
     free(s->key);
@@ -250,8 +256,7 @@ void release(void *c) {
     free_states_of(a);
     Slot *s = a->slot;
     int kept = 0;
-    if (a->machine != M_FATAL && LAYER.reset(s->inner) == STATUS_OK) {
-        bind(s); /* the reset made a new slave */
+    if (a->machine != M_FATAL && reset_slot(s) == STATUS_OK) {
         s->owner = NULL;
         pthread_mutex_lock(&pool.lock);
         kept = pool.n < POOL_SIZE;

@@ -166,6 +166,9 @@ Variable variable_of(unsigned vr);
    -1 when it must go to pythonfmu. */
 void bind(Slot *s);
 void unbind(Slot *s);
+/* pythonfmu's reset of `s`'s instance (Reset, and FreeInstance's before pooling it), with the
+   direct path bound to the new slave the reset made: the status of pythonfmu's reset. */
+int reset_slot(Slot *s);
 int direct_get(Adapter *a, const unsigned *vr, size_t n, double *out);
 int direct_set(Adapter *a, const unsigned *vr, size_t n, const double *values);
 int direct_step(Adapter *a, double t, double h);

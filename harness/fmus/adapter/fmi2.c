@@ -445,12 +445,7 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     FORWARD(ExitInitializationMode, NULL, F.exitInitializationMode(INNER))
 }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(Terminate, NULL, F.terminate(INNER)) }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) {
-    GATE(Reset, NULL)
-    int status = F.reset(INNER);
-    bind(a->slot); /* pythonfmu's reset made a new slave */
-    return finish(a, Reset, status);
-}
+EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD(Reset, NULL, reset_slot(a->slot)) }
 
 /* The value calls; one with no values does nothing, and pythonfmu never sees it. `direct`:
    the Real calls' direct path (direct.c), which serves what it can without pythonfmu. */

@@ -471,12 +471,7 @@ EXPORT fmi3Status fmi3Terminate(fmi3Instance instance) {
     FORWARD(Terminate, NULL, P.Terminate(INNER))
 }
 
-EXPORT fmi3Status fmi3Reset(fmi3Instance instance) {
-    GATE(Reset, NULL)
-    int status = P.Reset(INNER);
-    bind(a->slot); /* pythonfmu3's reset made a new slave */
-    return finish(a, Reset, status);
-}
+EXPORT fmi3Status fmi3Reset(fmi3Instance instance) { FORWARD(Reset, NULL, reset_slot(a->slot)) }
 
 EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
     return state_get(instance, GetFMUState, FMUState);
