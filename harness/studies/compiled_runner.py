@@ -67,8 +67,10 @@ class CompiledRunnerFactory:
     def in_worker(self) -> CompiledRunner:
         """The runner in a worker of the sweep's own process pool (harness.studies.executors),
         which runs nothing but compiled loops: numba's BLAS probe is answered first
-        (:func:`skip_blas_probe`), then the runner is made."""
+        (:func:`skip_blas_probe`), its registries are left for a compilation
+        (:func:`load_caches_without_registries`), then the runner is made."""
         skip_blas_probe()
+        load_caches_without_registries()
         return self()
 
 
@@ -88,6 +90,37 @@ def skip_blas_probe() -> None:
         raise ImportError("numba's BLAS probe is skipped in a compiled-engine worker")
 
     linalg.ensure_blas = no_blas
+
+
+def load_caches_without_registries() -> None:
+    """Load numba's cached functions without first filling its registries.
+
+    numba fills its typing and lowering registries (every implementation of the NumPy and
+    Python features it compiles: about 0.3 s, a quarter of a compiled worker's start-up)
+    before it even looks in the cache, though a function loaded from the cache is machine
+    code that needs none of them, only the runtime's symbols. Here a cache load initialises
+    the runtime alone; a load that finds nothing, or fails, takes numba's own path (which
+    fills the registries and compiles, or reports the damaged file as before), and any
+    compilation fills them as it always does. For a worker of the sweep's own pool, which
+    loads the compiled loops of its laws and runs them."""
+    from numba.core import caching
+    from numba.core.runtime import rtsys
+
+    original = caching.Cache.load_overload
+    if getattr(original, "without_registries", False):
+        return
+
+    def load_overload(self, sig, target_context):
+        rtsys.initialize(target_context)  # the runtime's symbols the machine code links to
+        try:
+            with self._guard_against_spurious_io_errors():
+                found = self._load_overload(sig, target_context)
+        except Exception:  # noqa: BLE001 - numba's own path below reports it
+            found = None
+        return found if found is not None else original(self, sig, target_context)
+
+    load_overload.without_registries = True
+    caching.Cache.load_overload = load_overload
 
 
 class CompiledRunner:

@@ -153,18 +153,20 @@ factory = CompiledRunnerFactory(("mrise",))
 runner = factory.in_worker() if sys.argv[1] == "worker" else factory()
 case = warm_case("mrise").with_changes(stop_time=0.2, magnitude=1.0)
 table = runner.run_table(case).table
+registries = "numba.np.arraymath" in sys.modules  # numba's registries import it
 from numba.np import linalg
-print(json.dumps({"scipy.linalg": "scipy.linalg" in sys.modules,
+print(json.dumps({"scipy.linalg": "scipy.linalg" in sys.modules, "registries": registries,
                   "probe skipped": linalg.ensure_blas.__module__ != "numba.np.linalg",
                   "rows": [[float(v) for v in row] for row in table[-3:]]}))
 """
 
 
 @pytest.mark.slow  # two fresh interpreters loading numba
-def test_a_pool_worker_skips_numbas_blas_probe_and_runs_the_same_loop():
+def test_a_pool_worker_skips_numbas_blas_probe_and_registries_and_runs_the_same_loop():
     """A worker of the sweep's own pool makes its runner with numba's BLAS probe answered
-    (no scipy.linalg import: a quarter of its start-up) and runs the same loop to the bit;
-    a runner made in any other process (the API's, a Dask worker's) leaves numba as it is."""
+    (no scipy.linalg import) and its cached loop loaded without numba's registries (half of
+    its start-up together), and runs the same loop to the bit; a runner made in any other
+    process (the API's, a Dask worker's) leaves numba as it is."""
     seen = {}
     for kind in ("worker", "elsewhere"):
         done = subprocess.run([sys.executable, "-c", WORKER_PROBE, kind], capture_output=True,
@@ -172,5 +174,7 @@ def test_a_pool_worker_skips_numbas_blas_probe_and_runs_the_same_loop():
         assert done.returncode == 0, done.stderr[-2000:]
         seen[kind] = json.loads(done.stdout.strip().splitlines()[-1])
     assert seen["worker"]["probe skipped"] and not seen["worker"]["scipy.linalg"]
+    assert not seen["worker"]["registries"]
     assert not seen["elsewhere"]["probe skipped"] and seen["elsewhere"]["scipy.linalg"]
+    assert seen["elsewhere"]["registries"]
     assert seen["worker"]["rows"] == seen["elsewhere"]["rows"]
