@@ -50,10 +50,18 @@ def _files(out: Path) -> dict[str, str]:
             and staging.INCOMPLETE not in p.relative_to(out).parts}
 
 
+def _as_from_a_terminal() -> None:
+    """Ctrl-C's default disposition in the child, as a terminal's command has it: a test
+    run started in the background of a script (bash's `cmd &`) ignores SIGINT, its
+    children inherit that, and `mrise run` rightly leaves an ignored signal ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _mrise(args: list[str], env: dict, **kwargs) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "harness.cli", "run", "--no-progress",
                              *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kwargs)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_as_from_a_terminal, **kwargs)
 
 
 def _rows(path: Path) -> int:
@@ -75,13 +83,18 @@ def test_a_killed_run_leaves_the_earlier_results_byte_for_byte(engine, name, tmp
     assert {"result.csv", "metrics.json"} <= set(before)
 
     run = _mrise([*LONG[engine], "--out", str(out)], env)
-    partial = out / staging.INCOMPLETE / "result.csv"
-    deadline = time.monotonic() + 600
-    while _rows(partial) < 2 and run.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert run.poll() is None, run.communicate()
-    run.send_signal(sig)
-    stdout, stderr = run.communicate(timeout=120)
+    try:
+        partial = out / staging.INCOMPLETE / "result.csv"
+        deadline = time.monotonic() + 600
+        while _rows(partial) < 2 and run.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert run.poll() is None, run.communicate()
+        run.send_signal(sig)
+        stdout, stderr = run.communicate(timeout=120)
+    finally:  # a run that outlived the test would go on for its 5000 s
+        if run.poll() is None:
+            run.kill()
+            run.wait()
     assert run.returncode == status, (run.returncode, stdout, stderr)
 
     assert _files(out) == before, "the earlier results changed"
