@@ -6,8 +6,8 @@
 - Per engine (``fmu``, ``core``, ``compiled``), a sample of the default ``mrise sweep`` grid
   (2 controllers x 7 uncertainties x 10 magnitudes, 50 s at the letter's step) runs on the
   process pool with all cores, through the executors and runners the sweeps use. The grid's
-  wall time is estimated as pool start-up + grid runs x mean run time / workers, and a
-  Monte Carlo of 10,000 draws x 50 s as start-up + 10,000 x mean run time / workers (a
+  wall time is estimated as fixed cost + grid runs x mean run time / workers, and a
+  Monte Carlo of 10,000 draws x 50 s as fixed cost + 10,000 x mean run time / workers (a
   draw costs what a grid run costs: only the plant's parameters differ). The compiled
   engine's sample is the whole grid, so its grid figure is a measurement.
 - The compiled engine again at each of ``BenchSettings.compiled_steps`` (single run and grid):
@@ -76,16 +76,18 @@ def estimate_engine(s: BenchSettings, engine: str,
     run_walls = [float(r["wall_time_s"]) for r in rows]
     mean_run = statistics.fmean(run_walls) * spec.stop_time / s.sweep_stop_time
     busy = min(workers, len(sample))
-    # What the pool spent besides running cases (spawning, imports, loading FMUs or code).
-    startup = max(0.0, wall - sum(run_walls) / busy)
+    # What the sample spent besides running cases: the pool's start-up (its own measure: to
+    # its first row, less that row's run), the parent's share and the last runs' imbalance.
+    fixed = max(0.0, wall - sum(run_walls) / busy)
+    startup = getattr(executor, "startup_s", None)
     statuses = {st: sum(r["status"] == st for r in rows) for st in {r["status"] for r in rows}}
     return {"engine": engine, "grid_runs": len(cases), "grid_stop_time_s": spec.stop_time,
             "step_s": spec.step, "workers": workers, "sample_runs": len(sample),
             "sample_stop_time_s": s.sweep_stop_time, "sample_wall_s": wall,
-            "sample_statuses": statuses, "startup_s": startup, "mean_run_s": mean_run,
-            "per_run_s": mean_run / workers,
-            "estimate_s": startup + len(cases) * mean_run / workers,
-            "monte_carlo_10k_estimate_s": startup + MONTE_CARLO_DRAWS * mean_run / workers}
+            "sample_statuses": statuses, "fixed_s": fixed, "pool_startup_s": startup,
+            "mean_run_s": mean_run, "per_run_s": mean_run / workers,
+            "estimate_s": fixed + len(cases) * mean_run / workers,
+            "monte_carlo_10k_estimate_s": fixed + MONTE_CARLO_DRAWS * mean_run / workers}
 
 
 def estimate_engines(s: BenchSettings, log: Callable[[str], None] = lambda _: None

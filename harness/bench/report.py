@@ -245,6 +245,10 @@ def _limits(limits: dict[str, dict[str, Any]], fixed: dict[str, Any] | None) -> 
     return lines
 
 
+def _seconds(value: float | None) -> str:
+    return "not measured" if value is None else f"{value:.2f} s"
+
+
 def _estimates(sweep: dict[str, dict[str, Any]]) -> list[str]:
     """The estimated wall times per engine, and how each was measured."""
     any_engine = next(iter(sweep.values()))
@@ -257,7 +261,8 @@ def _estimates(sweep: dict[str, dict[str, Any]]) -> list[str]:
         lines.append(f"| {engine:<8} | {e['estimate_s']:.1f} | "
                      f"{e['monte_carlo_10k_estimate_s']:.0f} | {e['sample_runs']} runs of "
                      f"{e['sample_stop_time_s']:g} s, {e['mean_run_s']:.3g} s per "
-                     f"{e['grid_stop_time_s']:g} s run, pool start-up {e['startup_s']:.1f} s; "
+                     f"{e['grid_stop_time_s']:g} s run, fixed cost {e['fixed_s']:.1f} s "
+                     f"(pool start-up {_seconds(e['pool_startup_s'])}); "
                      f"{e['sample_statuses']} |")
     return lines
 

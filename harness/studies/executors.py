@@ -187,6 +187,7 @@ class ProcessExecutor:
         self.factory = factory
         self.requested = workers
         self.workers = workers or default_workers()  # the last run's pool size
+        self.startup_s: float | None = None  # the last pool's start-up (to its first row)
 
     def run(self, cases: Sequence[Case]) -> Iterator[Row]:
         pending = list(cases)
@@ -261,6 +262,7 @@ class ProcessExecutor:
         finally:
             _stop(pool, before)
             pool_size.record(self._kind, size, startup, timed)
+            self.startup_s = startup
         if not broken:
             return [], []
         crashed_ids = {p.read_text() for p in marks.iterdir() if p.is_file()}

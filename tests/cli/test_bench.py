@@ -62,10 +62,12 @@ def test_sweep_estimate_covers_the_default_grid_per_engine(report, engine):
     assert sweep["sample_runs"] == 1 and sweep["sample_statuses"] == {"ok": 1}
     assert _positive(report["sweep_estimate_s"][engine]) and report["sweep_estimate_s"][
         engine] == sweep["estimate_s"]
-    # 10,000 draws cost what 10,000 grid runs cost: the same start-up, more runs.
+    # 10,000 draws cost what 10,000 grid runs cost: the same fixed cost, more runs.
     mc = report["monte_carlo_10k_estimate_s"][engine]
-    assert mc == pytest.approx(sweep["startup_s"] + 10_000 * sweep["mean_run_s"]
+    assert mc == pytest.approx(sweep["fixed_s"] + 10_000 * sweep["mean_run_s"]
                                / sweep["workers"])
+    # The pool's own start-up (to its first row, less its run) is part of the fixed cost.
+    assert 0 < sweep["pool_startup_s"] <= sweep["fixed_s"] + 1e-9
     assert mc > report["sweep_estimate_s"][engine]
 
 
