@@ -124,12 +124,13 @@ class _Layout:
     and method look-ups (its dictionary stops sharing keys), which made every slave call
     on the hot path several times dearer."""
 
-    __slots__ = ("ports", "inputs", "index", "in_", "out", "n_out", "reals", "real_inputs",
-                 "in_vrs", "out_vrs")
+    __slots__ = ("ports", "inputs", "outputs", "index", "in_", "out", "n_out", "reals",
+                 "real_inputs", "in_vrs", "out_vrs")
 
     def __init__(self, component: interface.Component) -> None:
         self.ports = component.ports
         self.inputs = tuple(p.name for p in component.inputs)
+        self.outputs = tuple(p.name for p in component.outputs)
         self.index = {port.name: vr for vr, port in enumerate(component.ports)}
         self.in_ = _span(component, "input")
         self.out = _span(component, "output")
@@ -368,7 +369,9 @@ class CoreSlave(Slave):
         """
         try:
             self._core = self.build_core(self.parameters())
-            self._write(self.initial_outputs())
+            outputs = self.initial_outputs()
+            if self._numbers_refusal(outputs) is None:  # else: exit_initialization_mode says
+                self._write(outputs)
         except Exception:  # noqa: BLE001, S110 - reported by exit_initialization_mode
             pass
 
@@ -384,10 +387,13 @@ class CoreSlave(Slave):
         try:
             self._core = self.build_core(self.parameters())
             outputs = self.initial_outputs()
+            refusal = self._numbers_refusal(outputs)
+            if refusal is not None:
+                raise ValueError(refusal)
             self._write(outputs)
         except Exception as exc:  # noqa: BLE001 - every failure must reach the importer's log
             self._core = None
-            reason = str(exc) if isinstance(exc, ParameterError) else repr(exc)
+            reason = str(exc) if isinstance(exc, (ParameterError, ValueError)) else repr(exc)
             self._init_failure = f"initialisation failed: {reason}"
             self.refuse(f"{self._init_failure}; nothing initialised")
             return
@@ -423,6 +429,12 @@ class CoreSlave(Slave):
             return False
         except Exception as exc:  # noqa: BLE001 - raising would report fmi2Fatal and free the slave
             self._failure = f"{self.component_name}: stopped at t = {current_time:.6g} s: {exc!r}"
+            self.log(self._failure, Status.error)
+            return False
+        # The same sum for the outputs: a step never hands on a NaN or an infinity (huge
+        # finite inputs can give one); the core went there, so the FMU stops.
+        if not isfinite(sum(outputs)) and (refusal := self._numbers_refusal(outputs)):
+            self._failure = f"{self.component_name}: stopped at t = {current_time:.6g} s: {refusal}"
             self.log(self._failure, Status.error)
             return False
         if len(outputs) != layout.n_out:  # as _write, inlined on the hot path
@@ -470,6 +482,21 @@ class CoreSlave(Slave):
         self.log(f"{self.component_name}: input {self._layout.inputs[bad]!r} is not finite "
                  f"({inputs[bad]!r}) at t = {current_time:.6g} s; step refused", Status.error)
         return False
+
+    def _numbers_refusal(self, outputs: tuple[float, ...]) -> str | None:
+        """Why the inputs set or the outputs computed from them may not be used (the first
+        input, else the first output, that is NaN or infinite), or None. The one rule of
+        initialisation and of every step: an FMU never answers with a non-finite output."""
+        layout = self._layout
+        inputs = self._values[layout.in_]
+        bad = next((k for k, v in enumerate(inputs) if not math.isfinite(v)), None)
+        if bad is not None:
+            return f"input {layout.inputs[bad]!r} is not finite ({inputs[bad]!r})"
+        bad = next((k for k, v in enumerate(outputs) if not math.isfinite(v)), None)
+        if bad is not None:
+            return (f"output {layout.outputs[bad]!r} would not be finite ({outputs[bad]!r}) "
+                    "from the inputs set")
+        return None
 
     def _write(self, outputs: tuple[float, ...]) -> None:
         # The cores return Python floats (docs/CORE-API.md): one slice assignment.

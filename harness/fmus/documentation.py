@@ -249,7 +249,10 @@ def limits_section(fmu: interface.Fmu, fmi: FmiVersion, floor: dict[str, str],
         "list, is refused at the set call (Error, logged with the parameter's name and "
         "rule, nothing set); a later set of a parameter is refused the same way.",
         "A non-finite input refuses the doStep that would use it (Discard, logged with the "
-        "input's name; the same step goes through with valid inputs).",
+        "input's name; the same step goes through with valid inputs); one set before "
+        f"fmi{fmi.name}ExitInitializationMode refuses the initialisation (Error, logged with "
+        "its name). No call answers a non-finite output: outputs that would not be finite "
+        "(huge inputs) are refused the same way, a step's stopping the FMU (Discard).",
         "Variable communication steps are accepted (canHandleVariableCommunicationStepSize)"
         "; a doStep must start where the last one ended (to 1e-9 relative round-off).",
         "State save and restore, and serialised states, are supported "

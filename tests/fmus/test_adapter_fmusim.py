@@ -1,14 +1,13 @@
-"""fmusim, the reference importer, after a discarded step: its own end and an output file.
-
-When a step returns fmi2Discard, fmusim asks fmi2GetRealStatus(fmi2LastSuccessfulTime) and
-fmi2GetBooleanStatus(fmi2Terminated) (FMI2CSSimulation.c); the adapter once left the
-latter unresolved and fmusim jumped to address 0 (SIGSEGV, no output). Both the ways a user
-meets it are run on the plant, FMI 2.0 and 3.0, with a desktop tool's environment: a NaN in
-``U1`` from ``--input-file``, and an input that makes the plant diverge (a roll torque that
-flips it at 51 ms). FMI 2.0: fmi2Terminated is true after the discard, fmusim terminates
-the instance and exits 0. FMI 3.0: fmusim ends its loop on the fmi3Discard and exits with
-that status (2). Either way the rows up to the last completed step are written, and the
-FMU's logged reason is printed.
+"""fmusim, the reference importer, after a discarded step: its own end and an output file. When
+a step returns fmi2Discard, fmusim asks fmi2GetRealStatus(fmi2LastSuccessfulTime) and
+fmi2GetBooleanStatus(fmi2Terminated) (FMI2CSSimulation.c); the adapter once left the latter
+unresolved and fmusim jumped to address 0 (SIGSEGV, no output). Both the ways a user meets
+it are run on the plant, FMI 2.0 and 3.0, with a desktop tool's environment: a NaN in ``U1``
+from ``--input-file``, and an input that makes the plant diverge (a roll torque that flips
+it at 51 ms). A NaN at t = 0 is refused earlier, at initialisation. FMI 2.0: fmi2Terminated
+is true after the discard, fmusim terminates the instance and exits 0. FMI 3.0: fmusim ends
+its loop on the fmi3Discard and exits with that status (2). Either way the rows up to the
+last completed step are written, and the FMU's logged reason is printed.
 """
 
 from __future__ import annotations
@@ -50,6 +49,23 @@ def test_a_nan_input_ends_fmusim_with_its_message_and_an_output_file(fmusim, bui
     assert result.table is not None, result.log
     assert result.table["time"][-1] == pytest.approx((nan_from - 1) * H, abs=1e-12)
     assert len(result.table) >= nan_from
+
+
+@pytest.mark.parametrize("v", ["2", "3"])
+def test_a_nan_input_at_the_start_is_refused_at_initialisation(fmusim, built_fmus, built_fmus3,
+                                                               tmp_path, v):
+    """A NaN in the input file's second row: fmusim's linear interpolation gives U1 = NaN at
+    t = 0, set before fmi2ExitInitializationMode, which computes the first outputs from it.
+    The FMU refuses to initialise, naming the input (Error: fmusim stops, exit 3), instead
+    of answering NaN accelerations."""
+    plant = (built_fmus if v == "2" else built_fmus3)["QuadrotorPlant"]
+    inputs = _inputs(tmp_path / "nan.csv", 20, lambda k: [
+        float("nan") if k == 1 else HOVER] + [0.0] * (len(INPUTS) - 1))
+    result = fmusim_run.run(fmusim, plant, tmp_path, 20 * H, H, input_file=inputs)
+    assert result.returncode == 3, result.log
+    assert "initialisation failed: input 'U1' is not finite (nan); nothing initialised" in \
+        result.log
+    assert result.table is None or len(result.table) == 0, result.table
 
 
 @pytest.mark.parametrize("v", ["2", "3"])

@@ -415,12 +415,19 @@ typedef struct Snap {
     int st;
     double time, start, stop;
     int stop_defined, diverged;
-    unsigned char bad[MAX_VARS]; /* the inputs set to a non-finite value */
+    unsigned char bad[MAX_VARS]; /* per input: 1 set to a non-finite value, 2 to a huge one */
 } Snap;
 
 static int any_bad(const Snap *s) {
     for (int i = 0; i < nvars; ++i)
-        if (s->bad[i]) return 1;
+        if (s->bad[i] == 1) return 1;
+    return 0;
+}
+
+/* An input so large that what the FMU computes from it may overflow. */
+static int any_huge(const Snap *s) {
+    for (int i = 0; i < nvars; ++i)
+        if (s->bad[i] == 2) return 1;
     return 0;
 }
 
@@ -814,10 +821,28 @@ static void act_setup(void) {
     }
 }
 
+/* Initialisation computes the first outputs from the inputs set: refused (Error, logged)
+   for a non-finite input, and for a huge one whose outputs would not be finite. */
 static void act_exit_init(void) {
-    simple(fmi_name("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"),
-           fmus[OWN].f2.ExitInitializationMode, fmus[OWN].f3.ExitInitializationMode,
-           IN(ST_INIT), ST_STEP);
+    const char *kind;
+    int target;
+    void *h = pick_instance(&target, &kind);
+    Want w = {0, -1, ""};
+    if (gate(&w, target, IN(ST_INIT), 1)) {
+        const Snap *m = &inst[target].m;
+        if (any_bad(m)) w.why = "a non-finite input";
+        else if (any_huge(m)) w.allowed = W(0) | W(3), w.why = "a huge input";
+        else w.allowed = W(0), w.why = "allowed here";
+    }
+    long before = errors_logged;
+    int s = FMI == 2 ? fmus[OWN].f2.ExitInitializationMode(h)
+                     : (int)fmus[OWN].f3.ExitInitializationMode(h);
+    char what[128];
+    snprintf(what, sizeof what, "%s(%s)",
+             fmi_name("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"), kind);
+    expect(&w, s, before, what);
+    after(&w, s);
+    if (s == 0 && target >= 0) inst[target].m.st = ST_STEP;
 }
 
 static void act_terminate(void) {
@@ -890,8 +915,8 @@ static size_t pick_refs(unsigned *vr, size_t cap, int t, int for_set, int *any_b
     return n;
 }
 
-/* A value for a set of variable `v` (or of type letter `want` when v is unknown), and whether
-   the FMU's declared rules refuse it. */
+/* A value for a set of variable `v` (or of type letter `want` when v is unknown), whether
+   the FMU's declared rules refuse it, and whether it is a non-finite (1) or huge (2) one. */
 static void pick_value(const Var *v, int t, void *slot, int *refused, int *non_finite) {
     char want = type_letter(t);
     *refused = 0, *non_finite = 0;
@@ -911,6 +936,7 @@ static void pick_value(const Var *v, int t, void *slot, int *refused, int *non_f
                 : r < 92 ? (chance(50) ? INFINITY : -INFINITY) : 1e300;
         }
         if (!isfinite(x)) *non_finite = 1;
+        else if (fabs(x) > 1e100) *non_finite = 2;
         if (FMI == 3 && t == T32) *(float *)slot = (float)x;
         else *(double *)slot = x;
     } else if (want == 'I') {
@@ -983,6 +1009,15 @@ static void act_get(void) {
     if (s == 0 && t == (FMI == 2 ? 3 : TSTR))
         for (size_t i = 0; i < n; ++i)
             if (((const char **)values)[i] == NULL) mismatch("%s gave a NULL string", what);
+    /* No silent NaN: an output answered with OK is a finite number, whatever the inputs. */
+    if (s == 0 && t == (FMI == 2 ? 0 : T64) && values != NULL)
+        for (size_t i = 0; i < n; ++i) {
+            const Var *v = var_of(vr[i]);
+            double x = ((double *)values)[i];
+            if (v != NULL && v->kind == 'o' && !isfinite(x))
+                mismatch("%s: output (value reference %u) is %g, not a finite number", what,
+                         vr[i], x);
+        }
     /* FMI 3.0's independent variable is the FMU's time. */
     if (s == 0 && FMI == 3 && t == T64 && target >= 0)
         for (size_t i = 0; i < n; ++i) {
