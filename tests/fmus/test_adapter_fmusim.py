@@ -1,5 +1,6 @@
-"""fmusim, the reference importer, after a discarded step: its own end and an output file. When
-a step returns fmi2Discard, fmusim asks fmi2GetRealStatus(fmi2LastSuccessfulTime) and
+"""fmusim, the reference importer, after a discarded step: its own end and an output file.
+
+When a step returns fmi2Discard, fmusim asks fmi2GetRealStatus(fmi2LastSuccessfulTime) and
 fmi2GetBooleanStatus(fmi2Terminated) (FMI2CSSimulation.c); the adapter once left the latter
 unresolved and fmusim jumped to address 0 (SIGSEGV, no output). Both the ways a user meets
 it are run on the plant, FMI 2.0 and 3.0, with a desktop tool's environment: a NaN in ``U1``
