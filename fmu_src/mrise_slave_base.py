@@ -100,6 +100,13 @@ def first_definition(namespace: dict, cls: type) -> type:
     return namespace.setdefault(f"_first_{cls.__name__}", cls)
 
 
+def _non_finite(kind: str, names: tuple[str, ...], values) -> str | None:
+    """"input 'U1' is not finite (nan)": the first of ``values`` that is NaN or infinite,
+    named, or None."""
+    bad = next((k for k, v in enumerate(values) if not math.isfinite(v)), None)
+    return None if bad is None else f"{kind} {names[bad]!r} is not finite ({values[bad]!r})"
+
+
 def _span(component: interface.Component, causality: str) -> slice:
     """The value references of one causality, which the contract registers as one block."""
     refs = [i for i, p in enumerate(component.ports) if p.causality == causality]
@@ -387,13 +394,13 @@ class CoreSlave(Slave):
         try:
             self._core = self.build_core(self.parameters())
             outputs = self.initial_outputs()
-            refusal = self._numbers_refusal(outputs)
-            if refusal is not None:
-                raise ValueError(refusal)
-            self._write(outputs)
+            reason = self._numbers_refusal(outputs)
+            if reason is None:
+                self._write(outputs)
         except Exception as exc:  # noqa: BLE001 - every failure must reach the importer's log
+            reason = str(exc) if isinstance(exc, ParameterError) else repr(exc)
+        if reason is not None:
             self._core = None
-            reason = str(exc) if isinstance(exc, (ParameterError, ValueError)) else repr(exc)
             self._init_failure = f"initialisation failed: {reason}"
             self.refuse(f"{self._init_failure}; nothing initialised")
             return
@@ -476,11 +483,11 @@ class CoreSlave(Slave):
     def _inputs_finite(self, inputs: list[float], current_time: float) -> bool:
         """False, with the culprit logged, if an input is NaN or infinite (the step is then
         refused); True if they only summed to an overflow."""
-        bad = next((k for k, v in enumerate(inputs) if not math.isfinite(v)), None)
-        if bad is None:
+        reason = _non_finite("input", self._layout.inputs, inputs)
+        if reason is None:
             return True
-        self.log(f"{self.component_name}: input {self._layout.inputs[bad]!r} is not finite "
-                 f"({inputs[bad]!r}) at t = {current_time:.6g} s; step refused", Status.error)
+        self.log(f"{self.component_name}: {reason} at t = {current_time:.6g} s; step refused",
+                 Status.error)
         return False
 
     def _numbers_refusal(self, outputs: tuple[float, ...]) -> str | None:
@@ -488,15 +495,12 @@ class CoreSlave(Slave):
         input, else the first output, that is NaN or infinite), or None. The one rule of
         initialisation and of every step: an FMU never answers with a non-finite output."""
         layout = self._layout
-        inputs = self._values[layout.in_]
-        bad = next((k for k, v in enumerate(inputs) if not math.isfinite(v)), None)
-        if bad is not None:
-            return f"input {layout.inputs[bad]!r} is not finite ({inputs[bad]!r})"
-        bad = next((k for k, v in enumerate(outputs) if not math.isfinite(v)), None)
-        if bad is not None:
-            return (f"output {layout.outputs[bad]!r} would not be finite ({outputs[bad]!r}) "
-                    "from the inputs set")
-        return None
+        reason = _non_finite("input", layout.inputs, self._values[layout.in_])
+        if reason is None:
+            reason = _non_finite("output", layout.outputs, outputs)
+            if reason is not None:
+                reason += " from the inputs set"
+        return reason
 
     def _write(self, outputs: tuple[float, ...]) -> None:
         # The cores return Python floats (docs/CORE-API.md): one slice assignment.
