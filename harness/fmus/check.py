@@ -17,7 +17,7 @@ The tests call the functions directly, in their own process.
 - ``refusals``: what the FMI state machine forbids is refused with
   fmi2Error / fmi3Error and changes nothing (bad steps, fixed parameters, a
   wrong GUID or instantiationToken), and a non-finite input is refused at the
-  step that would use it;
+  initialisation or the step that would use it;
 - ``host-errors``: a host's errors (bad value references, wrong types, a set
   on an output, a value outside a declared range, a parameter the core refuses
   only at exitInitializationMode) give an error, logged, and the instance goes on
@@ -385,6 +385,7 @@ def check_refusals(f: FmuFile) -> None:
         fmu.step(H + 1e-15, H)  # and it goes on from where it was (round-off is no error)
     finally:
         fmu.free()
+    _check_non_finite_input_at_initialisation(f)
     _check_wrong_token(f)
 
 
@@ -403,6 +404,26 @@ def _check_non_finite_input(f: FmuFile, fmu: Fmu) -> None:
         _expect(fmu.outputs() == before, f"a refused step with {names[0]} = {bad!r} changed "
                                          "the outputs")
     fmu.set_inputs(good)
+
+
+def _check_non_finite_input_at_initialisation(f: FmuFile) -> None:
+    """A NaN input set in initialisation: exitInitializationMode, which computes the first
+    outputs from it, is refused (Error) naming the input; no output is answered NaN."""
+    if not f.component.inputs:
+        return
+    name = f.component.inputs[0].name
+    fmu = f.instance()
+    try:
+        fmu.enter_initialization(0.0)
+        fmu.set({name: math.nan})
+        _expect(all(math.isfinite(v) for v in fmu.outputs()),
+                f"an output read in initialisation with {name} = nan is not finite")
+        logged = len(fmu.log)
+        _refused(fmu.exit_initialization, f"exitInitializationMode with {name} = nan")
+        _expect(any(f"input {name!r} is not finite" in m for _, m in fmu.log[logged:]),
+                f"exitInitializationMode with {name} = nan refused without naming the input")
+    finally:
+        fmu.free()
 
 
 def _check_wrong_token(f: FmuFile) -> None:
