@@ -730,14 +730,18 @@ static void free_foreign(void) {
     }
 }
 
-/* A call with no arguments but the instance, and the state it leads to on OK. */
+/* A call with no arguments but the instance, and the state it leads to on OK; `rule`
+   (or NULL) says what the instance's model allows once the state allows the call. */
 static void simple(const char *name, int (*f2)(fmi2Component), fmi3Status (*f3)(fmi3Instance),
-                   unsigned states, int next) {
+                   unsigned states, int next, void (*rule)(Want *, const Snap *)) {
     const char *kind;
     int target;
     void *h = pick_instance(&target, &kind);
     Want w = {0, -1, ""};
-    if (gate(&w, target, states, 1)) w.allowed = W(0), w.why = "allowed here";
+    if (gate(&w, target, states, 1)) {
+        w.allowed = W(0), w.why = "allowed here";
+        if (rule != NULL) rule(&w, &inst[target].m);
+    }
     long before = errors_logged;
     int s = FMI == 2 ? f2(h) : (int)f3(h);
     char what[128];
@@ -756,7 +760,7 @@ static void simple(const char *name, int (*f2)(fmi2Component), fmi3Status (*f3)(
 static void act_enter_init(void) {
     if (FMI == 2) {
         simple("fmi2EnterInitializationMode", fmus[OWN].f2.EnterInitializationMode, NULL,
-               IN(ST_INSTANTIATED), ST_INIT);
+               IN(ST_INSTANTIATED), ST_INIT, NULL);
         return;
     }
     /* FMI 3.0: with the experiment's times */
@@ -823,37 +827,26 @@ static void act_setup(void) {
 
 /* Initialisation computes the first outputs from the inputs set: refused (Error, logged)
    for a non-finite input, and for a huge one whose outputs would not be finite. */
+static void inputs_rule(Want *w, const Snap *m) {
+    if (any_bad(m)) w->allowed = W(3), w->why = "a non-finite input";
+    else if (any_huge(m)) w->allowed = W(0) | W(3), w->why = "a huge input";
+}
+
 static void act_exit_init(void) {
-    const char *kind;
-    int target;
-    void *h = pick_instance(&target, &kind);
-    Want w = {0, -1, ""};
-    if (gate(&w, target, IN(ST_INIT), 1)) {
-        const Snap *m = &inst[target].m;
-        if (any_bad(m)) w.why = "a non-finite input";
-        else if (any_huge(m)) w.allowed = W(0) | W(3), w.why = "a huge input";
-        else w.allowed = W(0), w.why = "allowed here";
-    }
-    long before = errors_logged;
-    int s = FMI == 2 ? fmus[OWN].f2.ExitInitializationMode(h)
-                     : (int)fmus[OWN].f3.ExitInitializationMode(h);
-    char what[128];
-    snprintf(what, sizeof what, "%s(%s)",
-             fmi_name("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"), kind);
-    expect(&w, s, before, what);
-    after(&w, s);
-    if (s == 0 && target >= 0) inst[target].m.st = ST_STEP;
+    simple(fmi_name("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"),
+           fmus[OWN].f2.ExitInitializationMode, fmus[OWN].f3.ExitInitializationMode,
+           IN(ST_INIT), ST_STEP, inputs_rule);
 }
 
 static void act_terminate(void) {
     simple(fmi_name("fmi2Terminate", "fmi3Terminate"), fmus[OWN].f2.Terminate,
            fmus[OWN].f3.Terminate,
-           FMI == 2 ? IN(ST_STEP) | IN(ST_FAILED) : IN(ST_STEP), ST_TERMINATED);
+           FMI == 2 ? IN(ST_STEP) | IN(ST_FAILED) : IN(ST_STEP), ST_TERMINATED, NULL);
 }
 
 static void act_reset(void) {
     simple(fmi_name("fmi2Reset", "fmi3Reset"), fmus[OWN].f2.Reset, fmus[OWN].f3.Reset,
-           FMI == 2 ? F2_ANY : F3_ANY, ST_INSTANTIATED);
+           FMI == 2 ? F2_ANY : F3_ANY, ST_INSTANTIATED, NULL);
 }
 
 static void act_debug_logging(void) {
