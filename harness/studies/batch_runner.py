@@ -7,10 +7,13 @@ of ``compute_metrics``, the effort relative to each true plant's hover thrust, a
 engines' rows). Its results agree with the compiled engine's to round-off, not to the bit,
 so a verdict could differ where a draw comes to the edge of one: every case the batch
 engine reports diverged, and every case that came within ``TILT_MARGIN`` of the domain's
-edge (|roll| or |pitch| = pi/2) or within ``BOUND_MARGIN`` of the position-error bound, is
-run again on the compiled engine, whose row is the one stored; a case whose verdict
-differs between the two is listed on stderr. Where libmvec's AVX2 functions cannot run
-(:func:`make_batch_executor`), the compiled engine runs the sweep, with one line saying why.
+edge (|roll| or |pitch| = pi/2) or within ``BOUND_MARGIN`` of the position-error bound, or
+whose body rates turned an angle by more than ``TURN_MARGIN`` of the batch engine's small
+angle in a sub-step (where its rotated attitude columns stop being exact:
+``mrise_fmu.compiled.vector_plant``), is run again on the compiled engine, whose row is
+the one stored; a case whose verdict differs between the two is listed on stderr. Where
+libmvec's AVX2 functions cannot run (:func:`make_batch_executor`), the compiled engine runs
+the sweep, with one line saying why.
 """
 
 from __future__ import annotations
@@ -25,6 +28,9 @@ from harness.studies.sweep import Case, Outcome, Row, SweepSpec, error_row, make
 
 TILT_MARGIN = 1e-3  # rad below pi/2
 BOUND_MARGIN = 1e-3  # relative, below the position-error bound
+# Of vector_math.SMALL_ANGLE, a sub-step's turn at the rates of the steps' ends (a stage's
+# rate differs from them by a sub-step's angular acceleration).
+TURN_MARGIN = 0.5
 CHUNK = 4096  # cases per lock-step call: the rows are stored as each chunk finishes
 
 Log = Callable[[str], None]
@@ -36,10 +42,15 @@ def _stderr(line: str) -> None:
 
 def near_an_edge(case: Case, result) -> bool:
     """Whether the batch engine's verdict on `case` must be checked on the compiled engine:
-    it diverged, or came within the margins of the domain's edge or of the bound."""
+    it diverged, came within the margins of the domain's edge or of the bound, or turned
+    faster than its rotated columns are exact for."""
+    from mrise_fmu.compiled.vector_math import SMALL_ANGLE
+
+    turn = result.largest_rate * case.experiment.step / case.experiment.substeps
     return (result.status != "ok"
             or math.pi / 2 - result.largest_tilt < TILT_MARGIN
-            or result.largest_position_error > case.error_bound * (1.0 - BOUND_MARGIN))
+            or result.largest_position_error > case.error_bound * (1.0 - BOUND_MARGIN)
+            or turn > TURN_MARGIN * SMALL_ANGLE)
 
 
 @dataclass
@@ -102,8 +113,9 @@ class BatchExecutor:
 
     def summary(self) -> str:
         return (f"batch engine: {self.rechecked} case(s) run again on the compiled engine "
-                f"(diverged, or within {TILT_MARGIN:g} rad of a flip or {BOUND_MARGIN:g} of "
-                f"the bound); {len(self.disagreements)} verdict(s) differed"
+                f"(diverged, within {TILT_MARGIN:g} rad of a flip or {BOUND_MARGIN:g} of the "
+                "bound, or turning too fast for its rotated attitude columns); "
+                f"{len(self.disagreements)} verdict(s) differed"
                 + (" (listed above)" if self.disagreements else ""))
 
 

@@ -8,9 +8,9 @@ them by name), so that LLVM can give the loop over draws libmvec's 4-wide functi
 copies are made once per process: every plain function a copied function names through
 its module's globals, in a kernel module (``mrise_fmu.kernels``, ``compiled.loop``, a
 law's module), is copied the same way, and a kernel module it names (``plant.rk4_step``)
-is replaced by a namespace of the copies. One kernel is replaced, not copied (OVERRIDES):
-the plant's RK4 step, by ``compiled.vector_plant``'s. The originals, which the FMUs and the
-compiled engine run, are untouched.
+is replaced by a namespace of the copies. Two kernels are replaced, not copied (OVERRIDES):
+the plant's RK4 step and its attitude column, by ``compiled.vector_plant``'s. The
+originals, which the FMUs and the compiled engine run, are untouched.
 """
 
 from __future__ import annotations
@@ -28,9 +28,11 @@ from .vector_math import MATH, REPLACED
 KERNEL_PACKAGES = ("mrise_fmu.kernels", loop.__name__, vector_plant.__name__)
 # Functions the compiled engine overloads (the sinks' record): kept, never copied.
 KEPT = frozenset({loop.record})
-# Kernels the batch engine runs in another form: the plant's RK4 with its inner stages'
-# attitude columns by rotation (``compiled.vector_plant``, round-off apart).
-OVERRIDES = {plant.rk4_step: vector_plant.rk4_step}
+# Kernels the batch engine runs in another form (``compiled.vector_plant``, round-off
+# apart): the plant's RK4 with its attitude columns by rotation, and the column with the
+# sines and cosines it carries for them.
+OVERRIDES = {plant.rk4_step: vector_plant.rk4_step,
+             plant.attitude_column: vector_plant.attitude_state}
 
 
 class Relinked:

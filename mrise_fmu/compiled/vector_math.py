@@ -11,12 +11,13 @@ only code compiled with these functions can call libmvec: the compiled engine, w
 must give the FMUs' numbers bit for bit, keeps calling glibc's scalar functions.
 
 Sine, cosine and tanh are not calls: ``sincos`` computes both from one argument reduction
-(fdlibm's kernels, as musl has them: < 1 ulp), ``sincos_small`` the same kernels without
-the reduction (|x| <= pi/4), ``tanh`` e / (e + 2) of an expm1 (4 ulp), in arithmetic that
+(fdlibm's kernels, as musl has them: < 1 ulp), ``sincos_small`` Taylor's polynomials
+for a small angle (|x| <= SMALL_ANGLE, no reduction), ``tanh`` e / (e + 2) of an expm1
+(4 ulp), in arithmetic that
 vectorises (and that LLVM shares between a ``sin(x)`` and a ``cos(x)`` of the same x).
 As libmvec calls, each call made the loop save its vector registers to the stack and load
 them back (docs/PERFORMANCE.md, "The batch engine"): the RK4 takes 12 sines and cosines a
-step, the two laws 6 tanh.
+step (9 of them of small angles), the two laws 6 tanh.
 
 libmvec's functions are accurate to 4 ulp where glibc's scalar ones are nearly correctly
 rounded: the batch engine's draws agree with the compiled engine's to round-off, not to
@@ -172,17 +173,23 @@ def sincos(x: float) -> tuple:
     return (-a if q >= 2.0 else a), (-b if (q == 1.0) | (q == 2.0) else b)
 
 
+SMALL_ANGLE = 0.1  # rad: sincos_small's range (a sub-step's turn, |rate| h / substeps)
+# Taylor's coefficients to x**9 (sine) and x**8 (cosine): the next terms are below 0.03 ulp
+# for |x| <= SMALL_ANGLE, fewer operations than fdlibm's kernels, which serve pi/4.
+_SIN_SMALL = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 5))
+_COS_SMALL = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(2, 5))
+
+
 @register_jitable(forceinline=True)
 def sincos_small(x: float) -> tuple:
-    """(sin x, cos x) for |x| <= pi/4 without a reduction: fdlibm's kernels, within 1 ulp
-    there; beyond, the error grows as x**15 / 15! (1e-12 at |x| = 1). For the small angle
-    of a rotation (``compiled.vector_plant``)."""
+    """(sin x, cos x) for |x| <= SMALL_ANGLE without a reduction, within 1 ulp of glibc's
+    there (tests); beyond, the error grows as x**10 / 10! (the cosine's first term left
+    out: 2.7e-10 at 0.5 rad).
+    For the small angle of a rotation (``compiled.vector_plant``)."""
     z = x * x
-    s = x + x * z * (_S[0] + z * (_S[1] + z * (_S[2] + z * (_S[3] + z * (_S[4] + z * _S[5])))))
-    hz = 0.5 * z
-    wc = 1.0 - hz
-    rc = z * (_C[0] + z * (_C[1] + z * _C[2])) + z * z * z * z * (_C[3] + z * (_C[4] + z * _C[5]))
-    return s, wc + (((1.0 - wc) - hz) + z * rc)
+    a, b = _SIN_SMALL, _COS_SMALL
+    s = x + x * z * (a[0] + z * (a[1] + z * (a[2] + z * a[3])))
+    return s, (1.0 - 0.5 * z) + z * z * (b[0] + z * (b[1] + z * b[2]))
 
 
 @intrinsic
@@ -219,8 +226,12 @@ def tanh(x: float) -> float:
     k = shifted - _TO_INT
     r = (y - k * _LN2_HI) - k * _LN2_LO
     c = _EXPM1
-    p = c[0] + r * (c[1] + r * (c[2] + r * (c[3] + r * (c[4] + r * (c[5] + r * (c[6] + r * (
-        c[7] + r * (c[8] + r * (c[9] + r * (c[10] + r * (c[11] + r * c[12])))))))))))
+    # Estrin's scheme: the same polynomial in 5 dependent steps instead of Horner's 12.
+    r2 = r * r
+    r4 = r2 * r2
+    p = (((c[0] + r * c[1]) + r2 * (c[2] + r * c[3]))
+         + r4 * ((c[4] + r * c[5]) + r2 * (c[6] + r * c[7]))
+         + r4 * r4 * (((c[8] + r * c[9]) + r2 * (c[10] + r * c[11])) + r4 * c[12]))
     scale = _two_to(shifted)
     e = scale * (r + r * r * p) + (scale - 1.0)
     t = e / (e + 2.0)

@@ -57,11 +57,12 @@ def attitude_column(phi: float, theta: float, psi: float) -> tuple:
 
 def accelerations(vx: float, vy: float, vz: float, p: float, q: float, r: float, g1,
                   inputs, damping) -> tuple:
-    """Linear and angular accelerations of eq. (1)-(2); ``g1`` = attitude_column(angles),
-    ``inputs`` from ``input_terms``."""
+    """Linear and angular accelerations of eq. (1)-(2); ``g1`` = attitude_column(angles)
+    (its first three values: the batch engine's carries more), ``inputs`` from
+    ``input_terms``."""
     u1, fx, fy, fz, tp, tq, tr = inputs
     kx, ky, kz, kphi, ktheta, kpsi = damping
-    gx, gy, gz = g1
+    gx, gy, gz = g1[0], g1[1], g1[2]
     return (
         fx - kx * vx + gx * u1,
         fy - ky * vy + gy * u1,

@@ -20,9 +20,10 @@ from hypothesis import strategies as st
 from harness.cli import main
 from harness.studies import agreement, batch_runner
 from harness.studies.sweep import SpecError, SweepSpec, make_cases
+from mrise_fmu.controllers import controller as controller_entry
 
 numba = pytest.importorskip("numba")
-from mrise_fmu.compiled import vector_math  # noqa: E402 - numba first
+from mrise_fmu.compiled import vector_math, vector_plant  # noqa: E402 - numba first
 
 pytestmark = pytest.mark.skipif(vector_math.problem() is not None,
                                 reason=f"batch engine: {vector_math.problem()}")
@@ -158,7 +159,8 @@ SMALL = _small_angle_loop()
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(-math.pi / 4, math.pi / 4), min_size=8, max_size=40))
+@given(st.lists(st.floats(-vector_math.SMALL_ANGLE, vector_math.SMALL_ANGLE), min_size=8,
+                max_size=40))
 def test_the_small_angles_sine_and_cosine_are_glibcs_within_1_ulp(values):
     x = np.array(values)
     sines, cosines = np.empty_like(x), np.empty_like(x)
@@ -167,19 +169,26 @@ def test_the_small_angles_sine_and_cosine_are_glibcs_within_1_ulp(values):
         assert _ulps(sines[k], math.sin(v)) <= 1 and _ulps(cosines[k], math.cos(v)) <= 1, v
 
 
-def _vector_rk4():
+def _vector_plant():
+    """The batch engine's RK4 step and attitude state, compiled as it compiles them."""
     from mrise_fmu.compiled.vector_kernels import relinked
     from mrise_fmu.kernels import plant
 
-    step = relinked(("mrise_fmu.kernels.law",)).function(plant.rk4_step)
+    kernels = relinked(("mrise_fmu.kernels.law",))
+    step = kernels.function(plant.rk4_step)
+    attitude = kernels.function(plant.attitude_column)
 
     @numba.njit(error_model="numpy", fastmath={"contract"})  # as the batch engine
     def run(s, g1, inputs, damping, h, substeps):
         return step(s, g1, inputs, damping, h, substeps)
-    return run
+
+    @numba.njit(error_model="numpy", fastmath={"contract"})
+    def state(phi, theta, psi):
+        return attitude(phi, theta, psi)
+    return run, state
 
 
-VECTOR_RK4 = _vector_rk4()
+VECTOR_RK4, ATTITUDE = _vector_plant()
 ANGLE = st.floats(-1.5, 1.5)
 
 
@@ -192,20 +201,57 @@ ANGLE = st.floats(-1.5, 1.5)
        substeps=st.integers(1, 4))
 def test_the_batch_engines_rk4_step_is_the_plants_to_round_off(position, angles, rates,
                                                               inputs, damping, h, substeps):
-    """``compiled.vector_plant``'s step (the inner stages' columns by rotation, the
-    engine's vector math) against ``kernels.plant``'s (glibc), for rates up to where a
-    sub-step turns an angle by pi/4 (``rates`` are fractions of it)."""
+    """``compiled.vector_plant``'s step (every column by rotation, the engine's vector math)
+    against ``kernels.plant``'s (glibc), for rates up to where a sub-step turns an angle by
+    ``SMALL_ANGLE`` (``rates`` are fractions of it); the sines and cosines it carries out
+    are its angles' own to round-off."""
     from mrise_fmu.kernels import plant
 
-    turn = math.pi / 4 * substeps / h * 0.9  # stage rates differ from the state's a little
+    turn = vector_math.SMALL_ANGLE * substeps / h * 0.9  # stage rates differ a little
     s = (*position, *angles, *(turn * r for r in rates))
-    g1 = plant.attitude_column(*angles)
-    want = plant.rk4_step(s, g1, inputs, damping, h, substeps)
-    got = VECTOR_RK4(s, g1, inputs, damping, h, substeps)
+    want = plant.rk4_step(s, plant.attitude_column(*angles), inputs, damping, h, substeps)
+    got = VECTOR_RK4(s, ATTITUDE(*angles), inputs, damping, h, substeps)
+    s_got, g1_got = got[0], got[2]
+    got = (s_got, got[1], g1_got[:3])
     for part_got, part_want in zip(got, want, strict=True):
         scale = max(1.0, *(abs(v) for v in part_want))
         for a, b in zip(part_got, part_want, strict=True):
             assert abs(a - b) <= 1e-14 * scale, (a, b, scale)
+    exact = [f(angle) for angle in s_got[6:9] for f in (math.sin, math.cos)]
+    assert all(abs(a - b) <= 1e-14 for a, b in zip(g1_got[3:], exact, strict=True))
+
+
+def test_the_carried_sines_and_cosines_are_the_angles_own_after_each_resync():
+    """A block's draws carry their attitude's sines and cosines from step to step by
+    rotation, and every RESYNC steps they are computed from the angles again: after a
+    multiple of RESYNC steps each lane's are ``attitude_state``'s of its angles, bit for
+    bit (rotated 640 times without it, they would not be)."""
+    from mrise_fmu.compiled import arguments, batch, engine
+
+    cases = agreement.letter_monte_carlo(3, stop_time=0.16)
+    steps = round(0.16 / cases[0].experiment.step)
+    assert steps % vector_plant.RESYNC == 0
+    loops = [arguments.loop_arguments(c.experiment) for c in cases]
+    layout, a = engine.pack_arguments(loops[0])
+    engine.loop_module(cases[0].experiment, layout)
+    law = controller_entry("mrise").law
+    entry = batch.load(law, layout, 1, batch.modes_of(law, loops[0]))
+    block = batch.BlockLayout(len(law.INITIAL_STATE))
+    W = np.zeros(block.rows * batch.LANES)
+    for lane in range(batch.LANES):
+        for name in batch.PER_DRAW:
+            for j, v in enumerate(loops[lane % len(loops)][batch.ROW_INDEX[name]]):
+                W[(block.offset(name) + j) * batch.LANES + lane] = v
+        W[block.offset("alive") * batch.LANES + lane] = 1.0
+    alive = entry._block(a, W, np.zeros((batch.LANES, engine.SINK_WIDTH)),
+                         np.zeros((batch.LANES, 13)), np.full(batch.LANES, -1.0))
+    assert alive == batch.LANES
+
+    def row(name, j, lane):
+        return W[(block.offset(name) + j) * batch.LANES + lane]
+    for lane in range(len(cases)):
+        angles = [row("s", 6 + j, lane) for j in range(3)]
+        assert [row("g1", j, lane) for j in range(9)] == list(ATTITUDE(*angles))
 
 
 def test_the_analytic_attitude_derivative_agrees_too():
@@ -222,15 +268,15 @@ def test_the_analytic_attitude_derivative_agrees_too():
 
 def test_the_kernels_are_compiled_again_not_copied_out():
     """The batch engine runs the compiled engine's step: copies of the same functions (the
-    same code objects) whose math is the vector math, but for the RK4 step, which is
-    ``compiled.vector_plant``'s over the plant's own accelerations; the originals keep
-    glibc's."""
+    same code objects) whose math is the vector math, but for the RK4 step and the attitude
+    column, which are ``compiled.vector_plant``'s over the plant's own accelerations; the
+    originals keep glibc's."""
     import mrise_fmu.compiled.loop as loop
-    from mrise_fmu.compiled import vector_plant
     from mrise_fmu.compiled.vector_kernels import OVERRIDES, relinked
     from mrise_fmu.kernels import cascade, plant
 
-    assert {plant.rk4_step: vector_plant.rk4_step} == OVERRIDES
+    assert {plant.rk4_step: vector_plant.rk4_step,
+            plant.attitude_column: vector_plant.attitude_state} == OVERRIDES
     kernels = relinked(("mrise_fmu.kernels.law",))
     step = kernels.function(loop.step)
     assert step is not loop.step and step.__code__ is loop.step.__code__
@@ -238,7 +284,8 @@ def test_the_kernels_are_compiled_again_not_copied_out():
     assert space.rk4_step.__code__ is vector_plant.rk4_step.__code__
     assert space.rk4_step.__globals__["accelerations"].__code__ is plant.accelerations.__code__
     assert space.accelerations.__code__ is plant.accelerations.__code__
-    assert space.attitude_column.__globals__["cos"] is vector_math.cos
+    assert space.attitude_column.__code__ is vector_plant.attitude_state.__code__
+    assert space.rhs.__globals__["cos"] is vector_math.cos
     assert step.__globals__["cascade"].desired_attitude.__globals__["math"] \
         is vector_math.MATH
     assert loop.step.__globals__["plant"] is plant and plant.cos is math.cos
@@ -265,6 +312,32 @@ def test_cases_near_an_edge_are_rerun_on_the_compiled_engine_and_differences_lis
     fake = type("R", (), {"status": "diverged", "diverged_at": 0.1})()
     executor._recheck(study[ok], fake)
     assert len(lines) == 1 and study[ok].case_id in lines[0] and "diverged at 0.1 s" in lines[0]
+
+
+@pytest.mark.parametrize("edge", ["tilt", "bound", "turn"])
+@settings(max_examples=30, deadline=None)
+@given(margin=st.floats(0.01, 0.99))
+def test_a_case_is_rechecked_exactly_when_it_came_nearer_an_edge_than_its_margin(study, edge,
+                                                                                 margin):
+    """``near_an_edge`` on each edge, a case just inside or just outside its margin (a
+    fraction ``margin`` of the way from it, or past it by that fraction); the other edges
+    far."""
+    from mrise_fmu.compiled.batch import LockstepResult
+
+    case = study[0]
+    hs = case.experiment.step / case.experiment.substeps
+    distance = {"tilt": batch_runner.TILT_MARGIN,
+                "bound": batch_runner.BOUND_MARGIN * case.error_bound,
+                "turn": (1.0 - batch_runner.TURN_MARGIN) * vector_math.SMALL_ANGLE / hs}
+    for inside in (True, False):
+        gap = distance[edge] * (margin if inside else 1.0 + margin)
+        values = {"tilt": 0.1, "bound": 0.0, "turn": 0.0}
+        values[edge] = {"tilt": math.pi / 2 - gap, "bound": case.error_bound - gap,
+                        "turn": vector_math.SMALL_ANGLE / hs - gap}[edge]
+        result = LockstepResult("ok", None, "", (0.0,) * 12, {}, largest_tilt=values["tilt"],
+                                largest_position_error=values["bound"],
+                                largest_rate=values["turn"])
+        assert batch_runner.near_an_edge(case, result) is inside, (edge, gap)
 
 
 def test_without_libmvec_a_batch_sweep_runs_on_the_compiled_engine_saying_why(monkeypatch):
