@@ -5,9 +5,10 @@ status, time of divergence, final state, the metrics of ``compute_metrics``), fo
 differ only in their true plant (a Monte Carlo's draws); runs that differ otherwise are
 grouped (one group per law, magnitude, reference, step, ...). Within a group the draws are
 packed into blocks of ``LANES`` draws, structure of arrays: one row of a block's float
-array per state variable, one column per draw. Every step of a block runs
-``compiled.loop.step`` (the compiled engine's step, the one description of it) for each of
-its draws in one loop, which LLVM vectorises four draws wide (AVX2): libmvec's
+array per state variable, one column per draw. Every step of a block runs the two halves
+of ``compiled.loop.step`` (the compiled engine's step, the one description of it: the
+controller's sample, ``control``, then the plant's motion, ``motion``), each for all its
+draws in one loop, which LLVM vectorises four draws wide (AVX2): libmvec's
 ``_ZGVdN4v_asin`` and ``_atan2`` serve it, sine, cosine and tanh are computed inline
 (``compiled.vector_math``, ``compiled.vector_kernels``), and the plant's RK4 step is
 ``compiled.vector_plant``'s (every attitude column by rotation from sines and cosines the
@@ -136,6 +137,16 @@ def _set(layout: BlockLayout, name: str, value: str, indent: str) -> str:
                    for j in range(dict(layout.fields)[name]))
 
 
+def _loads(layout: BlockLayout, *names: str) -> str:
+    """A lane's values of `names`, each a local of its name (a step's lane loop)."""
+    return "".join(f"            {name} = {_load(layout, name)}\n" for name in names)
+
+
+def _stores(layout: BlockLayout, *names: str) -> str:
+    """The locals n_<name> of `names` stored as the lane's values."""
+    return "".join(_set(layout, name, f"n_{name}", "            ") for name in names)
+
+
 Modes = tuple[tuple[tuple[str, int], float], ...]
 
 
@@ -159,12 +170,10 @@ def source(law: ModuleType, layout: compiled_module.Layout, substeps: int,
     ref_imports, ref_dispatcher = signals.dispatcher_source("reference", "_REFERENCE")
     dist_imports, dist_dispatcher = signals.dispatcher_source("disturbance", "_DISTURBANCE")
     imports = "\n".join(dict.fromkeys(ref_imports + dist_imports))
-    per_draw = "".join(f"            {name} = {_load(block, name)}\n"
-                       for name in ("s", "y", "command", "outer", "inner", "f_phi", "f_theta",
-                                    "g1", "damping", "input_gains"))
-    stores = "".join(_set(block, name, f"n_{name}", "            ")
-                     for name in ("s", "y", "command", "outer", "inner", "f_phi", "f_theta",
-                                  "g1"))
+    control_loads = _loads(block, "y", "outer", "inner", "f_phi", "f_theta")
+    control_stores = _stores(block, "command", "outer", "inner", "f_phi", "f_theta")
+    motion_loads = _loads(block, "s", "y", "command", "g1", "damping", "input_gains")
+    motion_stores = _stores(block, "s", "y", "g1")
     alive, status = block.offset("alive") * LANES, block.offset("status") * LANES
     tilt, position2 = block.offset("tilt") * LANES, block.offset("position2") * LANES
     spin, angle = block.offset("rate") * LANES, block.offset("s") + 6
@@ -187,7 +196,8 @@ import {rate.__module__} as _rate_module
 
 _LAW_START = {law.INITIAL_STATE!r}
 _VECTOR = _batch.vector_kernels(_update_module.{update.__name__}, _rate_module.{rate.__name__})
-_STEP = _VECTOR.function(_loop.step)
+_CONTROL = _VECTOR.function(_loop.control)
+_MOTION = _VECTOR.function(_loop.motion)
 _UPDATE = _VECTOR.function(_update_module.{update.__name__})
 _RATE = _VECTOR.function(_rate_module.{rate.__name__})
 _ATTITUDE = _VECTOR.function(_vector_plant.attitude_state)
@@ -260,16 +270,20 @@ def _block(a, W, sinks, final, times):
     to_record = every
     for k in range(n):
         failed = 0
+        # The step's two halves, each a loop over the block's draws: fewer values live
+        # at once than in one loop over the whole step (fewer spilled to the stack).
         for c in range(_LANES):
-{per_draw}\
-            status, carry = _STEP(k, h, t0, bound2, s, y, ref, d, command, outer, inner,
-                                  f_phi, f_theta, t_prev, g1, damping, input_gains, _SUBSTEPS,
-                                  k_outer, k_inner, nominal, omega, decay, derivative,
-                                  ref_code, ref_p, ramp, dist_code, dist_p, _UPDATE, _RATE,
-                                  _REFERENCE, _DISTURBANCE)
-            (n_s, n_y, _r, _d, n_command, n_outer, n_inner, n_f_phi, n_f_theta, _t,
-             n_g1) = carry
-{stores}\
+{control_loads}\
+            n_command, n_outer, n_inner, n_f_phi, n_f_theta = _CONTROL(
+                k, h, t0, y, ref, outer, inner, f_phi, f_theta, t_prev, k_outer, k_inner,
+                nominal, omega, decay, derivative, _UPDATE, _RATE)
+{control_stores}\
+        for c in range(_LANES):
+{motion_loads}\
+            status, n_s, n_y, _r, _d, n_g1 = _MOTION(
+                k, h, t0, bound2, s, y, ref, d, command, g1, damping, input_gains, _SUBSTEPS,
+                ref_code, ref_p, ramp, dist_code, dist_p, _REFERENCE, _DISTURBANCE)
+{motion_stores}\
             # Unconditional stores only (a store under a mask is a slow masked store): a
             # stopped draw's lane is given a live lane's state by _park, and its own
             # state, the one the compiled engine reports, saved there first.

@@ -60,33 +60,51 @@ def step(k: int, h: float, t0: float, bound2: float, s, y, ref, d, command, oute
          ref_p, ramp: float, dist_code: int, dist_p, law_update, law_rate, reference,
          disturbance) -> tuple:
     """Step k (t_k = t0 + k h) of one run from its state (see start): the controller's
-    sample at t_k, the plant's RK4 to t_k + h, the domain and position-error checks, the
-    outputs, reference and disturbance at t_k + h. Returns (status, the state after it);
-    a status other than OK ends the run (the state then holds the plant state reached).
-    ``advance`` runs it for one run; the batch engine (``compiled.batch``) for many draws
-    side by side: the one description of a step."""
-    t_k = t0 + k * h
-    command, outer, inner, f_phi, f_theta = cascade.update(
-        outer, inner, f_phi, f_theta, t_prev, t_k, h, y, ref, k_outer, k_inner, nominal,
+    sample at t_k (``control``), then the plant's motion to t_k + h (``motion``). Returns
+    (status, the state after it); a status other than OK ends the run (the state then
+    holds the plant state reached). ``advance`` runs it for one run; the batch engine
+    (``compiled.batch``) runs its two halves for many draws side by side, each half for a
+    block's draws in one loop: the one description of a step."""
+    command, outer, inner, f_phi, f_theta = control(
+        k, h, t0, y, ref, outer, inner, f_phi, f_theta, t_prev, k_outer, k_inner, nominal,
         omega, decay, derivative, law_update, law_rate)
-    t_prev = t_k
+    status, s, y, ref, d, g1 = motion(k, h, t0, bound2, s, y, ref, d, command, g1, damping,
+                                      input_gains, substeps, ref_code, ref_p, ramp, dist_code,
+                                      dist_p, reference, disturbance)
+    return status, (s, y, ref, d, command, outer, inner, f_phi, f_theta, t0 + k * h, g1)
+
+
+def control(k: int, h: float, t0: float, y, ref, outer, inner, f_phi, f_theta,
+            t_prev: float, k_outer, k_inner, nominal, omega: float, decay: float,
+            derivative: float, law_update, law_rate) -> tuple:
+    """The controller's sample at t_k = t0 + k h from the plant outputs ``y`` and the
+    reference then: (command, outer, inner, f_phi, f_theta), ``kernels.cascade.update``."""
+    return cascade.update(outer, inner, f_phi, f_theta, t_prev, t0 + k * h, h, y, ref,
+                          k_outer, k_inner, nominal, omega, decay, derivative, law_update,
+                          law_rate)
+
+
+def motion(k: int, h: float, t0: float, bound2: float, s, y, ref, d, command, g1, damping,
+           input_gains, substeps: int, ref_code: int, ref_p, ramp: float, dist_code: int,
+           dist_p, reference, disturbance) -> tuple:
+    """The plant's RK4 from t_k to t_k + h with ``command`` and ``d`` held, the domain and
+    position-error checks, the outputs, reference and disturbance at t_k + h: (status, s,
+    y, ref, d, g1); outside the domain, the plant state reached with the rest as it was."""
+    t_k = t0 + k * h
     s_next, a, g1_next = plant.rk4_step(s, g1, plant.input_terms(command, d, input_gains),
                                         damping, h, substeps)
     status = plant.domain_status(s_next)
     if status != OK:
-        return status, (s_next, y, ref, d, command, outer, inner, f_phi, f_theta, t_prev,
-                        g1_next)
-    s, g1 = s_next, g1_next
-    y = plant.outputs(s, a)
+        return status, s_next, y, ref, d, g1_next
+    y = plant.outputs(s_next, a)
     # At t_k + h, not t0 + (k + 1) h: the generator FMUs step from t_k by h and evaluate
     # there, and the two differ in the last bit now and then.
     ref = references.with_ramp(reference(ref_code, t_k + h, ref_p), t_k + h, ramp)
     d = disturbance(dist_code, t_k + h, dist_p)
     ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
     if ex * ex + ey * ey + ez * ez > bound2:
-        return POSITION_BOUND, (s, y, ref, d, command, outer, inner, f_phi, f_theta, t_prev,
-                                g1)
-    return OK, (s, y, ref, d, command, outer, inner, f_phi, f_theta, t_prev, g1)
+        return POSITION_BOUND, s_next, y, ref, d, g1_next
+    return OK, s_next, y, ref, d, g1_next
 
 
 def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, carry,

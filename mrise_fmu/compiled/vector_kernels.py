@@ -1,8 +1,8 @@
 """The kernels as the batch engine compiles them: the same functions, with vector math.
 
-The batch engine (``compiled.batch``) runs ``compiled.loop.step``, the one description of
-a step, for many draws side by side. It does not copy the equations: it compiles copies of
-the same function objects (the same code, the same constants) whose globals see
+The batch engine (``compiled.batch``) runs ``compiled.loop.step``'s halves (the one
+description of a step) for many draws side by side. It does not copy the equations: it
+compiles copies of the same function objects (the same code, the same constants) whose globals see
 ``compiled.vector_math.MATH`` as ``math`` (and its ``sin``, ``cos`` where a kernel imported
 them by name), so that LLVM can give the loop over draws libmvec's 4-wide functions. The
 copies are made once per process: every plain function a copied function names through
