@@ -72,7 +72,12 @@ def main() -> int:
 
         def joined(key: str, cells: dict = cells) -> str:
             values = [c[key] for c in cells.values()]
-            return values[0] if len(set(values)) == 1 else " / ".join(values)
+            if len(set(values)) == 1:
+                return values[0]
+            units = {v.rpartition(" ")[2] for v in values}
+            if len(units) == 1 and all(" " in v for v in values):  # "6.8 / 6.9 MB"
+                return " / ".join(v.rpartition(" ")[0] for v in values) + " " + units.pop()
+            return " / ".join(values)
 
         print(f"| {name} | {joined('file')} | {joined('unpacked')} | {joined('runtime')} "
               f"| {joined('first')} |")
