@@ -189,7 +189,6 @@ import mrise_fmu.compiled.batch as _batch
 import mrise_fmu.compiled.loop as _loop
 import mrise_fmu.compiled.vector_plant as _vector_plant
 import mrise_fmu.kernels.cascade as _cascade
-import mrise_fmu.kernels.references as _references
 import {update.__module__} as _update_module
 import {rate.__module__} as _rate_module
 {imports}
@@ -278,11 +277,15 @@ def _block(a, W, sinks, final, times):
                 k, h, t0, y, ref, outer, inner, f_phi, f_theta, t_prev, k_outer, k_inner,
                 nominal, omega, decay, derivative, _UPDATE, _RATE)
 {control_stores}\
+        # The signals at the step's end, the same for every draw: once (glibc, as in the
+        # compiled engine), not in the loop.
+        ref_next, d_next = _loop.signals(k, h, t0, ref_code, ref_p, ramp, dist_code, dist_p,
+                                         _REFERENCE, _DISTURBANCE)
         for c in range(_LANES):
 {motion_loads}\
             status, n_s, n_y, _r, _d, n_g1 = _MOTION(
-                k, h, t0, bound2, s, y, ref, d, command, g1, damping, input_gains, _SUBSTEPS,
-                ref_code, ref_p, ramp, dist_code, dist_p, _REFERENCE, _DISTURBANCE)
+                h, bound2, s, y, ref, d, ref_next, d_next, command, g1, damping,
+                input_gains, _SUBSTEPS)
 {motion_stores}\
             # Unconditional stores only (a store under a mask is a slow masked store): a
             # stopped draw's lane is given a live lane's state by _park, and its own
@@ -298,10 +301,8 @@ def _block(a, W, sinks, final, times):
             # and its largest body rate (a sub-step's turn beyond vector_math.SMALL_ANGLE
             # leaves the rotated columns' range: the batch runner checks it too).
             W[{spin} + c] = max(W[{spin} + c], abs(n_s[9]), abs(n_s[10]), abs(n_s[11]))
-        t_k = t0 + k * h
-        t_prev = t_k
-        ref = _references.with_ramp(_REFERENCE(ref_code, t_k + h, ref_p), t_k + h, ramp)
-        d = _DISTURBANCE(dist_code, t_k + h, dist_p)
+        t_prev = t0 + k * h
+        ref, d = ref_next, d_next
         t = t0 + (k + 1) * h
         if failed:
             alive = _park(W, final, times, t)

@@ -60,17 +60,19 @@ def step(k: int, h: float, t0: float, bound2: float, s, y, ref, d, command, oute
          ref_p, ramp: float, dist_code: int, dist_p, law_update, law_rate, reference,
          disturbance) -> tuple:
     """Step k (t_k = t0 + k h) of one run from its state (see start): the controller's
-    sample at t_k (``control``), then the plant's motion to t_k + h (``motion``). Returns
-    (status, the state after it); a status other than OK ends the run (the state then
-    holds the plant state reached). ``advance`` runs it for one run; the batch engine
-    (``compiled.batch``) runs its two halves for many draws side by side, each half for a
-    block's draws in one loop: the one description of a step."""
+    sample at t_k (``control``), the reference and disturbance at t_k + h (``signals``),
+    then the plant's motion to t_k + h (``motion``). Returns (status, the state after it);
+    a status other than OK ends the run (the state then holds the plant state reached).
+    ``advance`` runs it for one run; the batch engine (``compiled.batch``) runs its parts
+    for many draws side by side (each half for a block's draws in one loop, the signals,
+    the same for all of them, once): the one description of a step."""
     command, outer, inner, f_phi, f_theta = control(
         k, h, t0, y, ref, outer, inner, f_phi, f_theta, t_prev, k_outer, k_inner, nominal,
         omega, decay, derivative, law_update, law_rate)
-    status, s, y, ref, d, g1 = motion(k, h, t0, bound2, s, y, ref, d, command, g1, damping,
-                                      input_gains, substeps, ref_code, ref_p, ramp, dist_code,
-                                      dist_p, reference, disturbance)
+    ref_next, d_next = signals(k, h, t0, ref_code, ref_p, ramp, dist_code, dist_p, reference,
+                               disturbance)
+    status, s, y, ref, d, g1 = motion(h, bound2, s, y, ref, d, ref_next, d_next, command, g1,
+                                      damping, input_gains, substeps)
     return status, (s, y, ref, d, command, outer, inner, f_phi, f_theta, t0 + k * h, g1)
 
 
@@ -84,27 +86,32 @@ def control(k: int, h: float, t0: float, y, ref, outer, inner, f_phi, f_theta,
                           law_rate)
 
 
-def motion(k: int, h: float, t0: float, bound2: float, s, y, ref, d, command, g1, damping,
-           input_gains, substeps: int, ref_code: int, ref_p, ramp: float, dist_code: int,
-           dist_p, reference, disturbance) -> tuple:
-    """The plant's RK4 from t_k to t_k + h with ``command`` and ``d`` held, the domain and
-    position-error checks, the outputs, reference and disturbance at t_k + h: (status, s,
-    y, ref, d, g1); outside the domain, the plant state reached with the rest as it was."""
-    t_k = t0 + k * h
+def signals(k: int, h: float, t0: float, ref_code: int, ref_p, ramp: float, dist_code: int,
+            dist_p, reference, disturbance) -> tuple:
+    """(reference, disturbance) at t_k + h, the end of step k."""
+    # At t_k + h, not t0 + (k + 1) h: the generator FMUs step from t_k by h and evaluate
+    # there, and the two differ in the last bit now and then.
+    t = (t0 + k * h) + h
+    return (references.with_ramp(reference(ref_code, t, ref_p), t, ramp),
+            disturbance(dist_code, t, dist_p))
+
+
+def motion(h: float, bound2: float, s, y, ref, d, ref_next, d_next, command, g1, damping,
+           input_gains, substeps: int) -> tuple:
+    """The plant's RK4 over the step with ``command`` and ``d`` held, the domain check, the
+    outputs and the position-error check against ``ref_next`` (the reference at the step's
+    end): (status, s, y, ref, d, g1), the signals those at the end (``ref_next``,
+    ``d_next``); outside the domain, the plant state reached with the rest as it was."""
     s_next, a, g1_next = plant.rk4_step(s, g1, plant.input_terms(command, d, input_gains),
                                         damping, h, substeps)
     status = plant.domain_status(s_next)
     if status != OK:
         return status, s_next, y, ref, d, g1_next
     y = plant.outputs(s_next, a)
-    # At t_k + h, not t0 + (k + 1) h: the generator FMUs step from t_k by h and evaluate
-    # there, and the two differ in the last bit now and then.
-    ref = references.with_ramp(reference(ref_code, t_k + h, ref_p), t_k + h, ramp)
-    d = disturbance(dist_code, t_k + h, dist_p)
-    ex, ey, ez = y[0] - ref[0], y[1] - ref[1], y[2] - ref[2]
+    ex, ey, ez = y[0] - ref_next[0], y[1] - ref_next[1], y[2] - ref_next[2]
     if ex * ex + ey * ey + ez * ez > bound2:
-        return POSITION_BOUND, s_next, y, ref, d, g1_next
-    return OK, s_next, y, ref, d, g1_next
+        return POSITION_BOUND, s_next, y, ref_next, d_next, g1_next
+    return OK, s_next, y, ref_next, d_next, g1_next
 
 
 def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, carry,
