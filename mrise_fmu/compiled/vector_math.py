@@ -13,8 +13,8 @@ must give the FMUs' numbers bit for bit, keeps calling glibc's scalar functions.
 Sine, cosine and tanh are not calls: ``sincos`` computes both from one argument reduction
 (fdlibm's kernels, as musl has them: < 1 ulp), ``sincos_small`` Taylor's polynomials
 for a small angle (|x| <= SMALL_ANGLE, no reduction), ``tanh`` e / (e + 2) of an expm1
-(4 ulp), in arithmetic that
-vectorises (and that LLVM shares between a ``sin(x)`` and a ``cos(x)`` of the same x).
+(4 ulp), in arithmetic that vectorises (and that LLVM shares between a ``sin(x)`` and a
+``cos(x)`` of the same x).
 As libmvec calls, each call made the loop save its vector registers to the stack and load
 them back (docs/PERFORMANCE.md, "The batch engine"): the RK4 takes 12 sines and cosines a
 step (9 of them of small angles), the two laws 6 tanh.
@@ -174,8 +174,8 @@ def sincos(x: float) -> tuple:
 
 
 SMALL_ANGLE = 0.1  # rad: sincos_small's range (a sub-step's turn, |rate| h / substeps)
-# Taylor's coefficients to x**9 (sine) and x**8 (cosine): the next terms are below 0.03 ulp
-# for |x| <= SMALL_ANGLE, fewer operations than fdlibm's kernels, which serve pi/4.
+# Taylor's coefficients to x**9 (sine) and x**8 (cosine): the terms left out are below 0.2
+# ulp for |x| <= SMALL_ANGLE; fewer operations than fdlibm's kernels, which serve pi/4.
 _SIN_SMALL = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 5))
 _COS_SMALL = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(2, 5))
 
@@ -184,8 +184,7 @@ _COS_SMALL = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(2, 5))
 def sincos_small(x: float) -> tuple:
     """(sin x, cos x) for |x| <= SMALL_ANGLE without a reduction, within 1 ulp of glibc's
     there (tests); beyond, the error grows as x**10 / 10! (the cosine's first term left
-    out: 2.7e-10 at 0.5 rad).
-    For the small angle of a rotation (``compiled.vector_plant``)."""
+    out: 2.7e-10 at 0.5 rad). For the small angle of a rotation (``compiled.vector_plant``)."""
     z = x * x
     a, b = _SIN_SMALL, _COS_SMALL
     s = x + x * z * (a[0] + z * (a[1] + z * (a[2] + z * a[3])))
