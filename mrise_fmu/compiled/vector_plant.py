@@ -23,16 +23,10 @@ and the FMUs never run them.
 
 from __future__ import annotations
 
-from ..kernels.plant import accelerations
+from ..kernels.plant import accelerations, thrust_direction
 from .vector_math import sincos, sincos_small
 
 RESYNC = 64  # steps between two computations of the carried sines and cosines
-
-
-def column(trig) -> tuple:
-    """G1 (eq. 1) from (sin phi, cos phi, sin theta, cos theta, sin psi, cos psi)."""
-    sphi, cphi, sth, cth, spsi, cpsi = trig
-    return (cpsi * sth * cphi + spsi * sphi, spsi * sth * cphi - cpsi * sphi, cth * cphi)
 
 
 def attitude_state(phi: float, theta: float, psi: float) -> tuple:
@@ -46,7 +40,7 @@ def attitude_state(phi: float, theta: float, psi: float) -> tuple:
 
 def with_column(trig) -> tuple:
     """(G1 from ``trig``, then ``trig``): an ``attitude_state``."""
-    gx, gy, gz = column(trig)
+    gx, gy, gz = thrust_direction(*trig)
     return (gx, gy, gz, trig[0], trig[1], trig[2], trig[3], trig[4], trig[5])
 
 
@@ -76,19 +70,16 @@ def rk4_step(s, g1, inputs, damping, h: float, substeps: int) -> tuple:
         ax1, ay1, az1, ap1, aq1, ar1 = acc(vx, vy, vz, p, q, r, g1, inputs, damping)
         vx2, vy2, vz2 = vx + h2 * ax1, vy + h2 * ay1, vz + h2 * az1
         p2, q2, r2 = p + h2 * ap1, q + h2 * aq1, r + h2 * ar1
-        ax2, ay2, az2, ap2, aq2, ar2 = acc(
-            vx2, vy2, vz2, p2, q2, r2, column(rotated(trig, h2 * p, h2 * q, h2 * r)), inputs,
-            damping)
+        g = thrust_direction(*rotated(trig, h2 * p, h2 * q, h2 * r))
+        ax2, ay2, az2, ap2, aq2, ar2 = acc(vx2, vy2, vz2, p2, q2, r2, g, inputs, damping)
         vx3, vy3, vz3 = vx + h2 * ax2, vy + h2 * ay2, vz + h2 * az2
         p3, q3, r3 = p + h2 * ap2, q + h2 * aq2, r + h2 * ar2
-        ax3, ay3, az3, ap3, aq3, ar3 = acc(
-            vx3, vy3, vz3, p3, q3, r3, column(rotated(trig, h2 * p2, h2 * q2, h2 * r2)),
-            inputs, damping)
+        g = thrust_direction(*rotated(trig, h2 * p2, h2 * q2, h2 * r2))
+        ax3, ay3, az3, ap3, aq3, ar3 = acc(vx3, vy3, vz3, p3, q3, r3, g, inputs, damping)
         vx4, vy4, vz4 = vx + hs * ax3, vy + hs * ay3, vz + hs * az3
         p4, q4, r4 = p + hs * ap3, q + hs * aq3, r + hs * ar3
-        ax4, ay4, az4, ap4, aq4, ar4 = acc(
-            vx4, vy4, vz4, p4, q4, r4, column(rotated(trig, hs * p3, hs * q3, hs * r3)),
-            inputs, damping)
+        g = thrust_direction(*rotated(trig, hs * p3, hs * q3, hs * r3))
+        ax4, ay4, az4, ap4, aq4, ar4 = acc(vx4, vy4, vz4, p4, q4, r4, g, inputs, damping)
         x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
         y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
         z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)

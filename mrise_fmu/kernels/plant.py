@@ -49,9 +49,12 @@ def input_terms(U, d, input_gains) -> tuple:
 
 def attitude_column(phi: float, theta: float, psi: float) -> tuple:
     """G1(Gamma) of eq. (1), the thrust's direction in the inertial frame."""
-    cphi, sphi = cos(phi), sin(phi)
-    cth, sth = cos(theta), sin(theta)
-    cpsi, spsi = cos(psi), sin(psi)
+    return thrust_direction(sin(phi), cos(phi), sin(theta), cos(theta), sin(psi), cos(psi))
+
+
+def thrust_direction(sphi: float, cphi: float, sth: float, cth: float, spsi: float,
+                     cpsi: float) -> tuple:
+    """G1 of eq. (1) from the sines and cosines of phi, theta and psi."""
     return (cpsi * sth * cphi + spsi * sphi, spsi * sth * cphi - cpsi * sphi, cth * cphi)
 
 
