@@ -172,7 +172,7 @@ def source(law: ModuleType, layout: compiled_module.Layout, substeps: int,
     imports = "\n".join(dict.fromkeys(ref_imports + dist_imports))
     control_loads = _loads(block, "y", "outer", "inner", "f_phi", "f_theta")
     control_stores = _stores(block, "command", "outer", "inner", "f_phi", "f_theta")
-    motion_loads = _loads(block, "s", "y", "command", "g1", "damping", "input_gains")
+    motion_loads = _loads(block, "s", "command", "g1", "damping", "input_gains")
     motion_stores = _stores(block, "s", "y", "g1")
     alive, status = block.offset("alive") * LANES, block.offset("status") * LANES
     tilt, position2 = block.offset("tilt") * LANES, block.offset("position2") * LANES
@@ -284,8 +284,8 @@ def _block(a, W, sinks, final, times):
         for c in range(_LANES):
 {motion_loads}\
             status, n_s, n_y, _r, _d, n_g1 = _MOTION(
-                h, bound2, s, y, ref, d, ref_next, d_next, command, g1, damping,
-                input_gains, _SUBSTEPS)
+                h, bound2, s, d, ref_next, d_next, command, g1, damping, input_gains,
+                _SUBSTEPS)
 {motion_stores}\
             # Unconditional stores only (a store under a mask is a slow masked store): a
             # stopped draw's lane is given a live lane's state by _park, and its own

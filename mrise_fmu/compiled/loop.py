@@ -71,8 +71,8 @@ def step(k: int, h: float, t0: float, bound2: float, s, y, ref, d, command, oute
         omega, decay, derivative, law_update, law_rate)
     ref_next, d_next = signals(k, h, t0, ref_code, ref_p, ramp, dist_code, dist_p, reference,
                                disturbance)
-    status, s, y, ref, d, g1 = motion(h, bound2, s, y, ref, d, ref_next, d_next, command, g1,
-                                      damping, input_gains, substeps)
+    status, s, y, ref, d, g1 = motion(h, bound2, s, d, ref_next, d_next, command, g1, damping,
+                                      input_gains, substeps)
     return status, (s, y, ref, d, command, outer, inner, f_phi, f_theta, t0 + k * h, g1)
 
 
@@ -96,22 +96,23 @@ def signals(k: int, h: float, t0: float, ref_code: int, ref_p, ramp: float, dist
             disturbance(dist_code, t, dist_p))
 
 
-def motion(h: float, bound2: float, s, y, ref, d, ref_next, d_next, command, g1, damping,
+def motion(h: float, bound2: float, s, d, ref_next, d_next, command, g1, damping,
            input_gains, substeps: int) -> tuple:
     """The plant's RK4 over the step with ``command`` and ``d`` held, the domain check, the
     outputs and the position-error check against ``ref_next`` (the reference at the step's
-    end): (status, s, y, ref, d, g1), the signals those at the end (``ref_next``,
-    ``d_next``); outside the domain, the plant state reached with the rest as it was."""
+    end): (status, s, y, ref, d, g1) at the step's end, the signals ``ref_next`` and
+    ``d_next``."""
     s_next, a, g1_next = plant.rk4_step(s, g1, plant.input_terms(command, d, input_gains),
                                         damping, h, substeps)
     status = plant.domain_status(s_next)
-    if status != OK:
-        return status, s_next, y, ref, d, g1_next
     y = plant.outputs(s_next, a)
+    # No early return outside the domain: a run that stopped keeps its plant state only,
+    # and a branch-free step is what a loop over many draws vectorises without selects
+    # (compiled.batch).
     ex, ey, ez = y[0] - ref_next[0], y[1] - ref_next[1], y[2] - ref_next[2]
-    if ex * ex + ey * ey + ez * ez > bound2:
-        return POSITION_BOUND, s_next, y, ref_next, d_next, g1_next
-    return OK, s_next, y, ref_next, d_next, g1_next
+    if status == OK and ex * ex + ey * ey + ez * ez > bound2:
+        status = POSITION_BOUND
+    return status, s_next, y, ref_next, d_next, g1_next
 
 
 def advance(k0: int, k1: int, every: int, h: float, t0: float, bound2: float, carry,
