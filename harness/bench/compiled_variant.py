@@ -102,7 +102,7 @@ def estimate_batch(s: BenchSettings, log: Callable[[str], None] = lambda _: None
     0.25 ms, ``harness.studies.agreement``) beside the compiled engine on the same draws:
     its 10,000-draw estimate (the sample's wall time scaled by draws) and the agreement
     check (the same verdict on every draw, every metric within 1e-9); not run, with the
-    reason, where libmvec's AVX2 functions cannot run."""
+    reason, where the batch engine's loops cannot run (no AVX2)."""
     from harness.studies.agreement import TOLERANCE, compare, letter_monte_carlo
     from mrise_fmu.compiled.vector_math import problem
 

@@ -1,7 +1,7 @@
 """The batch engine against the compiled engine, draw by draw (docs/PERFORMANCE.md, "The batch
 engine").
 
-The batch engine is not bit for bit the compiled engine (libmvec's functions, 4 ulp, where
+The batch engine is not bit for bit the compiled engine (its vector math, 1-4 ulp, where
 the compiled engine calls glibc's): its promise is the same verdict (ok / diverged, and the
 same time of divergence) on every draw and every metric within ``TOLERANCE`` relative.
 :func:`compare` runs the same cases on both engines' batch calls (``simulate_lockstep`` and

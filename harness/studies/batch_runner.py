@@ -12,8 +12,8 @@ whose body rates turned an angle by more than ``TURN_MARGIN`` of the batch engin
 angle in a sub-step (where its rotated attitude columns stop being exact:
 ``mrise_fmu.compiled.vector_plant``), is run again on the compiled engine, whose row is
 the one stored; a case whose verdict differs between the two is listed on stderr. Where
-libmvec's AVX2 functions cannot run (:func:`make_batch_executor`), the compiled engine runs
-the sweep, with one line saying why.
+the batch engine's loops cannot run (no AVX2: :func:`make_batch_executor`), the compiled
+engine runs the sweep, with one line saying why.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def _verdict(status: str, diverged_at: float | None) -> str:
 
 def make_batch_executor(spec: SweepSpec, threads: int | None = None,
                         log: Log = _stderr):
-    """The batch engine's executor, or, where libmvec's AVX2 functions cannot run, the
+    """The batch engine's executor, or, where its loops cannot run (no AVX2), the
     compiled engine's process pool, after one line saying why (the same results, slower)."""
     from mrise_fmu.compiled.vector_math import problem
 

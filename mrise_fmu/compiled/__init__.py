@@ -3,9 +3,9 @@
 - ``engine``: ``simulate_compiled`` (one run, the same result as ``mrise_fmu.simulate``) and
   ``simulate_batch`` (many runs in parallel threads, metrics only); imports numba;
 - ``batch``: ``simulate_lockstep``, the batch engine: ``simulate_batch``'s results for many
-  draws advanced in lock-step, the loop over draws vectorised with libmvec (round-off, not
-  bit for bit); ``vector_math`` (libmvec's functions for it) and ``vector_kernels`` (the
-  kernels compiled with them);
+  draws advanced in lock-step, the loop over draws vectorised (round-off, not bit for bit);
+  ``vector_math`` (the math functions as arithmetic that vectorises) and ``vector_kernels``
+  (the kernels compiled with them);
 - ``loop``: the closed loop's schedule over the kernels (``mrise_fmu.kernels``, the
   equations every engine shares), the form numba compiles;
 - ``arguments``: an ``Experiment`` as the loop's arguments, and its result back; runs the

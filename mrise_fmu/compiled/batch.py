@@ -1,4 +1,4 @@
-"""The batch engine: many draws in lock-step, the loop over draws vectorised with libmvec.
+"""The batch engine: many draws in lock-step, the loop over draws vectorised.
 
 ``simulate_lockstep(scenarios)`` returns what ``compiled.simulate_batch`` returns (per run:
 status, time of divergence, final state, the metrics of ``compute_metrics``), for runs that
@@ -8,9 +8,9 @@ packed into blocks of ``LANES`` draws, structure of arrays: one row of a block's
 array per state variable, one column per draw. Every step of a block runs the two halves
 of ``compiled.loop.step`` (the compiled engine's step, the one description of it: the
 controller's sample, ``control``, then the plant's motion, ``motion``), each for all its
-draws in one loop, which LLVM vectorises four draws wide (AVX2): libmvec's
-``_ZGVdN4v_asin`` and ``_atan2`` serve it, sine, cosine and tanh are computed inline
-(``compiled.vector_math``, ``compiled.vector_kernels``), and the plant's RK4 step is
+draws in one loop, which LLVM vectorises four draws wide (AVX2): sine, cosine, tanh,
+asin and atan2 are arithmetic there, not calls (``compiled.vector_math``,
+``compiled.vector_kernels``), and the plant's RK4 step is
 ``compiled.vector_plant``'s (every attitude column by rotation from sines and cosines the
 draw carries, computed again from its angles every ``vector_plant.RESYNC`` steps). The
 reference and the disturbance, which every draw of a group shares, are evaluated once per
@@ -26,13 +26,13 @@ plant state as the compiled engine reports them (its lane keeps computing a copy
 lane's state, whose results are discarded: the other lanes of its block go on). Its metrics
 are those of the rows it recorded.
 
-Not bit for bit: libmvec's functions and the inline tanh are accurate to 4 ulp, the inline
-sine and cosine to 1, glibc's nearly to the rounding, the RK4's rotated columns and the
-fused multiply-adds (fastmath "contract") round otherwise, so the draws agree with the
-compiled engine's to round-off, the metrics to <= 1e-9 relative
+Not bit for bit: the vector math is accurate to 1-4 ulp (``vector_math``), glibc's nearly
+to the rounding, the RK4's rotated columns and the fused multiply-adds (fastmath
+"contract") round otherwise, so the draws agree with the compiled engine's to round-off,
+the metrics to <= 1e-9 relative
 (``harness.studies.agreement`` checks it, and runs again on the compiled engine any draw
 whose verdict differs). :func:`problem` says in one line why the engine cannot run here
-(no AVX2, no libmvec, a law or set-up the compiled engine refuses), None when it can.
+(no AVX2, a law or set-up the compiled engine refuses), None when it can.
 
 The entry points are generated per law, layout, sub-step count and modes into the compile
 cache, as ``compiled.module`` does for the compiled engine, and cached by numba.
@@ -94,7 +94,7 @@ def problem(controller: str = "mrise", sensor: object = None,
         return unsupported[0], unsupported[1].replace("compiled engine", "batch engine")
     why = vector_math_problem()
     if why is not None:
-        return "engine", f"the batch engine needs libmvec's AVX2 functions: {why}"
+        return "engine", why
     return None
 
 
@@ -348,11 +348,11 @@ def module_name(law: ModuleType, layout: compiled_module.Layout, substeps: int,
 
 def load(law: ModuleType, layout: compiled_module.Layout, substeps: int,
          modes: Modes = ()) -> ModuleType:
-    """The generated module, imported once per process; libmvec loaded first (the
-    compiled code calls it: without it, its calls would jump to address 0)."""
+    """The generated module, imported once per process (RuntimeError with the reason where
+    its loops cannot run: ``vector_math.problem``)."""
     why = vector_math_problem()
     if why is not None:
-        raise RuntimeError(f"the batch engine needs libmvec's AVX2 functions: {why}")
+        raise RuntimeError(why)
     name, text = module_name(law, layout, substeps, modes)
     if name in sys.modules:
         return sys.modules[name]
@@ -391,7 +391,8 @@ def simulate_lockstep(scenarios: Sequence[Experiment], threads: int | None = Non
     """``compiled.simulate_batch``'s results for `scenarios`, computed in lock-step blocks
     (see the module docstring); ``hover_thrust``: each run's true m g, for the metrics'
     ``U1_hover_dev_rms`` (as ``compute_metrics``). Raises ``ParameterError`` as
-    ``simulate_batch`` does, and RuntimeError with the reason where libmvec cannot run."""
+    ``simulate_batch`` does, and RuntimeError with the reason where the batch engine's loops
+    cannot run (``vector_math.problem``)."""
     import numba
 
     scenarios = list(scenarios)

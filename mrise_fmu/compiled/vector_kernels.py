@@ -4,7 +4,7 @@ The batch engine (``compiled.batch``) runs ``compiled.loop.step``'s halves (the 
 description of a step) for many draws side by side. It does not copy the equations: it
 compiles copies of the same function objects (the same code, the same constants) whose globals see
 ``compiled.vector_math.MATH`` as ``math`` (and its ``sin``, ``cos`` where a kernel imported
-them by name), so that LLVM can give the loop over draws libmvec's 4-wide functions. The
+them by name), so that LLVM can vectorise the loop over draws, math included. The
 copies are made once per process: every plain function a copied function names through
 its module's globals, in a kernel module (``mrise_fmu.kernels``, ``compiled.loop``, a
 law's module), is copied the same way, and a kernel module it names (``plant.rk4_step``)

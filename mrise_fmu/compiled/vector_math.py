@@ -1,39 +1,33 @@
-"""The math of the batch engine's lanes: glibc's vector math library (libmvec) for asin
-and atan2, and sine, cosine and tanh inline.
+"""The math of the batch engine's lanes: sine, cosine, tanh, asin and atan2 as arithmetic
+that vectorises.
 
 The batch engine (``compiled.batch``) advances many draws side by side, one draw per lane
-of a loop that LLVM vectorises 4 doubles wide (AVX2). A call to ``asin`` in that loop can
-become one call to libmvec's ``_ZGVdN4v_asin`` for four lanes only if LLVM knows the
-vector variant: here each call carries it in the attribute ``vector-function-abi-variant``
-(the vector function ABI's mangled name, the mechanism of OpenMP's ``declare simd``),
-and the variant is declared in the module and kept alive (``llvm.compiler.used``). So
-only code compiled with these functions can call libmvec: the compiled engine, which
-must give the FMUs' numbers bit for bit, keeps calling glibc's scalar functions.
+of a loop that LLVM vectorises 4 doubles wide (AVX2). A call to a math library's function
+in that loop would be one scalar call per lane, and each call makes the loop save its
+vector registers to the stack and load them back; so none of these is a call, and each
+is written without a branch a vectorised loop cannot turn into a select:
 
-Sine, cosine and tanh are not calls: ``sincos`` computes both from one argument reduction
-(fdlibm's kernels, as musl has them: < 1 ulp), ``sincos_small`` Taylor's polynomials
-for a small angle (|x| <= SMALL_ANGLE, no reduction), ``tanh`` e / (e + 2) of an expm1
-(4 ulp), in arithmetic that vectorises (and that LLVM shares between a ``sin(x)`` and a
-``cos(x)`` of the same x).
-As libmvec calls, each call made the loop save its vector registers to the stack and load
-them back (docs/PERFORMANCE.md, "The batch engine"): the RK4 takes 12 sines and cosines a
-step (9 of them of small angles), the two laws 6 tanh.
+| function | how | accuracy (against glibc's, tests) |
+| --- | --- | --- |
+| ``sincos`` | fdlibm's reduction by pi/2 and its kernels on [-pi/4, pi/4] | 1 ulp |
+| ``sincos_small`` | Taylor's polynomials, abs(x) <= SMALL_ANGLE, no reduction | 1 ulp |
+| ``tanh`` | e / (e + 2) of an expm1 (k ln 2 + r, a polynomial in r) | 4 ulp |
+| ``asin`` | x + x z P(z), z = x**2 up to 0.5; pi/2 - 2 asin(sqrt((1 - x) / 2)) beyond | 2 ulp |
+| ``atan2`` | the octant by selects; atan t = 2 atan(t / (1 + sqrt(1 + t**2))) | 3 ulp |
 
-libmvec's functions are accurate to 4 ulp where glibc's scalar ones are nearly correctly
-rounded: the batch engine's draws agree with the compiled engine's to round-off, not to
-the bit. Outside a vectorised loop (a value every lane shares, hoisted out of it) a call
-stays glibc's scalar one.
+LLVM shares the arithmetic of a ``sin(x)`` and a ``cos(x)`` of the same x. asin's and
+atan's polynomials are ``scripts/fit_vector_math.py``'s (Chebyshev interpolation in 60-digit
+arithmetic, at the degree where the fit's relative error is below 1e-17). glibc's scalar
+functions are nearly correctly rounded, so the batch engine's draws agree with the
+compiled engine's to round-off, not to the bit. No library is needed beyond numba: the
+compiled engine, which must give the FMUs' numbers bit for bit, keeps calling glibc's.
 
-``NAMES`` maps each libmvec function the kernels call to its 4-wide AVX2 variant.
-:func:`problem` says in one line why the variants cannot be used here (no AVX2 and FMA, no
-libmvec, a glibc without the variant), None when they can. Importing this module imports
-numba.
+:func:`problem` says in one line why the batch engine's loops cannot run here as tested
+(not x86-64 with AVX2 and FMA), None when they can. Importing this module imports numba.
 """
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import math
 import platform
 import types
@@ -45,93 +39,22 @@ from llvmlite import ir
 from numba import types as nbtypes
 from numba.extending import intrinsic, register_jitable
 
-LANES = 4  # doubles per AVX2 register: the width of every variant below
-# name -> (arity, libmvec's 4-wide AVX2 variant); both since glibc 2.35.
-NAMES = {"asin": (1, "_ZGVdN4v_asin"), "atan2": (2, "_ZGVdN4vv_atan2")}
-INLINE = ("sin", "cos", "tanh")  # computed by sincos and tanh below
-LIBRARY = "libmvec.so.1"
+LANES = 4  # doubles per AVX2 register
+INLINE = ("sin", "cos", "tanh", "asin", "atan2")  # the math functions replaced here
 
 
 @cache
 def problem() -> str | None:
-    """Why libmvec's AVX2 variants cannot run here (one line), or None."""
+    """Why the batch engine's vector loops cannot run here as tested (one line), or None."""
     if platform.machine() not in ("x86_64", "AMD64"):
-        return f"libmvec's AVX2 functions need an x86-64 processor, not {platform.machine()}"
+        return (f"the batch engine's loops are built and tested for x86-64 with AVX2, "
+                f"not {platform.machine()}")
     features = ll.get_host_cpu_features()
     missing = [f for f in ("avx2", "fma") if not features.get(f, False)]
     if missing:
         return (f"this processor ({ll.get_host_cpu_name()}) has no {' or '.join(missing)}, "
-                "which libmvec's 4-wide functions need")
-    try:
-        library = ctypes.CDLL(LIBRARY)
-    except OSError:
-        found = ctypes.util.find_library("mvec")
-        return (f"glibc's vector math library {LIBRARY} is not installed"
-                + (f" (found {found})" if found else "") + "; it comes with glibc >= 2.22")
-    absent = [variant for _, variant in NAMES.values() if not hasattr(library, variant)]
-    if absent:
-        return (f"{LIBRARY} has no {', '.join(absent)} (glibc < 2.35, "
-                f"{platform.libc_ver()[1] or 'unknown'} here)")
-    ll.load_library_permanently(ctypes.util.find_library("mvec") or LIBRARY)
+                "which the batch engine's 4-wide loops need")
     return None
-
-
-def _keep(module: ir.Module, function: ir.Function) -> None:
-    """Append ``function`` to the module's ``llvm.compiler.used``: an unreferenced
-    declaration would be removed before the vectoriser looks for it."""
-    kept = module.__dict__.setdefault("_mrise_vector_variants", [])
-    if function in kept:
-        return
-    kept.append(function)
-    pointer = ir.PointerType(ir.IntType(8))
-    old = module.globals.pop("llvm.compiler.used", None)
-    if old is not None:
-        module.scope._useset.discard("llvm.compiler.used")
-    array = ir.ArrayType(pointer, len(kept))
-    used = ir.GlobalVariable(module, array, "llvm.compiler.used")
-    used.linkage = "appending"
-    used.section = "llvm.metadata"
-    used.initializer = ir.Constant(array, [f.bitcast(pointer) for f in kept])
-
-
-def _call(builder: ir.IRBuilder, name: str, args) -> ir.Value:
-    arity, variant = NAMES[name]
-    module = builder.module
-    double, vector = ir.DoubleType(), ir.VectorType(ir.DoubleType(), LANES)
-    scalar = module.globals.get(name) or ir.Function(
-        module, ir.FunctionType(double, [double] * arity), name)
-    wide = module.globals.get(variant) or ir.Function(
-        module, ir.FunctionType(vector, [vector] * arity), variant)
-    _keep(module, wide)
-    call = builder.call(scalar, args)
-    # llvmlite knows no string attributes: added to the set as LLVM spells them.
-    set.add(call.attributes, "memory(none)")  # no errno, no memory: vectorisable
-    set.add(call.attributes, f'"vector-function-abi-variant"='
-                             f'"_ZGV_LLVM_N{LANES}{"v" * arity}_{name}({variant})"')
-    return call
-
-
-def _unary(name: str):
-    @intrinsic
-    def function(typingctx, x):
-        if not isinstance(x, nbtypes.Float):
-            return None
-        return nbtypes.float64(nbtypes.float64), lambda ctx, b, sig, args: _call(b, name, args)
-
-    function.__name__ = name
-    return function
-
-
-def _binary(name: str):
-    @intrinsic
-    def function(typingctx, y, x):
-        if not (isinstance(y, nbtypes.Float) and isinstance(x, nbtypes.Float)):
-            return None
-        return (nbtypes.float64(nbtypes.float64, nbtypes.float64),
-                lambda ctx, b, sig, args: _call(b, name, args))
-
-    function.__name__ = name
-    return function
 
 
 # sincos: fdlibm's reduction by pi/2 in three parts (exact products up to |x| ~ 1.6e6,
@@ -238,6 +161,63 @@ def tanh(x: float) -> float:
     return t if x == x else x
 
 
+# asin: x + x z P(z) on z = x**2 in [0, 0.25]: 13 coefficients (relative error 5e-18),
+# atan: t + t z P(z) on z = t**2 in [0, tan(pi/8)**2]: 11 (7e-18); scripts/fit_vector_math.py.
+_ASIN = (0.16666666666666669, 0.07499999999998433, 0.04464285714635543,
+         0.030381944138531247, 0.02237217294214989, 0.017352392720869973,
+         0.013971212973552933, 0.011479177415184906, 0.01032281435018578,
+         0.005457506718640358, 0.01740087944269402, -0.014851887071247204,
+         0.028757851367421566)
+_ATAN = (-0.3333333333333333, 0.1999999999999552, -0.14285714284666542, 0.11111111015256361,
+         -0.09090904578123903, 0.07692183190826087, -0.06664511447381948,
+         0.0585814891280221, -0.0508544973794026, 0.03923165829558719,
+         -0.01917688711906226)
+_PIO2_HI, _PIO2_LO = 1.57079632679489655800e+00, 6.12323399573676603587e-17
+
+
+@register_jitable(forceinline=True)
+def asin(x: float) -> float:
+    """asin x within 2 ulp of glibc's on [-1, 1] (tests), NaN outside and for NaN."""
+    a = abs(x)
+    big = a > 0.5
+    # Beyond 0.5: asin a = pi/2 - 2 asin(w), w = sqrt((1 - a) / 2) <= 0.5, 1 - a exact.
+    z = 0.5 * (1.0 - a) if big else a * a
+    w = math.sqrt(z) if big else a
+    c = _ASIN
+    z2 = z * z
+    z4 = z2 * z2
+    p = (((c[0] + z * c[1]) + z2 * (c[2] + z * c[3]))
+         + z4 * ((c[4] + z * c[5]) + z2 * (c[6] + z * c[7]))
+         + z4 * z4 * (((c[8] + z * c[9]) + z2 * (c[10] + z * c[11])) + z4 * c[12]))
+    r = w + w * z * p
+    r = (_PIO2_HI - 2.0 * r) + _PIO2_LO if big else r
+    return -r if x < 0.0 else r
+
+
+@register_jitable(forceinline=True)
+def atan2(y: float, x: float) -> float:
+    """atan2(y, x) within 3 ulp of glibc's (tests), its signed zeros and infinities, NaN for
+    NaN."""
+    ax, ay = abs(x), abs(y)
+    swap = ay > ax
+    num = ax if swap else ay
+    den = ay if swap else ax
+    t = num / den  # in [0, 1]: the angle of (den, num) in [0, pi/4]
+    t = (0.0 if den == 0.0 else 1.0) if num == den else t  # 0 / 0 and inf / inf
+    u = t / (1.0 + math.sqrt(1.0 + t * t))  # tan of half that angle, in [0, tan(pi/8)]
+    z = u * u
+    c = _ATAN
+    z2 = z * z
+    z4 = z2 * z2
+    p = (((c[0] + z * c[1]) + z2 * (c[2] + z * c[3]))
+         + z4 * ((c[4] + z * c[5]) + z2 * (c[6] + z * c[7]))
+         + z4 * z4 * ((c[8] + z * c[9]) + z2 * c[10]))
+    r = 2.0 * (u + u * z * p)
+    r = (_PIO2_HI - r) + _PIO2_LO if swap else r
+    r = (2.0 * _PIO2_HI - r) + 2.0 * _PIO2_LO if math.copysign(1.0, x) < 0.0 else r
+    return math.copysign(r, y)
+
+
 @register_jitable(forceinline=True)
 def sin(x: float) -> float:
     return sincos(x)[0]
@@ -249,17 +229,16 @@ def cos(x: float) -> float:
 
 
 def math_module() -> types.ModuleType:
-    """``math`` with the functions of NAMES replaced by their vectorisable forms (what the
+    """``math`` with the functions of INLINE replaced by their vectorisable forms (what the
     batch engine's copies of the kernels see as ``math``)."""
     module = types.ModuleType("mrise_fmu.compiled.vector_math.math",
                               "math, its sin, cos, tanh, asin and atan2 vectorisable")
     module.__dict__.update({k: v for k, v in vars(math).items() if not k.startswith("__")})
-    for name, (arity, _) in NAMES.items():
-        setattr(module, name, (_unary if arity == 1 else _binary)(name))
-    module.sin, module.cos, module.tanh = sin, cos, tanh
+    module.sin, module.cos, module.tanh, module.asin, module.atan2 = (sin, cos, tanh, asin,
+                                                                      atan2)
     return module
 
 
 MATH = math_module()
 # The math functions the kernels may hold under their own name (``from math import sin``).
-REPLACED = {getattr(math, name): getattr(MATH, name) for name in (*NAMES, *INLINE)}
+REPLACED = {getattr(math, name): getattr(MATH, name) for name in INLINE}

@@ -11,6 +11,9 @@ import csv
 import math
 import re
 import struct
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,10 +84,10 @@ def _ulps(a: float, b: float) -> int:
     return abs(ia - ib) if (ia >= 0) == (ib >= 0) else abs(ia) + abs(ib)
 
 
-ALL = (*vector_math.NAMES, *vector_math.INLINE)
-# libmvec's documented bound; sine and cosine, fdlibm's kernels: 1 ulp; tanh, e / (e + 2)
-# of an expm1 within 2: 4.
-ULPS = {**dict.fromkeys(vector_math.NAMES, 4), "sin": 1, "cos": 1, "tanh": 4}
+ALL = vector_math.INLINE
+# Each function's bound as vector_math states it (sine and cosine, fdlibm's kernels: 1 ulp;
+# tanh, e / (e + 2) of an expm1: 4; asin, atan2: 2 and 3).
+ULPS = {"sin": 1, "cos": 1, "tanh": 4, "asin": 2, "atan2": 3}
 
 
 def _vector_loop(name: str):
@@ -109,23 +112,21 @@ DOMAINS = {"sin": st.floats(-1e5, 1e5), "cos": st.floats(-1e5, 1e5), "tanh": FIN
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_the_loops_are_vectorised_with_libmvec_or_inline(name):
+def test_the_loops_are_vectorised_without_a_call(name):
     x = np.linspace(-0.9, 0.9, 64)
     LOOPS[name](x, x + 1.5, np.empty_like(x))
     code = LOOPS[name].inspect_asm(LOOPS[name].signatures[0])
-    if name in vector_math.NAMES:
-        assert vector_math.NAMES[name][1] in code
-    else:  # no call at all: the arithmetic of sincos or tanh, on 4 doubles at once
-        assert "ymm" in code
-        names = "|".join((*vector_math.INLINE, "sincos", "expm1", "exp"))
-        assert re.search(rf"\$({names})\b|call\w*\s+({names})\b", code) is None
+    # no call at all: the function's arithmetic, on 4 doubles at once
+    assert "ymm" in code
+    names = "|".join((*vector_math.INLINE, "sincos", "expm1", "exp", "atan", r"_ZGV\w+"))
+    assert re.search(rf"\$({names})\b|call\w*\s+({names})\b", code) is None
 
 
 @pytest.mark.parametrize("name", ALL)
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_the_vector_functions_are_glibcs_within_their_ulps(name, data):
-    """On lists long enough for the vector path: libmvec's 4 ulp, sincos's 1."""
+    """On lists long enough for the vector path, within each function's ulps."""
     x = np.array(data.draw(st.lists(DOMAINS[name], min_size=8, max_size=40)))
     y = np.array(data.draw(st.lists(FINITE, min_size=len(x), max_size=len(x))))
     out = np.empty_like(x)
@@ -134,6 +135,14 @@ def test_the_vector_functions_are_glibcs_within_their_ulps(name, data):
     for k in range(len(x)):
         want = scalar(x[k]) if name != "atan2" else scalar(x[k], y[k])
         assert _ulps(out[k], want) <= ULPS[name], (name, x[k], y[k], out[k], want)
+
+
+def test_asin_and_atan2_have_the_fits_polynomials():
+    """The coefficients are scripts/fit_vector_math.py's, not typed in."""
+    script = Path(__file__).resolve().parents[2] / "scripts" / "fit_vector_math.py"
+    done = subprocess.run([sys.executable, str(script), "--check"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
 
 
 @pytest.mark.parametrize("x", [math.nan, math.inf, -math.inf])
@@ -340,7 +349,7 @@ def test_a_case_is_rechecked_exactly_when_it_came_nearer_an_edge_than_its_margin
         assert batch_runner.near_an_edge(case, result) is inside, (edge, gap)
 
 
-def test_without_libmvec_a_batch_sweep_runs_on_the_compiled_engine_saying_why(monkeypatch):
+def test_without_avx2_a_batch_sweep_runs_on_the_compiled_engine_saying_why(monkeypatch):
     from harness.studies.executors import ProcessExecutor
 
     monkeypatch.setattr(vector_math, "problem", lambda: "no AVX2 here (test)")
