@@ -39,7 +39,6 @@ from llvmlite import ir
 from numba import types as nbtypes
 from numba.extending import intrinsic, register_jitable
 
-LANES = 4  # doubles per AVX2 register
 INLINE = ("sin", "cos", "tanh", "asin", "atan2")  # the math functions replaced here
 
 
