@@ -138,6 +138,17 @@ _TANH_ONE = 22.0  # tanh rounds to 1 beyond 19.1; the clamp keeps 2**k finite
 
 
 @register_jitable(forceinline=True)
+def _estrin13(c, x: float) -> float:
+    """c[0] + c[1] x + ... + c[12] x**12 by Estrin's scheme: 5 dependent steps instead of
+    Horner's 12."""
+    x2 = x * x
+    x4 = x2 * x2
+    return (((c[0] + x * c[1]) + x2 * (c[2] + x * c[3]))
+            + x4 * ((c[4] + x * c[5]) + x2 * (c[6] + x * c[7]))
+            + x4 * x4 * (((c[8] + x * c[9]) + x2 * (c[10] + x * c[11])) + x4 * c[12]))
+
+
+@register_jitable(forceinline=True)
 def tanh(x: float) -> float:
     """tanh x = e / (e + 2), e = expm1(2 |x|) = 2**k (expm1(r) + 1) - 1 with 2 |x| = k ln 2
     + r, within 2 ulp of glibc's (tests), NaN for NaN; no branch a vectorised loop cannot
@@ -146,13 +157,7 @@ def tanh(x: float) -> float:
     shifted = y * _INV_LN2 + _TO_INT
     k = shifted - _TO_INT
     r = (y - k * _LN2_HI) - k * _LN2_LO
-    c = _EXPM1
-    # Estrin's scheme: the same polynomial in 5 dependent steps instead of Horner's 12.
-    r2 = r * r
-    r4 = r2 * r2
-    p = (((c[0] + r * c[1]) + r2 * (c[2] + r * c[3]))
-         + r4 * ((c[4] + r * c[5]) + r2 * (c[6] + r * c[7]))
-         + r4 * r4 * (((c[8] + r * c[9]) + r2 * (c[10] + r * c[11])) + r4 * c[12]))
+    p = _estrin13(_EXPM1, r)
     scale = _two_to(shifted)
     e = scale * (r + r * r * p) + (scale - 1.0)
     t = e / (e + 2.0)
@@ -182,13 +187,7 @@ def asin(x: float) -> float:
     # Beyond 0.5: asin a = pi/2 - 2 asin(w), w = sqrt((1 - a) / 2) <= 0.5, 1 - a exact.
     z = 0.5 * (1.0 - a) if big else a * a
     w = math.sqrt(z) if big else a
-    c = _ASIN
-    z2 = z * z
-    z4 = z2 * z2
-    p = (((c[0] + z * c[1]) + z2 * (c[2] + z * c[3]))
-         + z4 * ((c[4] + z * c[5]) + z2 * (c[6] + z * c[7]))
-         + z4 * z4 * (((c[8] + z * c[9]) + z2 * (c[10] + z * c[11])) + z4 * c[12]))
-    r = w + w * z * p
+    r = w + w * z * _estrin13(_ASIN, z)
     r = (_PIO2_HI - 2.0 * r) + _PIO2_LO if big else r
     return -r if x < 0.0 else r
 
