@@ -283,7 +283,7 @@ def _block(a, W, sinks, final, times):
                                          _REFERENCE, _DISTURBANCE)
         for c in range(_LANES):
 {motion_loads}\
-            status, n_s, n_y, _r, _d, n_g1 = _MOTION(
+            status, n_s, n_y, _, _, n_g1 = _MOTION(
                 h, bound2, s, d, ref_next, d_next, command, g1, damping, input_gains,
                 _SUBSTEPS)
 {motion_stores}\
@@ -296,7 +296,7 @@ def _block(a, W, sinks, final, times):
             # draw came to the domain's edge and to the bound: near them, the verdict is
             # checked on the compiled engine, harness.studies.batch_runner).
             W[{tilt} + c] = max(W[{tilt} + c], abs(n_s[6]), abs(n_s[7]))
-            e0, e1, e2 = n_y[0] - _r[0], n_y[1] - _r[1], n_y[2] - _r[2]
+            e0, e1, e2 = n_y[0] - ref_next[0], n_y[1] - ref_next[1], n_y[2] - ref_next[2]
             W[{position2} + c] = max(W[{position2} + c], e0 * e0 + e1 * e1 + e2 * e2)
             # and its largest body rate (a sub-step's turn beyond vector_math.SMALL_ANGLE
             # leaves the rotated columns' range: the batch runner checks it too).
