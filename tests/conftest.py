@@ -2,16 +2,18 @@
 
 Tests under tests/core/ need only the core (numpy): the FMI stack (fmpy,
 pythonfmu) is imported here only when the session collected a test outside it.
-Every test that builds FMUs or starts a cluster is marked `slow` (and the figures of the
-generated range-edge runs, docs/CONTRIBUTING.md); `make test-fast` deselects them. Two
-checks keep the marker true: a test that uses a fixture of SLOW_FIXTURES without it is
-refused at collection, and one that loads or builds an FMU without it fails
-(fmus_only_in_slow_tests).
+Every test that builds FMUs, starts a cluster or compiles a loop beyond the letter's is
+marked `slow` (and the figures of the generated range-edge runs, docs/CONTRIBUTING.md);
+`make test-fast` deselects them. Three checks keep the marker true: a test that uses a
+fixture of SLOW_FIXTURES without it is refused at collection, and one that loads or builds
+an FMU (fmus_only_in_slow_tests) or loads another compiled loop
+(letter_loops_only_in_fast_tests) without it fails.
 """
 
 from __future__ import annotations
 
 import os
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -100,6 +102,49 @@ def fmus_only_in_slow_tests(request, monkeypatch):
 
     monkeypatch.setattr(fmpy.fmi1._FMU, "__init__", refuse)
     monkeypatch.setattr(cache, "_build_in_child", refuse)
+
+
+@cache
+def letter_loops() -> frozenset[str]:
+    """The generated modules of the letter's case: the compiled engine's loop (the cascade
+    laws' module, the built-in signals) and the batch engine's for MRISE with the command
+    filter, the two loops the fast tier may compile."""
+    from mrise_fmu.compiled import arguments, batch, engine
+    from mrise_fmu.compiled import module as compiled_module
+    from mrise_fmu.controllers import controller
+    from mrise_fmu.experiment import Experiment
+
+    letter = Experiment()
+    args = arguments.loop_arguments(letter)
+    layout = compiled_module.Layout.of(args)
+    law = controller(letter.controller).law
+    engine.loop_module(letter, layout)  # the law's functions made jitable, as a run does
+    return frozenset({compiled_module.module_name(law, layout)[0],
+                      batch.module_name(law, layout, letter.substeps,
+                                        batch.modes_of(law, args))[0]})
+
+
+@pytest.fixture(autouse=True)
+def letter_loops_only_in_fast_tests(request, monkeypatch):
+    """A test not marked `slow` that loads a compiled loop other than the letter's two
+    (letter_loops: another law, signal or set-up is a module numba compiles on its own, 5-25
+    s of CPU on a clean clone) fails, naming itself and the loop: on a clean clone the fast
+    tier compiles those two, whichever tests it runs."""
+    if request.node.get_closest_marker("slow") is not None or CORE in request.node.path.parents:
+        return
+    try:
+        from mrise_fmu.compiled import module as compiled_module
+    except ImportError:  # no numba: no compiled loop either
+        return
+    allowed, load_text = letter_loops(), compiled_module.load_text
+
+    def checked(name, text, folder):
+        if name not in allowed:
+            pytest.fail(f"{request.node.nodeid} loads the compiled loop {name}, not one of "
+                        "the letter's: mark it @pytest.mark.slow", pytrace=False)
+        return load_text(name, text, folder)
+
+    monkeypatch.setattr(compiled_module, "load_text", checked)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -139,6 +139,7 @@ def test_a_plain_pd_asks_for_a_jump_and_flips_on_the_helix(monkeypatch):
     assert result.status == "diverged" and result.diverged_at == pytest.approx(0.40, abs=0.005)
 
 
+@pytest.mark.slow  # the PID law's module: compiled on every clean clone
 def test_it_runs_compiled_bit_for_bit_as_in_process(pid_registered):
     """A law of a module of its own in a batch with others: tests/cosim/test_compiled_laws.py
     (the same mechanism for every law)."""

@@ -110,6 +110,7 @@ def test_the_core_runs_them_and_the_gust_is_a_1_cos(signals_registered):
     assert math.dist((final["x"], final["y"]), (final["xd"], final["yd"])) < 0.5
 
 
+@pytest.mark.slow  # a module with the new signals: compiled on every clean clone
 def test_the_compiled_engine_runs_them_bit_for_bit(signals_registered):
     from mrise_fmu.compiled import simulate_compiled
 

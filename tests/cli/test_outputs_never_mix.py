@@ -35,11 +35,13 @@ LONG = {"core": ["--engine", "core", "--stop-time", "5000"],
 SIGNALS = {"SIGKILL": (signal.SIGKILL, -signal.SIGKILL), "SIGTERM": (signal.SIGTERM, 143),
            "SIGINT": (signal.SIGINT, 130)}
 # Every signal on one engine, Ctrl-C on every engine, a kill on the FMUs (which are built,
-# or reused, first: slow).
-CASES = [pytest.param("core", "SIGKILL"), pytest.param("core", "SIGTERM"),
-         pytest.param("core", "SIGINT"), pytest.param("compiled", "SIGINT"),
-         pytest.param("fmu", "SIGINT", marks=pytest.mark.slow),
-         pytest.param("fmu", "SIGKILL", marks=pytest.mark.slow)]
+# or reused, first). Each case is three `mrise run` processes (about 14 s of CPU): the fast
+# tier runs Ctrl-C on the core, the rest are slow.
+SLOW = pytest.mark.slow
+CASES = [pytest.param("core", "SIGINT"), pytest.param("core", "SIGKILL", marks=SLOW),
+         pytest.param("core", "SIGTERM", marks=SLOW),
+         pytest.param("compiled", "SIGINT", marks=SLOW),
+         pytest.param("fmu", "SIGINT", marks=SLOW), pytest.param("fmu", "SIGKILL", marks=SLOW)]
 
 
 def _files(out: Path) -> dict[str, str]:

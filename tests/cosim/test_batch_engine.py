@@ -2,7 +2,10 @@
 its lanes, its vector math, its sweep rows and its refusals.
 
 The 10,000-draw agreement on the letter's Monte Carlo is ``scripts/batch_agreement.py``
-(docs/PERFORMANCE.md); here the same code paths on tens of draws and short horizons.
+(docs/PERFORMANCE.md); here the same code paths on tens of draws and short horizons. Every
+law and set-up is a module of its own that numba compiles (15-25 s of CPU on a clean clone):
+the fast tier runs MRISE with the command filter, the letter's; the RISE law and the
+analytic attitude derivative, each its own module, are `slow`.
 """
 
 from __future__ import annotations
@@ -31,8 +34,9 @@ from mrise_fmu.compiled import vector_math, vector_plant  # noqa: E402 - numba f
 pytestmark = pytest.mark.skipif(vector_math.problem() is not None,
                                 reason=f"batch engine: {vector_math.problem()}")
 
-# Both laws, 40 plants each at +/-30 % (draw 38 flips at 0.17 s for both), 0.5 s.
-STUDY = SweepSpec(controllers=("mrise", "rise"), unc=(0.3,), magnitudes=(10.0,),
+# 40 plants at +/-30 % (draw 38 flips at 0.17 s), 0.5 s: the letter's law (the RISE law's
+# module: test_the_rise_law_agrees_too).
+STUDY = SweepSpec(controllers=("mrise",), unc=(0.3,), magnitudes=(10.0,),
                   monte_carlo=40, stop_time=0.5, t_on=0.25, engine="batch")
 
 
@@ -63,12 +67,14 @@ def test_a_draw_does_not_depend_on_the_draws_beside_it(study):
         assert alone.metrics == together[k].metrics
 
 
-def test_runs_that_differ_beyond_the_plant_are_grouped():
-    """A call with other magnitudes, a law of its own and another t_on gives each run what a
-    call of its own gives (one block loop per group)."""
+@pytest.mark.parametrize("controllers", [
+    ("mrise",), pytest.param(("mrise", "rise"), marks=pytest.mark.slow)])  # slow: RISE's module
+def test_runs_that_differ_beyond_the_plant_are_grouped(controllers):
+    """A call with other magnitudes (and a law of its own) and another t_on gives each run
+    what a call of its own gives (one block loop per group)."""
     from mrise_fmu.compiled.batch import simulate_lockstep
 
-    cases = make_cases(SweepSpec(controllers=("mrise", "rise"), unc=(0.2,),
+    cases = make_cases(SweepSpec(controllers=controllers, unc=(0.2,),
                                  magnitudes=(2.0, 10.0), monte_carlo=3, stop_time=0.3,
                                  t_on=0.1, engine="batch"))
     mixed = simulate_lockstep([c.experiment for c in cases])
@@ -263,16 +269,21 @@ def test_the_carried_sines_and_cosines_are_the_angles_own_after_each_resync():
         assert [row("g1", j, lane) for j in range(9)] == list(ATTITUDE(*angles))
 
 
-def test_the_analytic_attitude_derivative_agrees_too():
-    """A set-up chosen per group (the attitude derivative, a constant of the group's
-    generated module) agrees as the filter's does. One law: each law and set-up is a module
-    compiled on its own (about 15 s each), and the laws' own constant is held by STUDY."""
-    cases = make_cases(SweepSpec(controllers=("mrise",), unc=(0.3,), magnitudes=(10.0,),
-                                 monte_carlo=6, stop_time=0.3, t_on=0.1, engine="batch",
-                                 attitude_derivative="analytic"))
+@pytest.mark.slow  # a module of its own
+@pytest.mark.parametrize("changes", [{"controllers": ("rise",)},
+                                     {"attitude_derivative": "analytic"}], ids=["rise", "analytic"])
+def test_the_other_law_and_set_up_agree_too(changes):
+    """A law's constant that chooses a branch (RISE's kind) and a set-up chosen per group
+    (the attitude derivative), each a constant of the group's generated module, agree as the
+    letter's do (diverged draws among them for RISE: its lanes masked too)."""
+    spec = {"controllers": ("mrise",), "unc": (0.3,), "magnitudes": (10.0,),
+            "monte_carlo": 40, "stop_time": 0.3, "t_on": 0.1, "engine": "batch"}
+    cases = make_cases(SweepSpec(**{**spec, **changes}))
     result = agreement.compare(cases, threads=2)
     assert result.passed, result.summary() + "".join(d.line() for d in result.disagreements)
     assert result.largest < 1e-11
+    if "controllers" in changes:
+        assert 0 < result.diverged < len(cases)
 
 
 def test_the_kernels_are_compiled_again_not_copied_out():
@@ -378,7 +389,7 @@ def _rows(path) -> dict[str, dict]:
 
 
 def test_a_batch_sweep_writes_the_compiled_sweeps_rows_to_round_off(tmp_path, capsys):
-    common = ["sweep", "--controllers", "mrise,rise", "--monte-carlo", "4", "--unc", "0.3",
+    common = ["sweep", "--controllers", "mrise", "--monte-carlo", "8", "--unc", "0.3",
               "--magnitude", "10", "--stop-time", "0.4", "--t-on", "0.2", "--no-progress"]
     assert main([*common, "--engine", "batch", "--out", str(tmp_path / "b")]) == 0
     assert "run again on the compiled engine" in capsys.readouterr().out

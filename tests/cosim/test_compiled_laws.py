@@ -72,6 +72,7 @@ def test_every_cascade_law_of_the_registry_compiles_bit_for_bit(controller, traj
                                 t_on=1.0, step=1e-3))
 
 
+@pytest.mark.slow  # a module of its own: compiled on every clean clone
 def test_a_law_of_its_own_module_compiles_bit_for_bit(pi_law):
     assert controllers.controller(pi_law).compiles
     assert_bit_for_bit(Experiment(controller=pi_law, trajectory="hover", stop_time=3.0,
@@ -80,6 +81,7 @@ def test_a_law_of_its_own_module_compiles_bit_for_bit(pi_law):
     assert_bit_for_bit(Experiment(controller=pi_law, stop_time=3.0, t_on=1.0, step=1e-3))
 
 
+@pytest.mark.slow  # the PI law's module: compiled on every clean clone
 def test_a_batch_of_several_laws_equals_their_single_runs(pi_law):
     scenarios = [Experiment(controller=name, trajectory="hover", stop_time=1.0, t_on=0.5,
                           step=1e-3) for name in ("rise", pi_law, "mrise", pi_law)]

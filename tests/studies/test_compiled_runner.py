@@ -129,6 +129,7 @@ def test_the_cache_marker_names_the_function_every_compiled_run_calls():
     assert getattr(entry, compile_cache.LOOP).py_func.__name__ == compile_cache.LOOP
 
 
+@pytest.mark.slow  # compiles the loop in an empty cache, every run (17 s of CPU)
 def test_prepare_compiles_once_then_leaves_the_cache_to_the_workers(tmp_path):
     """The sweep's process compiles a version the machine has not compiled yet (its workers
     must not each compile it); once compiled, it neither imports numba nor loads the loop."""
