@@ -25,7 +25,8 @@ test: $(STAMP)
 	$(BIN)/python -m ruff check .
 	$(PYTEST)
 
-# Everything except the tests that build FMUs or start clusters (marked slow).
+# Everything except the tests that build FMUs, start clusters or compile a loop beyond the
+# letter's (marked slow: docs/CONTRIBUTING.md).
 test-fast: $(STAMP)
 	$(BIN)/python -m ruff check .
 	$(PYTEST) -m "not slow"
