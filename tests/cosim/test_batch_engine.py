@@ -34,8 +34,8 @@ from mrise_fmu.compiled import vector_math, vector_plant  # noqa: E402 - numba f
 pytestmark = pytest.mark.skipif(vector_math.problem() is not None,
                                 reason=f"batch engine: {vector_math.problem()}")
 
-# 40 plants at +/-30 % (draw 38 flips at 0.17 s), 0.5 s: the letter's law (the RISE law's
-# module: test_the_rise_law_agrees_too).
+# 40 plants at +/-30 % (draw 38 flips at 0.17 s), 0.5 s: the letter's law (RISE's module:
+# test_the_other_law_and_set_up_agree_too).
 STUDY = SweepSpec(controllers=("mrise",), unc=(0.3,), magnitudes=(10.0,),
                   monte_carlo=40, stop_time=0.5, t_on=0.25, engine="batch")
 
