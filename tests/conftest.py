@@ -106,30 +106,35 @@ def fmus_only_in_slow_tests(request, monkeypatch):
 
 @cache
 def letter_loops() -> frozenset[str]:
-    """The generated modules of the letter's case: the compiled engine's loop (the cascade
-    laws' module, the built-in signals) and the batch engine's for MRISE with the command
-    filter, the two loops the fast tier may compile."""
+    """The generated modules the fast tier may load: the compiled engine's loop of every law
+    of the registry it compiles (``Controller.compiles``; the built-in laws share one
+    module; a law a page adds to the registry brings its own), with the letter's signals,
+    and the batch engine's for the letter's law with the command filter."""
     from mrise_fmu.compiled import arguments, batch, engine
     from mrise_fmu.compiled import module as compiled_module
-    from mrise_fmu.controllers import controller
+    from mrise_fmu.controllers import CONTROLLERS, controller
     from mrise_fmu.experiment import Experiment
 
+    names = set()
     letter = Experiment()
-    args = arguments.loop_arguments(letter)
-    layout = compiled_module.Layout.of(args)
-    law = controller(letter.controller).law
-    engine.loop_module(letter, layout)  # the law's functions made jitable, as a run does
-    return frozenset({compiled_module.module_name(law, layout)[0],
-                      batch.module_name(law, layout, letter.substeps,
-                                        batch.modes_of(law, args))[0]})
+    for name in [c.name for c in CONTROLLERS.values() if c.compiles]:
+        run = letter.with_changes(controller=name)
+        args = arguments.loop_arguments(run)
+        layout, law = compiled_module.Layout.of(args), controller(name).law
+        engine.loop_module(run, layout)  # the law's functions made jitable, as a run does
+        names.add(compiled_module.module_name(law, layout)[0])
+        if name == letter.controller:
+            names.add(batch.module_name(law, layout, letter.substeps,
+                                        batch.modes_of(law, args))[0])
+    return frozenset(names)
 
 
 @pytest.fixture(autouse=True)
 def letter_loops_only_in_fast_tests(request, monkeypatch):
-    """A test not marked `slow` that loads a compiled loop other than the letter's two
-    (letter_loops: another law, signal or set-up is a module numba compiles on its own, 5-25
-    s of CPU on a clean clone) fails, naming itself and the loop: on a clean clone the fast
-    tier compiles those two, whichever tests it runs."""
+    """A test not marked `slow` that loads a compiled loop other than those of letter_loops
+    (a law of its own, other signals or another set-up is a module numba compiles on its
+    own, 5-25 s of CPU on a clean clone) fails, naming itself and the loop: on a clean clone
+    the fast tier compiles those (two, for the built-in laws), whichever tests it runs."""
     if request.node.get_closest_marker("slow") is not None or CORE in request.node.path.parents:
         return
     try:

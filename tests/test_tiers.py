@@ -21,4 +21,4 @@ def test_a_fast_test_that_loads_another_compiled_loop_fails_naming_it(tmp_path: 
     # The letter's compiled loop passes (letter_loops loaded it; nothing is compiled here).
     loop = next(name for name in letter_loops() if name.startswith("mrise_loop_"))
     assert compiled_module.load_text(loop, "", tmp_path) is sys.modules[loop]
-    assert len(letter_loops()) == 2
+    assert sum(name.startswith("mrise_batch_") for name in letter_loops()) == 1
