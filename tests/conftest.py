@@ -146,7 +146,7 @@ def letter_loops_only_in_fast_tests(request, monkeypatch):
     def checked(name, text, folder):
         if name not in allowed:
             pytest.fail(f"{request.node.nodeid} loads the compiled loop {name}, not one of "
-                        "the letter's: mark it @pytest.mark.slow", pytrace=False)
+                        "the fast tier's (letter_loops): mark it @pytest.mark.slow", pytrace=False)
         return load_text(name, text, folder)
 
     monkeypatch.setattr(compiled_module, "load_text", checked)

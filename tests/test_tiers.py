@@ -1,5 +1,5 @@
 """The fast tier's rule kept by tests/conftest.py (docs/CONTRIBUTING.md): a test not marked
-`slow` that loads a compiled loop other than the letter's two fails, naming the loop."""
+`slow` that loads a compiled loop other than those of ``letter_loops`` fails, naming it."""
 
 from __future__ import annotations
 
