@@ -5,6 +5,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test test-fast lint docs figures clean
 
+# Python's bytecode cache on, whatever the environment says: where PYTHONDONTWRITEBYTECODE
+# is set, every `mrise` process a test or a sweep starts compiles the package's sources
+# again (about 0.6 s of CPU each), and pytest rewrites every test module in each worker.
+unexport PYTHONDONTWRITEBYTECODE
+
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip

@@ -118,15 +118,17 @@ def _exit_reason(code: int) -> str:
     return f"exit status {code}"
 
 
-def run_case(target: Target, case: str) -> str | None:
-    """Run one case (``REPEAT`` times); None when it behaved, else a short reason."""
+def run_case(target: Target, case: str, repeat: int | None = None) -> str | None:
+    """Run one case (``repeat`` times, by default its ``REPEAT``); None when it behaved, else
+    a short reason."""
     host = executable(target.fmi)
     if host is None:
         raise RuntimeError("no C compiler (cc, gcc or $CC)")
     command = [str(host), case, str(target.folder), target.model, target.guid,
                *target.arguments(), str(target.twin), target.model, target.guid]
     want_all = expected(version(target.fmi))[case]
-    for attempt in range(REPEAT.get(case, 1)):
+    repeat = REPEAT.get(case, 1) if repeat is None else repeat
+    for attempt in range(repeat):
         try:
             done = subprocess.run(command, env={}, capture_output=True, text=True,
                                   timeout=TIMEOUT)
@@ -134,7 +136,7 @@ def run_case(target: Target, case: str) -> str | None:
             return f"run {attempt + 1}: no answer within {TIMEOUT:g} s"
         lines = done.stdout.splitlines()
         printed = [line for line in lines if line != "done"]
-        prefix = f"run {attempt + 1} of {REPEAT[case]}: " if case in REPEAT else ""
+        prefix = f"run {attempt + 1} of {repeat}: " if repeat > 1 else ""
         if printed != want_all[:len(printed)] or len(printed) > len(want_all):
             wrong = next(k for k, line in enumerate(printed)
                          if k >= len(want_all) or line != want_all[k])

@@ -591,10 +591,10 @@ def check_c_host(f: FmuFile) -> None:
                           + "; ".join(failures))
 
 
-def c_host_case(f: FmuFile, case: str) -> str | None:
+def c_host_case(f: FmuFile, case: str, repeat: int | None = None) -> str | None:
     target = c_host.Target(f.folder, f.second_copy(), f.md.coSimulation.modelIdentifier,
                            f.md.guid, f.md.fmiVersion, f.name)
-    return c_host.run_case(target, case)
+    return c_host.run_case(target, case, repeat)
 
 
 def check_compliance(f: FmuFile) -> None:

@@ -1,10 +1,11 @@
 """The adapter against the call-sequence fuzzer and the cases it is made of.
 
 - The fuzzer's CI budget (harness.fmus.fuzzer.BUDGET sequences of LENGTH calls per FMU and
-  FMI version, seed 1) on all 14 FMUs: no crash, hang or abort at exit, and every status
-  the model of the standard's state machine expects (fuzz.c's header: FMI 2.0.4 sec. 4.2.4,
-  FMI 3.0 sec. 2.3 and 4.2). Another FMU of the same version gives the foreign handles,
-  states and bytes; a second unpacked copy the handles of another copy.
+  FMI version, seed 1, each FMU its own slice of the seed's sequences) on all 14 FMUs: no
+  crash, hang or abort at exit, and every status the model of the standard's state machine
+  expects (fuzz.c's header: FMI 2.0.4 sec. 4.2.4, FMI 3.0 sec. 2.3 and 4.2). Another FMU
+  of the same version gives the foreign handles, states and bytes; a second unpacked copy
+  the handles of another copy.
 - The named regression cases (fuzz.c's CASES: the crashes and wrong answers found once),
   each in its own process with a desktop tool's environment (``env -i`` with a normal
   PATH), on every FMU of both versions.
@@ -64,9 +65,12 @@ def targets(request, tmp_path_factory):
 @pytest.mark.parametrize("v", VERSIONS)
 @pytest.mark.parametrize("name", NAMES)
 def test_the_fuzzers_budget_finds_nothing(targets, name, v):
-    outcome = fuzzer.run(targets(name, v), fuzzer.BUDGET, seed=1, env=HOST_ENV)
+    """The FMU's slice of seed 1: sequences from its place in NAMES times the budget."""
+    first = NAMES.index(name) * fuzzer.BUDGET
+    outcome = fuzzer.run(targets(name, v), fuzzer.BUDGET, seed=1, first=first, env=HOST_ENV)
     assert outcome.passed, f"{fuzzer.describe(outcome)}\n{outcome.details}"
-    assert f"{fuzzer.BUDGET} sequences" in outcome.summary and "0 crashed" in outcome.summary
+    assert f"{fuzzer.BUDGET} sequences of {fuzzer.LENGTH} calls (seed 1, from {first})" \
+        in outcome.summary and "0 crashed" in outcome.summary
 
 
 @pytest.mark.parametrize("case", fuzzer.CASES)

@@ -58,14 +58,23 @@ def test_every_check_passes_on_the_fmi3_twins(checked, name, check):
     CHECKS[check](checked(name, FMI3))
 
 
+# The repeated cases' runs on each FMU: the seven FMUs of a version run each twice as often
+# as `mrise check` does on one (see the test).
+POOLED = {case: -(-2 * n // len(NAMES)) for case, n in c_host.REPEAT.items()}
+
+
 @pytest.mark.skipif(NO_COMPILER, reason="no C compiler (cc, gcc or $CC)")
 @pytest.mark.parametrize("fmi", VERSIONS)
 @pytest.mark.parametrize(("name", "case"), [(n, c) for n in NAMES for c in c_host.CASES])
 def test_a_c_host_cannot_crash_the_fmu(checked, name, case, fmi):
-    """Each case of harness.fmus.c_host in its own `env -i` process; the exit cases 20 times."""
+    """Each case of harness.fmus.c_host in its own `env -i` process. A case that `mrise
+    check` repeats (an abort at exit may be rare) runs POOLED[case] times on each FMU: the
+    exit path is the adapter's, one C source for every FMU, so the seven FMUs of a version
+    together run it twice as often as `mrise check` does on one (c_host.REPEAT)."""
     from harness.fmus.check import c_host_case
 
-    assert c_host_case(checked(name, fmi), case) is None
+    assert c_host_case(checked(name, fmi), case, POOLED.get(case)) is None
+
 
 
 @pytest.mark.skipif(NO_COMPILER, reason="no C compiler (cc, gcc or $CC)")

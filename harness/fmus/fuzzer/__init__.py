@@ -27,8 +27,11 @@ from harness.fmus import adapter
 from harness.fmus.versions import FMI3
 
 SOURCE = Path(__file__).with_name("fuzz.c")
-# The CI budget per FMU and version (docs/RELIABILITY.md): sequences of LENGTH calls.
-BUDGET = 1500
+# The CI budget per FMU and version (docs/RELIABILITY.md): sequences of LENGTH calls. Each
+# FMU of a version runs its own slice of the seed's sequences (``first``: the FMU's place
+# times BUDGET), so the adapter, one C source for every FMU, meets 7 x BUDGET different
+# sequences a version, and each FMU's own variable table BUDGET of them.
+BUDGET = 500
 LENGTH = 40
 EXITS = 3  # of those, also in a fresh process that exits normally
 BATCH = 10  # sequences per child process (a failed batch runs again one sequence per child)
