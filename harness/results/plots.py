@@ -24,16 +24,16 @@ l U2_theta and c U2_psi are the torques of eq. (2).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")  # files only; never a display
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from harness.cosim.files import atomic_write
+from mrise_fmu.controllers import CONTROLLERS
+from mrise_fmu.metrics import is_quadrotor_table
 
-from harness.cosim.files import atomic_write  # noqa: E402
-from mrise_fmu.controllers import CONTROLLERS  # noqa: E402
-from mrise_fmu.metrics import is_quadrotor_table  # noqa: E402
+if TYPE_CHECKING:
+    import matplotlib.pyplot as plt
 
 DESIRED = "black"
 FIGURES = ("fig1_positions.png", "fig2_attitudes.png", "fig3_controls.png", "path3d.png")
@@ -42,6 +42,17 @@ FIGURES = ("fig1_positions.png", "fig2_attitudes.png", "fig3_controls.png", "pat
 PALETTE = ("#E69F00", "#56B4E9", "#CC79A7", "#009E73", "#0072B2", "#D55E00")
 LINESTYLES = ("-", "--", "-.", ":")
 TRANSIENT_END = 5.0  # s: the zoomed rows start after the letter's 4 m catch-up
+
+
+def _pyplot():
+    """matplotlib's pyplot, files only, never a display: imported when a figure is drawn,
+    not with this module (about 0.5 s, which every `mrise` command would pay)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def case_caption(experiment, laws: str | None = None) -> str:
@@ -146,8 +157,8 @@ def _panels(rows: int, columns: int, compared: bool, height: float,
     under it; then `zoom_rows` rows of two zoomed panels. Returns the figure, per row a list
     of (main, difference or None) per column, and per zoomed row its two (panel, None)."""
     ratios = [3.0, 1.2] * rows if compared else [1.0] * rows
-    fig = plt.figure(figsize=(10, height * (rows * (1.4 if compared else 1.0) + 1.2 * zoom_rows)
-                              + 0.6))
+    tall = height * (rows * (1.4 if compared else 1.0) + 1.2 * zoom_rows) + 0.6
+    fig = _pyplot().figure(figsize=(10, tall))
     outer = fig.add_gridspec(2 if zoom_rows else 1, 1, height_ratios=(
         [rows * (1.4 if compared else 1.0), 1.25 * zoom_rows] if zoom_rows else [1]))
     top = outer[0].subgridspec(len(ratios), columns, height_ratios=ratios)
@@ -291,7 +302,7 @@ def figure_controls(results: dict[str, np.ndarray], t_on: float | None = None,
 
 
 def figure_path(results: dict[str, np.ndarray]) -> plt.Figure:
-    fig = plt.figure(figsize=(7, 6))
+    fig = _pyplot().figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     first = next(iter(results.values()))
     ax.plot(first["xd"], first["yd"], first["zd"], color=DESIRED, linewidth=1.0, label="desired")
@@ -322,6 +333,6 @@ def write_figures(results: dict[str, np.ndarray], out_dir: Path, t_on: float | N
     for fig, name in zip(figures, FIGURES, strict=True):
         path = atomic_write(out_dir / name.replace(".png", f"{suffix}.png"),
                             lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=120))
-        plt.close(fig)
+        _pyplot().close(fig)
         paths.append(path)
     return paths
