@@ -67,8 +67,13 @@ def test_a_draw_does_not_depend_on_the_draws_beside_it(study):
         assert alone.metrics == together[k].metrics
 
 
+# RISE's block loop is a module numba compiles on its own (about 16 s of CPU): the tests
+# that load it run in one pytest-xdist worker, so it is compiled once, not once a worker.
+RISE_LOOP = [pytest.mark.slow, pytest.mark.xdist_group("batch_rise_loop")]
+
+
 @pytest.mark.parametrize("controllers", [
-    ("mrise",), pytest.param(("mrise", "rise"), marks=pytest.mark.slow)])  # slow: RISE's module
+    ("mrise",), pytest.param(("mrise", "rise"), marks=RISE_LOOP)])  # slow: RISE's module
 def test_runs_that_differ_beyond_the_plant_are_grouped(controllers):
     """A call with other magnitudes (and a law of its own) and another t_on gives each run
     what a call of its own gives (one block loop per group)."""
@@ -270,8 +275,9 @@ def test_the_carried_sines_and_cosines_are_the_angles_own_after_each_resync():
 
 
 @pytest.mark.slow  # a module of its own
-@pytest.mark.parametrize("changes", [{"controllers": ("rise",)},
-                                     {"attitude_derivative": "analytic"}], ids=["rise", "analytic"])
+@pytest.mark.parametrize("changes", [
+    pytest.param({"controllers": ("rise",)}, id="rise", marks=RISE_LOOP),
+    pytest.param({"attitude_derivative": "analytic"}, id="analytic")])
 def test_the_other_law_and_set_up_agree_too(changes):
     """A law's constant that chooses a branch (RISE's kind) and a set-up chosen per group
     (the attitude derivative), each a constant of the group's generated module, agree as the
