@@ -39,19 +39,21 @@ def update(s, e, e_dot, e_ddot, h, k):
 '''
 
 
-@pytest.fixture
-def pi_law(tmp_path, monkeypatch):
-    """The PI law as a module file of its own, registered as ``pi_test``."""
-    path = tmp_path / "pi_test_law.py"
+@pytest.fixture(scope="module")
+def pi_law(tmp_path_factory):
+    """The PI law as a module file of its own, registered as ``pi_test``: one module for the
+    tests of this file (in one worker), so that its loop is compiled once."""
+    path = tmp_path_factory.mktemp("pi_law") / "pi_test_law.py"
     path.write_text(textwrap.dedent(PI_LAW))
     spec = importlib.util.spec_from_file_location("pi_test_law", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    monkeypatch.setitem(sys.modules, "pi_test_law", module)
-    controllers.register_controller(controllers.Controller(
-        "pi_test", module, "PiTestController", "PI", "#CC79A7", "a PI law of a test"))
-    yield "pi_test"
-    controllers.unregister_controller("pi_test")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setitem(sys.modules, "pi_test_law", module)
+        controllers.register_controller(controllers.Controller(
+            "pi_test", module, "PiTestController", "PI", "#CC79A7", "a PI law of a test"))
+        yield "pi_test"
+        controllers.unregister_controller("pi_test")
 
 
 def cascade_laws() -> list[str]:
