@@ -144,8 +144,12 @@ def linear_prediction(g: SE3Gains, unc: float = 0.2, i: float = 10.0) -> float:
 
 @pytest.mark.slow
 def test_tracks_the_letters_case_as_the_linear_analysis_predicts():
+    from mrise_fmu.compiled import simulate_compiled
+
     se3 = simulate(Experiment(controller="se3"))
-    mrise = simulate(Experiment(controller="mrise"))
+    # The letter's MRISE run on the compiled engine: the core's numbers bit for bit
+    # (tests/cosim/test_compiled.py), without 50 s of the core's steps in CPython.
+    mrise = simulate_compiled(Experiment(controller="mrise"))
     assert se3.status == "ok"
     m = compute_metrics(se3.table, 25.0)["rms_after_disturbance"]
     ref = compute_metrics(mrise.table, 25.0)["rms_after_disturbance"]
