@@ -1,4 +1,4 @@
-"""The study of docs/RESULTS.md "A real accelerometer" (harness.studies.accelerometer).
+"""The study of docs/RESULTS.md, "Attributions" (harness.studies.accelerometer).
 
     nice -n 10 .venv/bin/python scripts/accelerometer_study.py --out out/accelerometer
         [--seeds 0,1,2] [--steps 0.00025,0.000125] [--workers 2]

@@ -3,7 +3,7 @@
     python scripts/check_preset.py [--preset tuned] [--set k_s1=8 --set k_s2=100]
 
 This is the sweep step of the method that chose the ``tuned`` preset (see
-docs/RESULTS.md, "The tuned preset"): every (controller, unc, i) of the letter's
+docs/RESULTS.md, "The tuned gains"): every (controller, unc, i) of the letter's
 grid, helix, disturbance on at 25 s, 50 s, 1 ms. It uses the in-process loop,
 which the co-simulation reproduces.
 """

@@ -1,4 +1,4 @@
-"""The study of docs/RESULTS.md "Robustness against the command filter and the start".
+"""The study of docs/RESULTS.md, "Robustness against the set-up".
 
     .venv/bin/python scripts/robustness_study.py --out out/robustness [--draws 3000]
         [--configs NAME,...] [--steps 0.00025,0.000125] [--threads 2]

@@ -1,5 +1,5 @@
 """SE(3) with its default preset and with ``tuned-pid`` beside MRISE, on the helix and the
-hover reference (docs/RESULTS.md, "Beyond the letter" (a)), at each step given.
+hover reference (docs/RESULTS.md, "Attributions"), at each step given.
 
     nice -n 10 .venv/bin/python scripts/se3_matched.py [--steps 0.00025,0.000125]
 

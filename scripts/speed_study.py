@@ -1,4 +1,5 @@
-"""The study of docs/RESULTS.md "A study only this speed allows" (harness.studies.speed_study).
+"""The study of docs/RESULTS.md, "The claims" (its rows "One set of gains" and "Robust to 30 %
+uncertainty"; harness.studies.speed_study).
 
     .venv/bin/python scripts/speed_study.py --out out/speed [--part grid|mc|both]
         [--draws 10000] [--workers N] [--verify K]

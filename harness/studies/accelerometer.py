@@ -1,4 +1,4 @@
-"""The accelerometer study (docs/RESULTS.md, "A real accelerometer"): MRISE, RISE and SE(3)
+"""The accelerometer study (docs/RESULTS.md, "Attributions"): MRISE, RISE and SE(3)
 in the letter's case with the specific-force IMU of ``mrise_fmu.accelerometer`` at consumer
 and tactical grade, against the letter's ideal sensing, on the core engine.
 """

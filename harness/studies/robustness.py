@@ -1,5 +1,5 @@
 """Robustness that separates the law from the set-up (docs/RESULTS.md, "Robustness against
-the command filter and the start").
+the set-up").
 
 The Monte Carlo's plants (``sweep.draw_plant``: twelve parameters independent and uniform in
 nominal (1 +/- unc)) flown by MRISE and RISE over the first second, per configuration
