@@ -26,7 +26,7 @@ def test_the_readme_is_short():
     assert len((ROOT / "README.md").read_text().splitlines()) <= 250
 
 
-WORD_BUDGET = {"HOSTS.md": 3000, "RESULTS.md": 3000}  # issue 27, item 7; issue 28
+WORD_BUDGET = {"HOSTS.md": 3000, "RESULTS.md": 3000, "PERFORMANCE.md": 3000}  # issue 27, item 7
 
 
 def words(text: str) -> int:
@@ -35,8 +35,8 @@ def words(text: str) -> int:
 
 @pytest.mark.parametrize("name", sorted(WORD_BUDGET))
 def test_the_long_pages_stay_within_their_word_budget(name):
-    """docs/HOSTS.md and docs/RESULTS.md have at most 3,000 words each. A word is a run of
-    non-whitespace characters, ``re.findall(r"\\S+", text)`` over the whole file: table
+    """docs/HOSTS.md, RESULTS.md and PERFORMANCE.md have at most 3,000 words each. A word
+    is a run of non-whitespace characters, ``re.findall(r"\\S+", text)`` over the whole file: table
     cells, pipes and code blocks count. What does not fit goes into a table row, a
     generated page (docs/results/) or CHANGELOG.md (history), not into a second copy."""
     count = words((ROOT / "docs" / name).read_text())
@@ -56,6 +56,88 @@ def test_every_relative_link_resolves(page):
 def test_the_link_check_sees_links():
     links = relative_links(ROOT / "README.md")
     assert "docs/img/letter_fig1_positions.png" in links and "docs/RESULTS.md" in links
+
+
+FENCE = re.compile(r"^```.*?^```", re.M | re.S)
+HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*$", re.M)
+
+
+def slug(heading: str) -> str:
+    """A heading's anchor as GitHub makes it: the link text of links, lower case, every
+    character but letters, digits, '_', '-' and spaces dropped, spaces as '-'."""
+    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", heading).lower()
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def anchors(page: Path) -> set[str]:
+    """The anchors of a page's headings (outside code blocks; a repeated one gets -1, -2)."""
+    seen: dict[str, int] = {}
+    out = set()
+    for heading in HEADING.findall(FENCE.sub("", page.read_text())):
+        base = slug(heading)
+        n = seen.get(base, 0)
+        seen[base] = n + 1
+        out.add(base if n == 0 else f"{base}-{n}")
+    return out
+
+
+def test_the_anchor_rule_is_githubs():
+    assert slug("`mrise check`: the FMU it checks cannot decide the verdict") == \
+        "mrise-check-the-fmu-it-checks-cannot-decide-the-verdict"
+    assert slug("Non-Python hosts (libcosim, ecos, C masters)") == \
+        "non-python-hosts-libcosim-ecos-c-masters"
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_every_link_to_a_heading_finds_it(page):
+    """A link's #anchor names a heading of the page it points to (or of its own page)."""
+    missing = []
+    for target in LINK.findall(page.read_text()):
+        if "#" not in target or re.match(r"[a-z]+:", target):
+            continue
+        path, anchor = target.split("#", 1)
+        linked = page if not path else page.parent / path
+        if linked.suffix == ".md" and linked.exists() and anchor not in anchors(linked):
+            missing.append(target)
+    assert not missing, missing
+
+
+# A section named in prose or a docstring: PAGE.md, "Its title", PAGE.md ("Its title" or
+# [PAGE.md](PAGE.md) ("Its title".
+SECTION_REF = re.compile(r'\b([A-Z][A-Z0-9-]*\.md)(?:\]\([^)]*\))?(?:,?\s+\(?|,)"([^"]+)"')
+
+
+def _words_of(text: str) -> str:
+    return " ".join(text.replace("`", "").replace("*", "").lower().split())
+
+
+def _sections(page: Path) -> list[str]:
+    """What a title may name: a heading, a bold lead-in, or the start of a line."""
+    text = FENCE.sub("", page.read_text())
+    lines = [line.lstrip("#-| ").strip() for line in text.splitlines()]
+    return [_words_of(t) for t in (*re.findall(r"\*\*(.+?)\*\*", text), *lines) if t]
+
+
+def test_every_section_named_by_its_title_exists():
+    """The quoted title starts a heading, a bold lead-in or a line of that page (docs/ or
+    the top): a section renamed or cut leaves no reference to it behind."""
+    missing = []
+    for source in dict.fromkeys([*SOURCES, *PAGES, *(ROOT / "tests").rglob("*.py")]):
+        if source == Path(__file__):  # its examples
+            continue
+        for page, title in SECTION_REF.findall(source.read_text()):
+            linked = next((p for p in (ROOT / "docs" / page, ROOT / page) if p.exists()), None)
+            starts = _sections(linked) if linked else []
+            if not any(s.startswith(_words_of(title)) for s in starts):
+                missing.append(f"{source.relative_to(ROOT)}: {page}, {title!r}")
+    assert not missing, missing
+
+
+def test_the_section_check_sees_references():
+    found = SECTION_REF.findall('docs/RESULTS.md, "The claims", MODEL.md ("A real x"), '
+                                'CORE-API.md "Sampled" and [SWEEPS.md](SWEEPS.md) ("Results"')
+    assert found == [("RESULTS.md", "The claims"), ("MODEL.md", "A real x"),
+                     ("CORE-API.md", "Sampled"), ("SWEEPS.md", "Results")]
 
 
 def test_the_ports_page_is_generated_from_the_registry():

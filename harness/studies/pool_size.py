@@ -9,7 +9,7 @@ S(w) is the pool's start-up (spawning w processes, each importing the package an
 its runner, on the same cores), t a case's run time: its steps times the engine's cost per
 step. The pool gets the w of 1 .. the cores this process may use with the least wall(w)
 (the fewer on a tie). On 2 cores with the compiled engine, S(1) = 1.9 s, S(2) = 2.65 s and
-0.092 s per 50 s run at 0.25 ms: one worker is faster below 16 runs.
+0.092 s per 50 s run at 0.25 ms: one worker up to 17 runs, two from 18.
 
 Both S(w) and the cost per step are this machine's: every pool records its start-up (the
 time to its first row, less that row's run) and its runs' wall time per step, per runner

@@ -30,8 +30,8 @@ def letter_runs(n: int) -> list[Case]:
 
 def test_below_the_break_even_one_worker_is_faster_above_it_every_core():
     # The defaults: S(1) = 1.9 s, S(2) = 2.65 s, a compiled 50 s run 0.092 s (2 cores).
-    assert [pool_size.choose(letter_runs(n), COMPILED, cores=2) for n in (1, 5, 15)] == [1] * 3
-    assert [pool_size.choose(letter_runs(n), COMPILED, cores=2) for n in (20, 140)] == [2] * 2
+    assert [pool_size.choose(letter_runs(n), COMPILED, cores=2) for n in (1, 5, 17)] == [1] * 3
+    assert [pool_size.choose(letter_runs(n), COMPILED, cores=2) for n in (18, 20, 140)] == [2] * 3
     # The default grid itself, as `mrise sweep --engine compiled` makes it.
     assert pool_size.choose(make_cases(SweepSpec(engine="compiled")), COMPILED, cores=2) == 2
     # An FMU run costs seconds: two runs already pay for a second worker.
