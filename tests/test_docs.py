@@ -120,10 +120,11 @@ def _sections(page: Path) -> list[str]:
 
 def test_every_section_named_by_its_title_exists():
     """The quoted title starts a heading, a bold lead-in or a line of that page (docs/ or
-    the top): a section renamed or cut leaves no reference to it behind."""
+    the top): a section renamed or cut leaves no reference to it behind (CHANGELOG.md names
+    sections as they were then)."""
     missing = []
     for source in dict.fromkeys([*SOURCES, *PAGES, *(ROOT / "tests").rglob("*.py")]):
-        if source == Path(__file__):  # its examples
+        if source in (Path(__file__), ROOT / "CHANGELOG.md"):  # examples; history's names
             continue
         for page, title in SECTION_REF.findall(source.read_text()):
             linked = next((p for p in (ROOT / "docs" / page, ROOT / page) if p.exists()), None)
