@@ -80,6 +80,10 @@ def test_killed_sweep_resumes_to_the_dask_table(tmp_path, dask_cluster):
     while data_rows(tmp_path / "cut") < 2 and proc.poll() is None:
         assert time.monotonic() < deadline, "the sweep wrote no rows"
         time.sleep(0.05)
+    if proc.poll() is not None:  # ended on its own (an error, or done): say how, not "killed"
+        text = b"".join(proc.communicate()).decode(errors="replace")
+        pytest.fail(f"the sweep ended with exit {proc.returncode} before it could be killed, "
+                    f"after {data_rows(tmp_path / 'cut')} rows:\n{text[-3000:]}")
     workers = children(proc.pid)
     proc.send_signal(signal.SIGKILL)
     proc.communicate()
