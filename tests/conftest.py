@@ -107,8 +107,8 @@ def fmus_only_in_slow_tests(request, monkeypatch):
 @cache
 def letter_loops() -> frozenset[str]:
     """The generated modules the fast tier may load: the compiled engine's loop of every law
-    of the registry it compiles (``Controller.compiles``; the built-in laws share one
-    module; a law a page adds to the registry brings its own), with the letter's signals,
+    of the package's registry it compiles (``Controller.compiles``; the built-in laws share
+    one module; a law a test or a page adds is not one of them), with the letter's signals,
     and the batch engine's for the letter's law with the command filter."""
     from mrise_fmu.compiled import arguments, batch, engine
     from mrise_fmu.compiled import module as compiled_module
@@ -117,7 +117,10 @@ def letter_loops() -> frozenset[str]:
 
     names = set()
     letter = Experiment()
-    for name in [c.name for c in CONTROLLERS.values() if c.compiles]:
+    # The package's own laws only: a law a test registers before the first call (a module
+    # fixture, a page followed) would otherwise pass as one of the fast tier's.
+    for name in [c.name for c in CONTROLLERS.values()
+                 if c.compiles and c.law.__name__.startswith("mrise_fmu.")]:
         run = letter.with_changes(controller=name)
         args = arguments.loop_arguments(run)
         layout, law = compiled_module.Layout.of(args), controller(name).law
