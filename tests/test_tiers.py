@@ -25,7 +25,7 @@ def test_a_fast_test_that_loads_another_compiled_loop_fails_naming_it(tmp_path: 
     assert sum(name.startswith("mrise_batch_") for name in letter_loops()) == 1
 
 
-def test_a_law_a_test_registers_is_never_one_of_the_fast_tiers(tmp_path: Path, monkeypatch):
+def test_a_law_a_test_registers_is_never_one_of_the_fast_tiers(monkeypatch):
     """Whenever letter_loops is first called, a law registered then (a module fixture's)
     does not become a loop the fast tier may load."""
     from mrise_fmu import controllers
