@@ -83,7 +83,8 @@ def make_report(s: BenchSettings, timings: dict[str, Timing], n_steps: int,
         "scenario": {"controller": s.controller, "trajectory": "helix", "unc": 0.2,
                      "magnitude": 10.0, "stop_time_s": s.stop_time, "step_s": s.step,
                      "macro_steps": n_steps, "repeats": s.repeats},
-        "machine": {"cpu": cpu_model(), "cpus": os.cpu_count(),
+        "machine": {"cpu": cpu_model(), "compile_target": compile_target(),
+                    "cpus": os.cpu_count(),
                     "python": platform.python_version(), "platform": platform.platform(),
                     **(host or {})},
         "runs": runs,
@@ -146,6 +147,16 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def compile_target() -> dict[str, Any] | None:
+    """What numba compiles the loops for here (``vector_math.target``): the processor as
+    LLVM names it and its widest vectors; None without numba."""
+    try:
+        from mrise_fmu.compiled import vector_math
+    except ImportError:
+        return None
+    return vector_math.target()
+
+
 def _target(value: float | None, op: str, bound: float) -> dict[str, Any]:
     met = None if value is None else {">=": value >= bound, "<=": value <= bound,
                                       ">": value > bound, "<": value < bound}[op]
@@ -155,6 +166,10 @@ def _target(value: float | None, op: str, bound: float) -> dict[str, Any]:
 # Output -----------------------------------------------------------------------------
 
 
+def _compile_target_text(t: dict[str, Any] | None) -> str:
+    return "" if not t else f" (LLVM {t['cpu']}, {t['vectors']}: {t['doubles']} doubles a vector)"
+
+
 def format_report(r: dict[str, Any]) -> str:
     """The human-readable table."""
     sc, m = r["scenario"], r["machine"]
@@ -162,7 +177,8 @@ def format_report(r: dict[str, Any]) -> str:
              f"{sc['unc']:g}, i = {sc['magnitude']:g}), {sc['stop_time_s']:g} s at "
              f"{sc['step_s'] * 1e3:g} ms = {sc['macro_steps']} macro steps; median of "
              f"{sc['repeats']} interleaved repeats",
-             f"host: {m['cpu']}, {m['cpus']} cores, Python {m['python']}; "
+             f"host: {m['cpu']}{_compile_target_text(m.get('compile_target'))}, "
+             f"{m['cpus']} cores, Python {m['python']}; "
              + "; ".join(f"{when} {m[when]['utc']} (load average "
                          f"{', '.join(f'{v:.1f}' for v in m[when]['load_average'])})"
                          for when in ("started", "ended") if when in m),

@@ -8,7 +8,8 @@ packed into blocks of ``LANES`` draws, structure of arrays: one row of a block's
 array per state variable, one column per draw. Every step of a block runs the two halves
 of ``compiled.loop.step`` (the compiled engine's step, the one description of it: the
 controller's sample, ``control``, then the plant's motion, ``motion``), each for all its
-draws in one loop, which LLVM vectorises four draws wide (AVX2): sine, cosine, tanh,
+draws in one loop, which LLVM vectorises four draws wide (AVX2) or eight (AVX-512,
+``vector_math.target``): sine, cosine, tanh,
 asin and atan2 are arithmetic there, not calls (``compiled.vector_math``,
 ``compiled.vector_kernels``), and the plant's RK4 step is
 ``compiled.vector_plant``'s (every attitude column by rotation from sines and cosines the

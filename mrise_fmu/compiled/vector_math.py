@@ -2,7 +2,8 @@
 that vectorises.
 
 The batch engine (``compiled.batch``) advances many draws side by side, one draw per lane
-of a loop that LLVM vectorises 4 doubles wide (AVX2). A call to a math library's function
+of a loop that LLVM vectorises 4 doubles wide (AVX2), or 8 (AVX-512 on AMD's Zen 4 and 5:
+:func:`target`). A call to a math library's function
 in that loop would be one scalar call per lane, and each call makes the loop save its
 vector registers to the stack and load them back; so none of these is a call, and each
 is written without a branch a vectorised loop cannot turn into a select:
@@ -54,6 +55,19 @@ def problem() -> str | None:
         return (f"this processor ({ll.get_host_cpu_name()}) has no {' or '.join(missing)}, "
                 "which the batch engine's 4-wide loops need")
     return None
+
+
+def target() -> dict[str, str | int]:
+    """What numba compiles for here: LLVM's name of this processor, its widest vectors
+    (``"AVX-512"``, ``"AVX2"`` or ``"none"``) and how many doubles they hold. The batch
+    engine's speed follows it, and a model name can hide it: a virtual machine's "AMD EPYC"
+    is a Zen 2 (AVX2) or a Zen 5 (AVX-512). LLVM picks the loops' width from the processor's
+    tuning: 8 doubles on Zen 4 and 5, 4 on Intel's AVX-512 parts (which it tunes for 256-bit
+    vectors) and with AVX2."""
+    features = ll.get_host_cpu_features()
+    widest, doubles = ("AVX-512", 8) if features.get("avx512f", False) else (
+        ("AVX2", 4) if features.get("avx2", False) else ("none", 1))
+    return {"cpu": ll.get_host_cpu_name(), "vectors": widest, "doubles": doubles}
 
 
 # sincos: fdlibm's reduction by pi/2 in three parts (exact products up to |x| ~ 1.6e6,

@@ -131,7 +131,10 @@ def test_table_has_a_row_per_variant_and_the_targets(report):
     host = report["machine"]
     assert host["cpu"] and host["started"]["utc"] < host["ended"]["utc"]
     assert len(host["started"]["load_average"]) == 3
-    assert f"host: {host['cpu']}, {host['cpus']} cores" in text
+    target = host["compile_target"]  # the model name alone can hide the vector width
+    assert target["vectors"] in ("AVX-512", "AVX2", "none") and target["cpu"]
+    assert (f"host: {host['cpu']} (LLVM {target['cpu']}, {target['vectors']}: "
+            f"{target['doubles']} doubles a vector), {host['cpus']} cores") in text
 
 
 def test_the_limit_ratio_is_the_same_loop_in_c(report):
