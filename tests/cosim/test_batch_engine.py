@@ -127,8 +127,8 @@ def test_the_loops_are_vectorised_without_a_call(name):
     x = np.linspace(-0.9, 0.9, 64)
     LOOPS[name](x, x + 1.5, np.empty_like(x))
     code = LOOPS[name].inspect_asm(LOOPS[name].signatures[0])
-    # no call at all: the function's arithmetic, on 4 doubles at once
-    assert "ymm" in code
+    # no call at all: the function's arithmetic, on 4 (ymm) or 8 (zmm) doubles at once
+    assert re.search(r"\b[yz]mm\d", code)
     names = "|".join((*vector_math.INLINE, "sincos", "expm1", "exp", "atan", r"_ZGV\w+"))
     assert re.search(rf"\$({names})\b|call\w*\s+({names})\b", code) is None
 
@@ -224,7 +224,11 @@ def test_the_batch_engines_rk4_step_is_the_plants_to_round_off(position, angles,
     """``compiled.vector_plant``'s step (every column by rotation, the engine's vector math)
     against ``kernels.plant``'s (glibc), for rates up to where a sub-step turns an angle by
     ``SMALL_ANGLE`` (``rates`` are fractions of it); the sines and cosines it carries out
-    are its angles' own to round-off."""
+    are its angles' own to round-off. Round-off includes the angles' own: a stage's angle
+    is rounded to its ulp (7.1e-15 from 32 rad), which moves glibc's sine and cosine of it
+    by as much, and the rotation does not round it (the attitude column apart by 1.3e-14
+    at a yaw of 34 rad, 4e-16 at 21 rad): the bound is 1e-14 or 4 ulps of the largest
+    angle."""
     from mrise_fmu.kernels import plant
 
     turn = vector_math.SMALL_ANGLE * substeps / h * 0.9  # stage rates differ a little
@@ -233,12 +237,13 @@ def test_the_batch_engines_rk4_step_is_the_plants_to_round_off(position, angles,
     got = VECTOR_RK4(s, ATTITUDE(*angles), inputs, damping, h, substeps)
     s_got, g1_got = got[0], got[2]
     got = (s_got, got[1], g1_got[:3])
+    bound = max(1e-14, 4 * math.ulp(max(abs(v) for v in (*angles, *s_got[6:9]))))
     for part_got, part_want in zip(got, want, strict=True):
         scale = max(1.0, *(abs(v) for v in part_want))
         for a, b in zip(part_got, part_want, strict=True):
-            assert abs(a - b) <= 1e-14 * scale, (a, b, scale)
+            assert abs(a - b) <= bound * scale, (a, b, scale)
     exact = [f(angle) for angle in s_got[6:9] for f in (math.sin, math.cos)]
-    assert all(abs(a - b) <= 1e-14 for a, b in zip(g1_got[3:], exact, strict=True))
+    assert all(abs(a - b) <= bound for a, b in zip(g1_got[3:], exact, strict=True))
 
 
 def test_the_carried_sines_and_cosines_are_the_angles_own_after_each_resync():
