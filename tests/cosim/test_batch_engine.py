@@ -133,6 +133,17 @@ def test_the_loops_are_vectorised_without_a_call(name):
     assert re.search(rf"\$({names})\b|call\w*\s+({names})\b", code) is None
 
 
+@pytest.mark.parametrize("features, vectors, doubles", [
+    ({"avx2": True, "avx512f": True}, "AVX-512", 8), ({"avx2": True, "avx512f": False}, "AVX2", 4),
+    ({"avx2": False}, "none", 1)])
+def test_the_target_names_the_widest_vectors(monkeypatch, features, vectors, doubles):
+    """What ``mrise bench``'s host line says beside the model name (which does not tell a
+    Zen 2 from a Zen 5)."""
+    monkeypatch.setattr(vector_math.ll, "get_host_cpu_features", lambda: features)
+    target = vector_math.target()
+    assert (target["vectors"], target["doubles"]) == (vectors, doubles) and target["cpu"]
+
+
 @pytest.mark.parametrize("name", ALL)
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
