@@ -10,6 +10,7 @@ import pytest
 from harness.studies.executors import ClusterLostError, DaskExecutor
 from harness.studies.runs_table import read_runs
 from harness.studies.sweep import SweepSpec, run_sweep
+from tests.helpers.dask_cluster import local_cluster
 from tests.helpers.sweep_fakes import FakeFactory
 
 SPEC = SweepSpec(controllers=("mrise",), unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3.0, 4.0),
@@ -17,9 +18,8 @@ SPEC = SweepSpec(controllers=("mrise",), unc=(0.0, 0.1), magnitudes=(1.0, 2.0, 3
 
 
 def _cluster(workers: int = 1):
-    distributed = pytest.importorskip("distributed")
-    return distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                    host="127.0.0.1", dashboard_address=None)
+    pytest.importorskip("distributed")
+    return local_cluster(workers)
 
 
 def _after_first_row(out, action) -> threading.Thread:
