@@ -18,7 +18,7 @@ reference and the disturbance, which every draw of a group shares, are evaluated
 step, by glibc as in the compiled engine; the values that choose a branch, the same for
 every draw of a group (the law's kind, the attitude derivative: LOOP_MODES, a law's
 MODES), are constants of the group's generated module. The blocks run in parallel threads
-(numba ``prange``).
+(Python's, each block's loop without the GIL).
 
 A run's largest tilt, position error and body rate are tracked every step (how near it
 came to an edge of its verdict, or of the rotated columns' range: ``LockstepResult``).
@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -63,6 +64,8 @@ from .engine import (
     BatchResult,
     _announce,
     _call,
+    _loaded,
+    _name,
     batch_windows,
     metrics_of,
     pack_arguments,
@@ -245,8 +248,10 @@ def _park(W, final, times, t):
 
 
 # fastmath "contract" only: a * b + c as one fused multiply-add (round-off apart, as the
-# vector math is); no reassociation, which would undo sincos's reductions.
-@numba.njit(cache=True, error_model="numpy", fastmath={{"contract"}})
+# vector math is); no reassociation, which would undo sincos's reductions. nogil: the
+# blocks run in Python threads (simulate_lockstep), not in a numba prange loop, whose
+# freshly compiled body fused otherwise than the one numba loads from its cache.
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={{"contract"}})
 def _block(a, W, sinks, final, times):
     ({shared},) = _arguments(a)
     decay = _cascade.filter_decay(omega, h)
@@ -321,12 +326,6 @@ def _block(a, W, sinks, final, times):
                     _loop.record(sinks[c], 0, t, {_load(block, "y")},
                                  ref, {_load(block, "command")}, d)
     return alive
-
-
-@numba.njit(cache=True, parallel=True, error_model="numpy", fastmath={{"contract"}})
-def _run_blocks(a, W, sinks, final, times):
-    for b in numba.prange(W.shape[0]):
-        _block(a, W[b], sinks[b], final[b], times[b])
 '''
 
 
@@ -406,22 +405,15 @@ def simulate_lockstep(scenarios: Sequence[Experiment], threads: int | None = Non
     for c, sc in enumerate(scenarios):
         groups.setdefault(_group_key(sc, loops[c], layouts[c]), []).append(c)
     out = _Outputs(len(scenarios))
-    previous, chunk = numba.get_num_threads(), numba.get_parallel_chunksize()
-    if threads is not None:
-        numba.set_num_threads(threads)
-    numba.set_parallel_chunksize(1)  # blocks differ in length (divergence): one at a time
-    try:
-        for members in groups.values():
-            first = scenarios[members[0]]
-            law = controller_entry(first.controller).law
-            compiled_loop_module(first, layouts[members[0]])  # the law's functions jitable
-            entry = load(law, layouts[members[0]], int(first.substeps),
-                         modes_of(law, loops[members[0]]))
-            _announce(entry._run_blocks)
-            _run_group(entry, members, loops, windows, hover_thrust, out)
-    finally:
-        numba.set_parallel_chunksize(chunk)
-        numba.set_num_threads(previous)
+    workers = threads or numba.config.NUMBA_NUM_THREADS
+    for members in groups.values():
+        first = scenarios[members[0]]
+        law = controller_entry(first.controller).law
+        compiled_loop_module(first, layouts[members[0]])  # the law's functions jitable
+        entry = load(law, layouts[members[0]], int(first.substeps),
+                     modes_of(law, loops[members[0]]))
+        _announce(entry._block)
+        _run_group(entry, members, loops, windows, hover_thrust, out, workers)
     results = []
     for c, sc in enumerate(scenarios):
         state = tuple(float(v) for v in out.states[c])
@@ -448,9 +440,10 @@ class _Outputs:
 
 def _run_group(entry: ModuleType, members: list[int], loops: list[tuple],
                windows: list[float | None], hover: Sequence[float] | None,
-               out: _Outputs) -> None:
+               out: _Outputs, workers: int) -> None:
     """The runs `members` (one group) in blocks of LANES, the last block padded with copies
-    of its last run (lanes without a live draw)."""
+    of its last run (lanes without a live draw), on `workers` threads, a block at a time
+    (blocks differ in length: divergence)."""
     _, a = pack_arguments(loops[members[0]])
     block = BlockLayout(len(entry._LAW_START))
     n_blocks = -(-len(members) // LANES)
@@ -468,7 +461,15 @@ def _run_group(entry: ModuleType, members: list[int], loops: list[tuple],
         W[b, block.offset("alive") * LANES + lane] = 1.0 if k < len(members) else 0.0
         sinks[b, lane, T_ON] = math.inf if windows[c] is None else float(windows[c])
         sinks[b, lane, HOVER] = 0.0 if hover is None else float(hover[c])
-    _call(entry._run_blocks, a, W, sinks, final, stop)
+
+    def run(b: int) -> None:
+        _call(entry._block, a, W[b], sinks[b], final[b], stop[b])
+
+    first = 0 if _name(entry._block) in _loaded else 1  # its first call loads or compiles
+    for b in range(first):
+        run(b)
+    with ThreadPoolExecutor(max_workers=max(1, min(workers, n_blocks - first))) as pool:
+        list(pool.map(run, range(first, n_blocks)))
 
     def row(b: int, lane: int, name: str, width: int = 1) -> np.ndarray:
         o = block.offset(name)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import re
 import struct
 import subprocess
@@ -50,6 +51,28 @@ def test_the_batch_engine_agrees_with_the_compiled_engine_draw_by_draw(study):
     assert 0 < result.diverged < len(study)  # both verdicts are exercised, masked lanes too
     assert result.passed, result.summary() + "".join(d.line() for d in result.disagreements)
     assert result.largest < 1e-11  # round-off: far below the promise
+
+
+_FIRST_AND_LATER = """
+from harness.studies.agreement import letter_monte_carlo
+from mrise_fmu.compiled.batch import simulate_lockstep
+cases = letter_monte_carlo(40, stop_time=1.0)
+for r in simulate_lockstep([c.experiment for c in cases], threads=2):
+    print(r.status, *(v.hex() for v in r.final_state), *sorted(r.metrics.items()))
+"""
+
+
+@pytest.mark.slow  # a fresh cache: the batch loop compiled once (~25 s)
+def test_the_first_run_which_compiles_gives_the_later_runs_numbers(tmp_path):
+    """A machine's first batch run compiles the loop, later runs load numba's cache: the
+    same numbers to the bit (a numba prange loop over the blocks did not: its freshly
+    compiled body fused multiply-adds otherwise than the cached one, 1e-13 apart)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    runs = [subprocess.run([sys.executable, "-c", _FIRST_AND_LATER], capture_output=True,
+                           text=True, env=env, timeout=600) for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0], [r.stderr[-2000:] for r in runs]
+    assert "compiling" in runs[0].stderr and "compiling" not in runs[1].stderr
+    assert runs[0].stdout == runs[1].stdout and len(runs[0].stdout.splitlines()) == 40
 
 
 def test_a_draw_does_not_depend_on_the_draws_beside_it(study):
