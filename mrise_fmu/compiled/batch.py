@@ -465,11 +465,12 @@ def _run_group(entry: ModuleType, members: list[int], loops: list[tuple],
     def run(b: int) -> None:
         _call(entry._block, a, W[b], sinks[b], final[b], stop[b])
 
-    first = 0 if _name(entry._block) in _loaded else 1  # its first call loads or compiles
-    for b in range(first):
-        run(b)
-    with ThreadPoolExecutor(max_workers=max(1, min(workers, n_blocks - first))) as pool:
-        list(pool.map(run, range(first, n_blocks)))
+    start = 0
+    if _name(entry._block) not in _loaded:  # the first call loads (or compiles) it: alone
+        run(0)
+        start = 1
+    with ThreadPoolExecutor(max_workers=max(1, min(workers, n_blocks - start))) as pool:
+        list(pool.map(run, range(start, n_blocks)))
 
     def row(b: int, lane: int, name: str, width: int = 1) -> np.ndarray:
         o = block.offset(name)
